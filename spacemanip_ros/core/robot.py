@@ -1,0 +1,453 @@
+"""
+Robot model of a free-floating space manipulator, built from URDF (paper §3, §10.1).
+
+The model is constant once built (a Pinocchio-style ``Model``): twists at the zero
+configuration, rigid bodies (fixed joints merged) with their inertias in body frames at the
+centres of mass aligned with the world frame at the zero configuration (eq. 130), and the
+number of coordinates preceding each body (``l_k``).
+
+URDF is parsed with the standard library's ``xml.etree.ElementTree``: the PyPI ROS wheels
+ship no URDF parser (urdfdom is C++), and this package must validate every field itself to
+report errors that name the file and the link or joint.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import URDFError
+from .lie import hat3, rot_from_rpy
+
+PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _config_dir() -> str:
+    """Return the package's ``config/`` folder (source tree or installed share/)."""
+    candidates = [os.path.join(os.path.dirname(PACKAGE_DIR), "config")]
+    try:
+        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+        candidates.append(os.path.join(get_package_share_directory("spacemanip_ros"), "config"))
+    except Exception:  # noqa: BLE001 - the ament index is optional outside a ROS install
+        pass
+    for c in candidates:
+        if os.path.isdir(os.path.join(c, "robots")):
+            return c
+    raise FileNotFoundError("spacemanip_ros config/ folder not found (looked in "
+                            + ", ".join(candidates) + ")")
+
+
+def config_path(*parts: str) -> str:
+    """Return the path of a file under the package's ``config/`` folder."""
+    return os.path.join(_config_dir(), *parts)
+
+
+DEFAULT_URDF = "robots/paper_arm.urdf"
+DEFAULT_OUTPUT_FRAME = "ee_output"
+#: The paper's base coordinates: translations along z, y, x, then rotations about z, y, x.
+PAPER_BASE_ORDER = ("tz", "ty", "tx", "rz", "ry", "rx")
+#: Table 3: the true masses of the plant in section 10.2, by URDF link name.
+TABLE3_TRUE_MASSES = {
+    "base_link": 228.91,
+    "shoulder_z_link": 0.442,
+    "shoulder_y_link": 0.408,
+    "shoulder_x_link": 0.443,
+    "link1": 2.215,
+    "link2": 2.367,
+    "wrist_z_link": 0.0881,
+    "wrist_y_link": 0.119,
+    "wrist_x_link": 0.0891,
+    "end_effector": 0.585,
+}
+MASS_VARIANTS = {"table2": None, "table3": TABLE3_TRUE_MASSES}
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class LinkInfo:
+    """A URDF link: the body it belongs to and its frame relative to that body's frame."""
+
+    name: str
+    body: int
+    g_body_link: np.ndarray  # (4, 4) link frame in the body frame
+    mass: float
+    box_size: np.ndarray | None  # (3,) visual box size (x, y, z), if any
+    g_link_visual: np.ndarray  # (4, 4) visual origin in the link frame
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """
+    Constant model of base + serial arm.
+
+    Bodies are the rigid groups left after merging fixed joints; body 0 is the base.
+    """
+
+    urdf_path: str
+    output_frame: str
+    base_order: tuple[str, ...]
+    n_dof: int
+    n_arm: int
+    arm_joint_names: tuple[str, ...]
+    body_names: tuple[str, ...]  # URDF links carrying mass, in chain order
+    xi: np.ndarray  # (n_dof, 6) twists [v; w] at the zero configuration, spatial frame
+    body_groups: tuple[tuple[str, ...], ...]  # URDF links of each rigid body
+    body_l: np.ndarray  # (n_bodies,) number of coordinates preceding each body (l_k)
+    body_g0: np.ndarray  # (n_bodies, 4, 4) g_sk(0), eq. (130)
+    body_D: np.ndarray  # (n_bodies, 6, 6) D_k, eq. (30), body frame at the CoM
+    out_l: int  # number of coordinates preceding the output frame
+    out_g0: np.ndarray  # (4, 4) g_sN(0)
+    effort_limits: np.ndarray  # (n_arm,) |tau| bounds from <limit effort>
+    links: dict = field(repr=False)  # name -> LinkInfo
+    base_rot_index: int = 4  # coordinate whose ±pi/2 makes the Euler base singular
+
+    @property
+    def n_bodies(self) -> int:
+        """Number of rigid bodies (base included) after merging fixed joints."""
+        return len(self.body_groups)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass of the system."""
+        return float(self.body_D[:, 0, 0].sum())
+
+
+def _floats(text: str | None, n: int, path: str, what: str, default: str) -> np.ndarray:
+    try:
+        vals = np.array([float(s) for s in (text if text is not None else default).split()])
+    except ValueError as exc:
+        raise URDFError(path, what, f"cannot read numbers from {text!r}") from exc
+    if vals.shape != (n,):
+        raise URDFError(path, what, f"expected {n} numbers, got {text!r}")
+    if not np.all(np.isfinite(vals)):
+        raise URDFError(path, what, f"non-finite value in {text!r}")
+    return vals
+
+
+def _origin(elem: ET.Element | None, path: str, what: str) -> np.ndarray:
+    g = np.eye(4)
+    if elem is None:
+        return g
+    g[:3, 3] = _floats(elem.get("xyz"), 3, path, what + " origin xyz", "0 0 0")
+    g[:3, :3] = rot_from_rpy(_floats(elem.get("rpy"), 3, path, what + " origin rpy", "0 0 0"))
+    return g
+
+
+def _read_inertial(link: ET.Element, path: str) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """Return (mass, CoM pose in link frame, 3x3 inertia in the CoM frame) or None."""
+    name = link.get("name")
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    what = f"link '{name}'"
+    mass_el = inertial.find("mass")
+    if mass_el is None or mass_el.get("value") is None:
+        raise URDFError(path, what, "inertial has no <mass value=...>")
+    mass = float(_floats(mass_el.get("value"), 1, path, what + " mass", "")[0])
+    if mass <= 0.0:
+        raise URDFError(path, what, f"non-positive mass {mass}")
+    inertia_el = inertial.find("inertia")
+    if inertia_el is None:
+        raise URDFError(path, what, "inertial has no <inertia>")
+    vals = {}
+    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        raw = inertia_el.get(key, "0")
+        vals[key] = float(_floats(raw, 1, path, f"{what} inertia {key}", "0")[0])
+    inertia = np.array([[vals["ixx"], vals["ixy"], vals["ixz"]],
+                        [vals["ixy"], vals["iyy"], vals["iyz"]],
+                        [vals["ixz"], vals["iyz"], vals["izz"]]])
+    eig = np.linalg.eigvalsh(inertia)
+    if eig[0] <= 0.0:
+        raise URDFError(path, what, f"inertia not positive definite (eigenvalues {eig})")
+    return mass, _origin(inertial.find("origin"), path, what + " inertial"), inertia
+
+
+def _read_box(link: ET.Element, path: str) -> tuple[np.ndarray | None, np.ndarray]:
+    visual = link.find("visual")
+    if visual is None:
+        return None, np.eye(4)
+    box = visual.find("geometry/box")
+    size = None if box is None else _floats(box.get("size"), 3, path,
+                                             f"link '{link.get('name')}' visual box", "")
+    return size, _origin(visual.find("origin"), path, f"link '{link.get('name')}' visual")
+
+
+def _unit_axis(joint: ET.Element, path: str) -> np.ndarray:
+    what = f"joint '{joint.get('name')}'"
+    axis_el = joint.find("axis")
+    axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, path, what + " axis",
+                   "1 0 0")
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-12:
+        raise URDFError(path, what, "zero axis")
+    if abs(norm - 1.0) > 1e-6:
+        raise URDFError(path, what, f"axis {axis.tolist()} is not a unit vector (norm {norm:.6g})")
+    return axis
+
+
+def _screws(kind: str, w: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Twist of a 1-DOF screw: revolute ``[-w x r; w]`` or prismatic ``[w; 0]``."""
+    if kind == "r":
+        return np.concatenate([-np.cross(w, r), w])
+    return np.concatenate([w, np.zeros(3)])
+
+
+def _order_screws(order: tuple[str, ...], R: np.ndarray, r: np.ndarray) -> list[np.ndarray]:
+    """Screws of a 6-DOF (floating) joint at pose (R, r), in the given coordinate order."""
+    return [_screws("r" if tok[0] == "r" else "p", R[:, _AXES[tok[1]]], r) for tok in order]
+
+
+def _validate_order(order: tuple[str, ...], path: str) -> None:
+    if sorted(order) != sorted(PAPER_BASE_ORDER):
+        raise URDFError(path, "base_order",
+                        f"{order} is not a permutation of {PAPER_BASE_ORDER}")
+
+
+def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
+               masses: dict | str | None = None, base_order: tuple[str, ...] | None = None,
+               urdf_xml: str | None = None) -> RobotModel:
+    """
+    Build the robot model from a URDF file (or string), paper §3 and §10.1.
+
+    :param urdf_path: URDF file; None → the paper's robot ``config/robots/paper_arm.urdf``.
+    :param output_frame: Link name of the controlled output frame; None → ``ee_output``.
+    :param masses: Per-link mass overrides ``{link: kg}`` (inertia scaled with mass, as
+        eq. 129 implies), or a variant name: ``"table2"`` (as in the file) or ``"table3"``
+        (the paper's true plant masses).
+    :param base_order: The six base coordinates, a permutation of ``tx ty tz rx ry rz``;
+        None → the paper's ``(tz, ty, tx, rz, ry, rx)``.
+    :param urdf_xml: URDF text (as a ``robot_description`` parameter carries it) instead of a
+        file; ``urdf_path`` is then only used in error messages.
+    :raises URDFError: For any field that cannot be used, naming the file and link/joint.
+    """
+    if urdf_xml is None:
+        urdf_path = urdf_path or config_path(DEFAULT_URDF)
+        try:
+            with open(urdf_path, encoding="utf-8") as f:
+                urdf_xml = f.read()
+        except OSError as exc:
+            raise URDFError(str(urdf_path), "file", f"cannot read: {exc.strerror}") from exc
+    path = str(urdf_path or "<robot_description>")
+    output_frame = output_frame or DEFAULT_OUTPUT_FRAME
+    order = tuple(base_order) if base_order is not None else PAPER_BASE_ORDER
+    _validate_order(order, path)
+    if isinstance(masses, str):
+        if masses not in MASS_VARIANTS:
+            raise URDFError(path, "masses", f"unknown mass variant '{masses}' "
+                            f"(known: {sorted(MASS_VARIANTS)})")
+        masses = MASS_VARIANTS[masses]
+    try:
+        root = ET.fromstring(urdf_xml)
+    except ET.ParseError as exc:
+        raise URDFError(path, "xml", str(exc)) from exc
+    if root.tag != "robot":
+        raise URDFError(path, "xml", f"root element is <{root.tag}>, expected <robot>")
+
+    links = {}
+    for el in root.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise URDFError(path, "link", "a <link> has no name")
+        if name in links:
+            raise URDFError(path, f"link '{name}'", "defined twice")
+        links[name] = el
+    joints = []
+    children_of: dict[str, list[ET.Element]] = {n: [] for n in links}
+    parent_of: dict[str, ET.Element] = {}
+    for el in root.findall("joint"):
+        jname = el.get("name")
+        what = f"joint '{jname}'"
+        p_el, c_el = el.find("parent"), el.find("child")
+        if p_el is None or c_el is None:
+            raise URDFError(path, what, "needs <parent link=...> and <child link=...>")
+        parent, child = p_el.get("link"), c_el.get("link")
+        for ln in (parent, child):
+            if ln not in links:
+                raise URDFError(path, what, f"refers to unknown link '{ln}'")
+        if child in parent_of:
+            raise URDFError(path, f"link '{child}'", "has two parent joints: not a tree")
+        parent_of[child] = el
+        children_of[parent].append(el)
+        joints.append(el)
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) != 1:
+        raise URDFError(path, "tree", f"expected one root link, found {roots}")
+    root_link = roots[0]
+
+    unknown_masses = set(masses or {}) - set(links)
+    if unknown_masses:
+        raise URDFError(path, "masses", f"unknown link(s) {sorted(unknown_masses)}")
+
+    # An inertia-less root joined by one floating joint is a 'world' frame: the base is its child.
+    base_link = root_link
+    root_children = children_of[root_link]
+    if (links[root_link].find("inertial") is None and len(root_children) == 1
+            and root_children[0].get("type") == "floating"):
+        base_link = root_children[0].find("child").get("link")
+
+    # Walk the tree from the base: world pose of each link at the zero configuration (relative
+    # to the base link frame for now), the coordinates preceding it, and the screws.
+    link_pose = {base_link: np.eye(4)}
+    link_l = {base_link: 6}
+    screws: list[np.ndarray] = []  # arm screws, base-link frame (shifted to the CoM below)
+    arm_names: list[str] = []
+    effort: list[float] = []
+    group_of = {base_link: base_link}  # link -> rigid group head
+    stack = [base_link]
+    visit_order = []
+    while stack:
+        name = stack.pop()
+        visit_order.append(name)
+        moving = [j for j in children_of[name] if j.get("type") != "fixed"]
+        if len(moving) > 1:
+            raise URDFError(path, f"link '{name}'",
+                            "has more than one moving child joint: not a serial chain "
+                            f"({[j.get('name') for j in moving]})")
+        for j in children_of[name]:
+            child = j.find("child").get("link")
+            jname = j.get("name")
+            jtype = j.get("type")
+            g = link_pose[name] @ _origin(j.find("origin"), path, f"joint '{jname}'")
+            link_pose[child] = g
+            R, r = g[:3, :3], g[:3, 3]
+            new = []
+            if jtype in ("revolute", "continuous"):
+                new = [(jname, _screws("r", R @ _unit_axis(j, path), r))]
+            elif jtype == "prismatic":
+                new = [(jname, _screws("p", R @ _unit_axis(j, path), r))]
+            elif jtype == "planar":
+                n = R @ _unit_axis(j, path)
+                e1 = np.cross(n, [1.0, 0, 0])
+                if np.linalg.norm(e1) < 1e-6:
+                    e1 = np.cross(n, [0, 1.0, 0])
+                e1 /= np.linalg.norm(e1)
+                e2 = np.cross(n, e1)
+                # As eq. (12) for SE(2): rotation first, then translations along y and x.
+                new = [(jname + "_rot", _screws("r", n, r)), (jname + "_y", _screws("p", e2, r)),
+                       (jname + "_x", _screws("p", e1, r))]
+            elif jtype == "floating":
+                new = [(f"{jname}_{tok}", s) for tok, s in zip(order, _order_screws(order, R, r))]
+            elif jtype != "fixed":
+                raise URDFError(path, f"joint '{jname}'", f"unsupported joint type '{jtype}'")
+            if new:
+                for sub_name, s in new:
+                    arm_names.append(sub_name)
+                    screws.append(s)
+                    effort.append(_effort(j, path))
+                group_of[child] = child
+            else:
+                group_of[child] = group_of[name]
+            link_l[child] = 6 + len(screws) if new else link_l[name]
+            stack.append(child)
+    # Serial-chain check: each rigid group carries at most one moving child group.
+    heads = [n for n in visit_order if group_of[n] == n]
+    child_groups: dict[str, list[str]] = {}
+    for h in heads[1:]:
+        parent = parent_of[h].find("parent").get("link")
+        child_groups.setdefault(group_of[parent], []).append(h)
+    for g, kids in child_groups.items():
+        if len(kids) > 1:
+            raise URDFError(path, f"link '{g}'", "moving joints branch from this body "
+                            f"(towards {kids}): not a serial chain")
+    if output_frame not in links or output_frame not in link_pose:
+        raise URDFError(path, f"output frame '{output_frame}'", "unknown link "
+                        f"(known: {sorted(link_pose)})")
+
+    # Rigid bodies: merge the links of each group (mass, CoM, inertia about the CoM).
+    heads.sort(key=lambda h: link_l[h])
+    group_links = {h: [n for n in visit_order if group_of[n] == h] for h in heads}
+    body_names, link_infos, com_world, bodies = [], {}, {}, []
+    link_mass = {}
+    for h in heads:
+        m_tot, first_moment, parts = 0.0, np.zeros(3), []
+        for ln in group_links[h]:
+            inert = _read_inertial(links[ln], path)
+            if inert is None:
+                link_mass[ln] = 0.0
+                continue
+            m, g_com, I_c = inert
+            if masses and ln in masses:
+                m_new = float(masses[ln])
+                if not m_new > 0.0:
+                    raise URDFError(path, f"masses['{ln}']", f"non-positive mass {m_new}")
+                I_c = I_c * (m_new / m)
+                m = m_new
+            link_mass[ln] = m
+            body_names.append(ln)
+            g_w = link_pose[ln] @ g_com
+            parts.append((m, g_w[:3, 3], g_w[:3, :3] @ I_c @ g_w[:3, :3].T))
+            m_tot += m
+            first_moment += m * g_w[:3, 3]
+        if m_tot <= 0.0:
+            raise URDFError(path, f"link '{h}'", "missing inertial: a moving body needs mass")
+        c = first_moment / m_tot
+        I_tot = np.zeros((3, 3))
+        for m, p, I_w in parts:
+            d = p - c
+            I_tot += I_w + m * (d @ d * np.eye(3) - np.outer(d, d))
+        com_world[h] = c
+        bodies.append((h, m_tot, c, I_tot))
+
+    # World frame = base centre of mass at the zero configuration (eq. 130).
+    c0 = com_world[base_link]
+    shift = np.eye(4)
+    shift[:3, 3] = -c0
+    xi_base = _order_screws(order, np.eye(3), np.zeros(3))
+    xi = np.array(xi_base + [_shift_twist(s, c0) for s in screws])
+    body_l, body_g0, body_D = [], [], []
+    for k, (h, m, c, I_w) in enumerate(bodies):
+        g0 = np.eye(4)
+        g0[:3, 3] = c - c0
+        D = np.zeros((6, 6))
+        D[:3, :3] = m * np.eye(3)
+        D[3:, 3:] = I_w
+        body_l.append(link_l[h])
+        body_g0.append(g0)
+        body_D.append(D)
+        for ln in group_links[h]:
+            box, g_vis = _read_box(links[ln], path)
+            g_bl = np.eye(4)
+            g_bl[:3, :3] = link_pose[ln][:3, :3]
+            g_bl[:3, 3] = link_pose[ln][:3, 3] - c
+            link_infos[ln] = LinkInfo(ln, k, g_bl, link_mass[ln], box, g_vis)
+    out_g0 = shift @ link_pose[output_frame]
+    out_l = link_l[output_frame]
+    robot = RobotModel(
+        urdf_path=os.path.abspath(urdf_path) if urdf_path else path,
+        output_frame=output_frame, base_order=order, n_dof=len(xi), n_arm=len(screws),
+        arm_joint_names=tuple(arm_names), body_names=tuple(body_names), xi=xi,
+        body_groups=tuple(tuple(group_links[h]) for h in heads),
+        body_l=np.array(body_l), body_g0=np.array(body_g0), body_D=np.array(body_D),
+        out_l=out_l, out_g0=out_g0, effort_limits=np.array(effort), links=link_infos,
+        base_rot_index=_second_rotation_index(order))
+    for arr in (robot.xi, robot.body_l, robot.body_g0, robot.body_D, robot.out_g0,
+                robot.effort_limits):
+        arr.setflags(write=False)
+    return robot
+
+
+def _effort(joint: ET.Element, path: str) -> float:
+    """Effort bound of a joint from ``<limit effort>``; unbounded (inf) if absent."""
+    lim = joint.find("limit")
+    if lim is None or lim.get("effort") is None:
+        return float("inf")
+    val = float(_floats(lim.get("effort"), 1, path, f"joint '{joint.get('name')}' effort", "")[0])
+    if val <= 0.0:
+        raise URDFError(path, f"joint '{joint.get('name')}'", f"non-positive effort limit {val}")
+    return val
+
+
+def _shift_twist(xi: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """Re-express a twist given in the base-link frame in the world frame at ``c0``."""
+    v, w = xi[:3], xi[3:]
+    return np.concatenate([v + hat3(w) @ c0, w])
+
+
+def _second_rotation_index(order: tuple[str, ...]) -> int:
+    rot = [i for i, tok in enumerate(order) if tok[0] == "r"]
+    return rot[1]
