@@ -1,0 +1,19 @@
+"""
+spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipulators with
+non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
+"""
+
+from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix
+from .core.errors import GainError, ScenarioError, SingularBaseError, SpacemanipError, URDFError
+from .core.kinematics import body_jacobian, forward_kinematics, spatial_jacobian
+from .core.momentum import spatial_momentum
+from .core.plant import Plant
+from .core.reduction import reduced_dynamics
+from .core.robot import TABLE3_TRUE_MASSES, load_robot
+
+__all__ = [
+    "GainError", "Plant", "ScenarioError", "SingularBaseError", "SpacemanipError",
+    "TABLE3_TRUE_MASSES", "URDFError", "body_jacobian", "coriolis_matrix", "forward_dynamics",
+    "forward_kinematics", "load_robot", "mass_matrix", "reduced_dynamics", "spatial_jacobian",
+    "spatial_momentum",
+]
