@@ -1,0 +1,1 @@
+"""rclpy nodes: thin wrappers over spacemanip_ros.core (plumbing only)."""
