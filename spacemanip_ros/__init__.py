@@ -3,16 +3,19 @@ spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipul
 non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
 """
 
+from .core.base_state import (base_body_twist, base_coordinates_from_pose, base_pose,
+                              base_rates_from_body_twist)
 from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix
 from .core.errors import GainError, ScenarioError, SingularBaseError, SpacemanipError, URDFError
-from .core.kinematics import body_jacobian, forward_kinematics, spatial_jacobian
+from .core.kinematics import body_jacobian, forward_kinematics, link_poses, spatial_jacobian
 from .core.momentum import spatial_momentum
 from .core.plant import Plant
 from .core.reduction import reduced_dynamics
 from .core.robot import TABLE3_TRUE_MASSES, load_robot
 
 __all__ = [
-    "GainError", "Plant", "ScenarioError", "SingularBaseError", "SpacemanipError",
+    "GainError", "base_body_twist", "base_coordinates_from_pose", "base_pose",
+    "base_rates_from_body_twist", "link_poses", "Plant", "ScenarioError", "SingularBaseError", "SpacemanipError",
     "TABLE3_TRUE_MASSES", "URDFError", "body_jacobian", "coriolis_matrix", "forward_dynamics",
     "forward_kinematics", "load_robot", "mass_matrix", "reduced_dynamics", "spatial_jacobian",
     "spatial_momentum",
