@@ -5,6 +5,8 @@ non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
 
 from .core.base_state import (base_body_twist, base_coordinates_from_pose, base_pose,
                               base_rates_from_body_twist)
+from .core.closed_loop import ClosedLoopResult, run_closed_loop, run_scenario
+from .core.control import TELEMETRY_FIELDS, WorkspaceController
 from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix
 from .core.errors import GainError, ScenarioError, SingularBaseError, SpacemanipError, URDFError
 from .core.kinematics import body_jacobian, forward_kinematics, link_poses, spatial_jacobian
@@ -12,8 +14,13 @@ from .core.momentum import spatial_momentum
 from .core.plant import Plant
 from .core.reduction import reduced_dynamics
 from .core.robot import TABLE3_TRUE_MASSES, load_robot
+from .core.scenario import Scenario, load_scenario
+from .core.trajectory import Hold, PoseMove, Reference, Trajectory, Trapezoid, plan_pose_move
 
 __all__ = [
+    "ClosedLoopResult", "Hold", "PoseMove", "Reference", "Scenario", "TELEMETRY_FIELDS", "Trajectory",
+    "Trapezoid", "WorkspaceController", "load_scenario", "plan_pose_move", "run_closed_loop",
+    "run_scenario",
     "GainError", "base_body_twist", "base_coordinates_from_pose", "base_pose",
     "base_rates_from_body_twist", "link_poses", "Plant", "ScenarioError", "SingularBaseError", "SpacemanipError",
     "TABLE3_TRUE_MASSES", "URDFError", "body_jacobian", "coriolis_matrix", "forward_dynamics",

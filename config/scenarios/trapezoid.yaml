@@ -1,0 +1,36 @@
+# Section 10.2.1 of the paper: full-pose trapezoidal trajectory, non-zero momentum
+# (initial base spin 0.2 rad/s about z), uncertain masses (plant: Table 3, controller: Table 2).
+name: trapezoid
+description: "10.2.1 full-pose trapezoidal trajectory following, mu != 0, uncertain masses"
+robot:
+  urdf: robots/paper_arm.urdf        # relative to config/, or absolute
+  output_frame: ee_output
+plant:
+  masses: table3                     # the paper's true masses (Table 3)
+  substep: 0.001                     # RK4 sub-step [s]
+controller:
+  masses: table2                     # the estimated masses (Table 2, as in the URDF)
+  dt: 0.01                           # control period [s], zero-order hold
+  kp: 60
+  kd: 15
+  ki: 10
+  w_t: 3.1622776601683795            # sqrt(10)
+  lambda0: 200.0
+  feedforward: corrected             # or: paper (eqs. 107 and 110 as printed)
+  momentum: estimate                 # or six numbers [linear; angular]
+  dynamics: paper
+initial_state:
+  base_translation: [0.0, 0.0, 0.0]  # Phi_1..3 [m] (z, y, x)
+  base_rotation_deg: [0.0, 0.0, 0.0] # Phi_4..6 (z, y, x Euler angles)
+  arm_deg: [0.0, 0.0, 60.0, -90.0, 0.0, 0.0, 0.0]   # Phi_7..13
+  base_translation_rate: [0.0, 0.0, 0.0]
+  base_rotation_rate: [0.2, 0.0, 0.0]               # dPhi_4 = 0.2 rad/s
+  arm_rate_deg: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+trajectory:
+  type: trapezoid
+  linear_accel: [0.2, 0.2, 0.2]      # m/s^2 along the spatial x, y, z axes
+  angular_accel: [0.09, 0.09, 0.09]  # rad/s^2 about the spatial x, y, z axes
+  accel_time: 0.65
+  blend_time: 0.1                    # half-cosine blends between the phases
+  cruise_time: 0.75
+duration: 3.45                       # 2.25 s trajectory + 1.2 s

@@ -1,0 +1,80 @@
+"""
+Offline closed loop (section 10): the plant integrated between control instants, the
+controller at ``dt`` with zero-order hold.
+
+Semantics (the lockstep node set reproduces them): ``t_k = k dt`` for ``k = 0 .. K-1``;
+``ref_k = traj(t_k)``; ``tau_k = controller(phi_k, dphi_k, ref_k)``; the plant then integrates
+``dt`` holding ``tau_k``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .control import TELEMETRY_FIELDS, WorkspaceController
+from .kinematics import forward_kinematics
+from .plant import Plant
+from .scenario import Scenario
+from .trajectory import Trajectory
+
+
+@dataclass
+class ClosedLoopResult:
+    """Arrays over the K control instants of a run."""
+
+    t: np.ndarray  # (K,)
+    phi: np.ndarray  # (K, n_dof)
+    dphi: np.ndarray  # (K, n_dof)
+    tau: np.ndarray  # (K, n_arm) applied (saturated)
+    tau_demand: np.ndarray  # (K, n_arm) before saturation
+    ee_pose: np.ndarray  # (K, 4, 4) output pose (controller's kinematics)
+    ee_twist: np.ndarray  # (K, 6) output body twist
+    ref_pose: np.ndarray  # (K, 4, 4)
+    ref_twist: np.ndarray  # (K, 6)
+    ref_accel: np.ndarray  # (K, 6)
+    mu_true: np.ndarray  # (K, 6) plant momentum
+    mu_estimate: np.ndarray  # (K, 6) the controller's momentum
+    telemetry: dict  # name -> (K,)
+    name: str = ""
+
+
+def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: Trajectory,
+                    dt: float, n_steps: int, name: str = "") -> ClosedLoopResult:
+    """Run ``n_steps`` control periods of ``dt`` and return every instant's arrays."""
+    n, m = plant.robot.n_dof, plant.robot.n_arm
+    K = n_steps
+    out = ClosedLoopResult(
+        t=np.arange(K) * dt, phi=np.empty((K, n)), dphi=np.empty((K, n)), tau=np.empty((K, m)),
+        tau_demand=np.empty((K, m)), ee_pose=np.empty((K, 4, 4)), ee_twist=np.empty((K, 6)),
+        ref_pose=np.empty((K, 4, 4)), ref_twist=np.empty((K, 6)), ref_accel=np.empty((K, 6)),
+        mu_true=np.empty((K, 6)), mu_estimate=np.empty((K, 6)),
+        telemetry={f: np.empty(K) for f in TELEMETRY_FIELDS}, name=name)
+    for k in range(K):
+        t_k = k * dt
+        ref = trajectory.sample(t_k)
+        out.phi[k], out.dphi[k] = plant.phi, plant.dphi
+        tau, info = controller.step(plant.phi, plant.dphi, ref)
+        out.tau[k], out.tau_demand[k] = tau, info["tau_demand"]
+        out.ee_pose[k], out.ee_twist[k] = info["g_out"], info["V_out"]
+        out.ref_pose[k], out.ref_twist[k], out.ref_accel[k] = ref.pose, ref.twist, ref.accel
+        out.mu_true[k], out.mu_estimate[k] = plant.mu, info["mu"]
+        for f in TELEMETRY_FIELDS:
+            out.telemetry[f][k] = info[f]
+        plant.step(tau, dt)
+    return out
+
+
+def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLoopResult:
+    """
+    Run a scenario offline: plant with the scenario's plant masses, controller with its own.
+
+    :param controller_overrides: Passed to :meth:`Scenario.make_controller` (e.g.
+        ``lambda0=0.0`` for the plain pseudo-inverse, ``feedforward="paper"``).
+    """
+    plant = Plant(scenario.plant_robot(), scenario.phi0, scenario.dphi0, scenario.substep)
+    ctrl = scenario.make_controller(**controller_overrides)
+    traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(),
+                                                       scenario.phi0))
+    return run_closed_loop(plant, ctrl, traj, scenario.dt, scenario.n_steps, scenario.name)

@@ -1,0 +1,266 @@
+"""
+Full-pose workspace controller, paper §7–9: feedback linearization on se(3) (eq. 95) of the
+momentum-reduced dynamics, feedforward + PID on SE(3) (eqs. 97–110), Lyapunov monitor (111),
+singularity-robust inverse (126–128).
+
+Errata applied by default (``feedforward="corrected"``; ``"paper"`` keeps (107)/(110) as printed):
+
+* (107): the exact gradient of psi has ``R_e^T p_e`` in its position part, not ``p_e``.
+* (110): for (114) to hold, the ad-term of the feedforward has the opposite sign:
+  ``U_ff = -ad_V Ad_{g_e^-1} bar V + Ad_{g_e^-1} d bar V/dt``.
+* (126): the damped least-squares inverse is ``J^T (J J^T + lambda 1)^-1`` (plus sign).
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Callable
+
+import numpy as np
+
+from .errors import GainError
+from .lie import Ad_inv, ad, inv_se3, vee3
+from .momentum import spatial_momentum
+from .reduction import ControlTerms, control_terms_paper
+from .robot import RobotModel
+from .trajectory import Reference
+
+#: Scalar telemetry of every step, in this order (``info`` keys and the ROS telemetry labels).
+TELEMETRY_FIELDS = (
+    "manipulability", "damping", "psi", "lyapunov", "position_error", "rotation_error",
+    "ve_vx", "ve_vy", "ve_vz", "ve_wx", "ve_wy", "ve_wz", "torque_demand_max", "saturated_count",
+)
+
+
+def pose_error(g_ref: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Return ``g_e = bar g^-1 g`` (eqs. 97–99), shape (4, 4)."""
+    return inv_se3(g_ref) @ g
+
+
+def error_function(g_e: np.ndarray) -> float:
+    """Return ``psi(g_e) = 1/2 tr(1 - R_e) + 1/2 |p_e|^2`` (eqs. 100–103)."""
+    return 0.5 * float(np.trace(np.eye(3) - g_e[:3, :3])) + 0.5 * float(g_e[:3, 3] @ g_e[:3, 3])
+
+
+def error_gradient(g_e: np.ndarray, literal: bool = False) -> np.ndarray:
+    """
+    Return ``grad psi`` with ``dpsi/dt = grad psi . V_e^b`` (eq. 107), shape (6,).
+
+    :param literal: Use eq. (107) as printed (``[p_e; skew(R_e)^v]``) instead of the exact
+        gradient ``[R_e^T p_e; skew(R_e)^v]``; they agree when ``R_e = 1``.
+    """
+    R_e, p_e = g_e[:3, :3], g_e[:3, 3]
+    lin = p_e if literal else R_e.T @ p_e
+    return np.concatenate([lin, vee3(0.5 * (R_e - R_e.T))])
+
+
+def velocity_error(g_e: np.ndarray, V: np.ndarray, V_ref: np.ndarray) -> np.ndarray:
+    """Return ``V_e^b = V^b - Ad_{g_e^-1} bar V^b`` (eq. 104), shape (6,)."""
+    return V - Ad_inv(g_e) @ V_ref
+
+
+def feedforward(g_e: np.ndarray, V: np.ndarray, V_ref: np.ndarray, dV_ref: np.ndarray,
+                literal: bool = False) -> np.ndarray:
+    """
+    Return ``U_ff`` (eq. 110), shape (6,).
+
+    Corrected (default): ``-ad_V Ad_{g_e^-1} bar V + Ad_{g_e^-1} d bar V``, which makes
+    ``dV_e/dt = U_pi + U_d`` (eq. 114) hold exactly; ``literal=True``: the printed ``+ad_V``.
+    """
+    Ad_e = Ad_inv(g_e)
+    sign = 1.0 if literal else -1.0
+    return sign * ad(V) @ (Ad_e @ V_ref) + Ad_e @ dV_ref
+
+
+def lyapunov(psi: float, V_e: np.ndarray, F_i: np.ndarray, kp_inv: np.ndarray) -> float:
+    """Return ``V_L = psi + 1/2 |V_e|^2_{Kp^-1} + 1/2 |F_i + V_e|^2_{Kp^-1}`` (eq. 111)."""
+    s = F_i + V_e
+    return psi + 0.5 * float(V_e @ kp_inv @ V_e) + 0.5 * float(s @ kp_inv @ s)
+
+
+def manipulability(J: np.ndarray) -> float:
+    """Return Yoshikawa's ``w = sqrt(det(J J^T))`` (eq. 127)."""
+    return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
+
+def damping_factor(w: float, w_t: float, lambda0: float) -> float:
+    """Return ``lambda = lambda0 (1 - w/w_t)^2`` below the threshold, else 0 (eq. 128)."""
+    return lambda0 * (1.0 - w / w_t) ** 2 if w < w_t else 0.0
+
+
+def sr_inverse_apply(J: np.ndarray, lam: float, x: np.ndarray) -> np.ndarray:
+    """
+    Return ``J^diamond x`` with ``J^diamond = J^T (J J^T + lambda 1)^-1`` (eq. 126, sign fixed).
+
+    With ``lambda = 0`` this is the Moore–Penrose pseudo-inverse (123), and for a square ``J``
+    (exactly six arm DOF) the plain inverse, which is then used directly.
+    """
+    if lam == 0.0 and J.shape[0] == J.shape[1]:
+        return np.linalg.solve(J, x)
+    return J.T @ np.linalg.solve(J @ J.T + lam * np.eye(J.shape[0]), x)
+
+
+def as_gain(value: float | np.ndarray, name: str) -> np.ndarray:
+    """Return a 6x6 gain from a scalar, a 6-vector (diagonal) or a 6x6 matrix."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(6)
+    elif arr.shape == (6,):
+        arr = np.diag(arr)
+    elif arr.shape != (6, 6):
+        raise GainError(f"{name}: expected a scalar, 6 values or a 6x6 matrix, got shape "
+                        f"{arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise GainError(f"{name}: non-finite entries")
+    return arr
+
+
+def check_gains(kp: np.ndarray, kd: np.ndarray, ki: np.ndarray) -> list[str]:
+    """
+    Return the violated conditions of Theorem 1 (empty if none).
+
+    Kp, Kd, Ki symmetric positive definite; Kd − Ki positive definite; and the quadratic form
+    of (122) negative semidefinite (equivalent to Kd > Ki when the gains commute).
+    """
+    problems = []
+    for name, K in (("Kp", kp), ("Kd", kd), ("Ki", ki)):
+        if not np.allclose(K, K.T, atol=1e-12, rtol=0.0):
+            problems.append(f"{name} is not symmetric")
+        elif np.linalg.eigvalsh(K)[0] <= 0.0:
+            problems.append(f"{name} is not positive definite (smallest eigenvalue "
+                            f"{np.linalg.eigvalsh(K)[0]:.6g})")
+    if problems:
+        return problems
+    if np.linalg.eigvalsh(0.5 * ((kd - ki) + (kd - ki).T))[0] <= 0.0:
+        problems.append("Kd - Ki is not positive definite (Theorem 1 needs Kd > Ki)")
+    kp_inv = np.linalg.inv(kp)
+    A, B = kp_inv @ ki, kp_inv @ kd
+    Q = np.block([[A, A], [A, B]])
+    if np.linalg.eigvalsh(0.5 * (Q + Q.T))[0] < -1e-12:
+        problems.append("the quadratic form of eq. (122) is not definite: dV_L/dt can be > 0")
+    return problems
+
+
+TermsFunction = Callable[[np.ndarray, np.ndarray, np.ndarray], ControlTerms]
+MomentumFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class WorkspaceController:
+    """
+    The paper's output-tracking controller, one call per control period.
+
+    :param robot: The controller's model (e.g. Table 2 masses).
+    :param kp: Proportional gain (scalar, 6 values or 6x6), SPD.
+    :param kd: Derivative gain, SPD, ``Kd - Ki`` PD.
+    :param ki: Integral gain, SPD.
+    :param dt: Control period in seconds (integration step of ``F_i``, eq. 109).
+    :param w_t: Manipulability threshold of eq. (128).
+    :param lambda0: Maximum damping of eq. (128); 0 gives the plain pseudo-inverse.
+    :param feedforward: ``"corrected"`` (default) or ``"paper"`` (eqs. 107 and 110 as printed).
+    :param momentum: Fixed total momentum ``mu`` (6,); None estimates it from every measured
+        state with this model (eq. 65).
+    :param dynamics: ``"paper"`` (explicit tensors) or ``"fast"`` (recursive algorithms).
+    :param allow_unsafe_gains: Accept gains that violate Theorem 1 (with a warning).
+    :raises GainError: For gains that violate Theorem 1, naming the condition.
+    """
+
+    def __init__(self, robot: RobotModel, kp: float | np.ndarray, kd: float | np.ndarray,
+                 ki: float | np.ndarray, dt: float = 0.01, w_t: float = 10 ** 0.5,
+                 lambda0: float = 200.0, feedforward: str = "corrected",
+                 momentum: np.ndarray | None = None, dynamics: str = "paper",
+                 allow_unsafe_gains: bool = False) -> None:
+        if robot.n_arm < 6:
+            raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "
+                            "(Assumption 1)")
+        self.kp, self.kd, self.ki = as_gain(kp, "kp"), as_gain(kd, "kd"), as_gain(ki, "ki")
+        problems = check_gains(self.kp, self.kd, self.ki)
+        if problems and not allow_unsafe_gains:
+            raise GainError("gains refused: " + "; ".join(problems)
+                            + " (set allow_unsafe_gains to override)")
+        if problems:
+            warnings.warn("unsafe gains accepted: " + "; ".join(problems), stacklevel=2)
+        for name, val in (("dt", dt), ("w_t", w_t)):
+            if not (np.isfinite(val) and val > 0.0):
+                raise GainError(f"{name} must be positive and finite, got {val}")
+        if not (np.isfinite(lambda0) and lambda0 >= 0.0):
+            raise GainError(f"lambda0 must be >= 0 and finite, got {lambda0}")
+        if feedforward not in ("corrected", "paper"):
+            raise GainError(f"feedforward must be 'corrected' or 'paper', got '{feedforward}'")
+        self.robot = robot
+        self.dt, self.w_t, self.lambda0 = float(dt), float(w_t), float(lambda0)
+        self.literal = feedforward == "paper"
+        self.kp_inv = np.linalg.inv(self.kp)
+        self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
+        if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
+            raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
+        self.terms, self.momentum = self._routes(robot, dynamics)
+        self.tau_max = np.asarray(robot.effort_limits, dtype=float)
+        self.reset()
+
+    @staticmethod
+    def _routes(robot: RobotModel, dynamics: str) -> tuple[TermsFunction, MomentumFunction]:
+        if dynamics == "paper":
+            return (lambda phi, dq, mu: control_terms_paper(robot, phi, dq, mu),
+                    lambda phi, dphi: spatial_momentum(robot, phi, dphi))
+        if dynamics == "fast":
+            from .fast import FastModel  # noqa: PLC0415 - optional route
+
+            fm = FastModel(robot)
+            return fm.control_terms, fm.momentum
+        raise GainError(f"dynamics must be 'paper' or 'fast', got '{dynamics}'")
+
+    def reset(self) -> None:
+        """Clear the integral state ``F_i`` (eq. 109)."""
+        self.F_i = np.zeros(6)
+
+    def step(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference) -> tuple[np.ndarray, dict]:
+        """
+        Return the arm torques for the measured state and the desired output, and telemetry.
+
+        Implements U = U_pi + U_d + U_ff (105–110), tau = M J*◇ (U − 𝕁* dq − 𝕁_o B − J_o 𝔹)
+        + C dq + E (95), then saturates at the URDF effort limits. Advances ``F_i`` by one
+        period (explicit Euler of eq. 109). A non-finite result gives zero torque and
+        ``info["fault"]``.
+
+        :param phi: Measured generalized coordinates, shape (n_dof,).
+        :param dphi: Measured generalized velocities, shape (n_dof,).
+        :param ref: Desired pose, body twist and body acceleration.
+        :returns: ``(tau, info)``: torques (n_arm,) and a dict with the
+            :data:`TELEMETRY_FIELDS`, ``saturated`` (joint names), ``U``, ``V_e``, ``g_out``,
+            ``V_out``, ``mu``, ``tau_demand`` and ``fault`` (str or None).
+        """
+        mu = self.fixed_mu if self.fixed_mu is not None else self.momentum(phi, dphi)
+        dq = dphi[6:]
+        T = self.terms(phi, dq, mu)
+        g_e = pose_error(ref.pose, T.g_out)
+        psi = error_function(g_e)
+        grad = error_gradient(g_e, self.literal)
+        V_e = velocity_error(g_e, T.V_out, ref.twist)
+        V_L = lyapunov(psi, V_e, self.F_i, self.kp_inv)
+        U = (-self.kp @ grad - self.ki @ self.F_i - self.kd @ V_e
+             + feedforward(g_e, T.V_out, ref.twist, ref.accel, self.literal))
+        w = manipulability(T.J_star)
+        lam = damping_factor(w, self.w_t, self.lambda0)
+        ddq = sr_inverse_apply(T.J_star, lam, U - T.out_bias)
+        tau_demand = T.M @ ddq + T.h
+        fault = None
+        if not np.all(np.isfinite(tau_demand)):
+            fault = "non-finite torque demand"
+            tau = np.zeros(self.robot.n_arm)
+        else:
+            tau = np.clip(tau_demand, -self.tau_max, self.tau_max)
+            self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
+        sat = [n for n, d, m in zip(self.robot.arm_joint_names, tau_demand, self.tau_max)
+               if not abs(d) <= m]
+        R_e = g_e[:3, :3]
+        info = {
+            "manipulability": w, "damping": lam, "psi": psi, "lyapunov": V_L,
+            "position_error": float(np.linalg.norm(g_e[:3, 3])),
+            "rotation_error": float(np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0))),
+            **{f"ve_{c}": float(v) for c, v in zip(("vx", "vy", "vz", "wx", "wy", "wz"), V_e)},
+            "torque_demand_max": float(np.max(np.abs(tau_demand))),
+            "saturated_count": float(len(sat)),
+            "saturated": sat, "U": U, "V_e": V_e, "g_out": T.g_out, "V_out": T.V_out, "mu": mu,
+            "tau_demand": tau_demand, "fault": fault,
+        }
+        return tau, info

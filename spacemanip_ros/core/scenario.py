@@ -1,0 +1,225 @@
+"""
+Scenario files (``config/scenarios/*.yaml``): initial state, trajectory, gains, masses, times.
+
+Every field is validated on load; errors name the file and the field.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from .control import WorkspaceController, as_gain
+from .errors import ScenarioError, SpacemanipError
+from .robot import MASS_VARIANTS, RobotModel, config_path, load_robot
+from .trajectory import Hold, Trajectory, Trapezoid
+
+
+@dataclass
+class Scenario:
+    """A closed-loop run: plant and controller models, initial state, trajectory, gains."""
+
+    name: str
+    source_path: str
+    urdf_path: str
+    output_frame: str
+    plant_masses: str | dict | None
+    controller_masses: str | dict | None
+    substep: float
+    dt: float
+    kp: np.ndarray
+    kd: np.ndarray
+    ki: np.ndarray
+    w_t: float
+    lambda0: float
+    feedforward: str
+    momentum: np.ndarray | None
+    dynamics: str
+    phi0: np.ndarray
+    dphi0: np.ndarray
+    trajectory: dict
+    duration: float
+    description: str = ""
+    _robots: dict = field(default_factory=dict, repr=False)
+
+    def _robot(self, masses: str | dict | None) -> RobotModel:
+        key = repr(masses)
+        if key not in self._robots:
+            self._robots[key] = load_robot(self.urdf_path, self.output_frame, masses)
+        return self._robots[key]
+
+    def plant_robot(self) -> RobotModel:
+        """Return the plant's model (the 'true' masses)."""
+        return self._robot(self.plant_masses)
+
+    def controller_robot(self) -> RobotModel:
+        """Return the controller's model (the estimated masses)."""
+        return self._robot(self.controller_masses)
+
+    def make_trajectory(self, g_start: np.ndarray) -> Trajectory:
+        """Return the scenario's trajectory starting at the output pose ``g_start``."""
+        spec = self.trajectory
+        if spec["type"] == "hold":
+            return Hold(g_start)
+        return Trapezoid(g_start, spec["linear_accel"], spec["angular_accel"],
+                         spec["accel_time"], spec["blend_time"], spec["cruise_time"])
+
+    def make_controller(self, **overrides: object) -> WorkspaceController:
+        """Return a fresh controller with the scenario's gains (keyword overrides allowed)."""
+        kwargs = dict(kp=self.kp, kd=self.kd, ki=self.ki, dt=self.dt, w_t=self.w_t,
+                      lambda0=self.lambda0, feedforward=self.feedforward,
+                      momentum=self.momentum, dynamics=self.dynamics)
+        kwargs.update(overrides)
+        return WorkspaceController(self.controller_robot(), **kwargs)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps ``K = round(duration / dt)``."""
+        return int(round(self.duration / self.dt))
+
+
+def _get(d: dict, key: str, path: str, where: str, default: object = KeyError) -> object:
+    if not isinstance(d, dict):
+        raise ScenarioError(path, where, "must be a mapping")
+    if key not in d:
+        if default is KeyError:
+            raise ScenarioError(path, f"{where}.{key}".lstrip("."), "missing")
+        return default
+    return d[key]
+
+
+def _vec(val: object, n: int, path: str, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(val, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(path, name, f"expected {n} numbers, got {val!r}") from exc
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(path, name, f"expected {n} finite numbers, got {val!r}")
+    return arr
+
+
+def _angles(d: dict, key: str, n: int, path: str, where: str) -> np.ndarray:
+    """Read ``key`` (radians) or ``key_deg`` (degrees); exactly one of them, default zeros."""
+    has_rad, has_deg = key in d, f"{key}_deg" in d
+    if has_rad and has_deg:
+        raise ScenarioError(path, f"{where}.{key}", f"give {key} or {key}_deg, not both")
+    if has_deg:
+        return np.deg2rad(_vec(d[f"{key}_deg"], n, path, f"{where}.{key}_deg"))
+    return _vec(d.get(key, [0.0] * n), n, path, f"{where}.{key}")
+
+
+def _positive(val: object, path: str, name: str, allow_zero: bool = False) -> float:
+    try:
+        x = float(val)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(path, name, f"expected a number, got {val!r}") from exc
+    if not np.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
+        raise ScenarioError(path, name, f"must be {'>= 0' if allow_zero else '> 0'}, got {x}")
+    return x
+
+
+def _masses(val: object, path: str, name: str) -> str | dict | None:
+    if val is None or isinstance(val, dict):
+        return val
+    if isinstance(val, str) and val in MASS_VARIANTS:
+        return val
+    raise ScenarioError(path, name, f"unknown mass variant {val!r} (known: {sorted(MASS_VARIANTS)}"
+                        " or a mapping link -> kg)")
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """
+    Load a scenario by name (``config/scenarios/<name>.yaml``) or path.
+
+    :raises ScenarioError: For a missing or invalid field, naming file and field.
+    """
+    path = name_or_path
+    if not os.path.isfile(path):
+        path = config_path("scenarios", f"{name_or_path}.yaml")
+    if not os.path.isfile(path):
+        raise ScenarioError(str(name_or_path), "file", "no such scenario file or name")
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(path, "yaml", str(exc)) from exc
+    if not isinstance(doc, dict):
+        raise ScenarioError(path, "(top level)", "must be a mapping")
+
+    robot_d = _get(doc, "robot", path, "", {})
+    urdf = str(_get(robot_d, "urdf", path, "robot", "robots/paper_arm.urdf"))
+    urdf_path = urdf if os.path.isabs(urdf) else config_path(urdf)
+    output_frame = str(_get(robot_d, "output_frame", path, "robot", "ee_output"))
+    plant_d = _get(doc, "plant", path, "", {})
+    ctrl_d = _get(doc, "controller", path, "")
+    init_d = _get(doc, "initial_state", path, "")
+    traj_d = _get(doc, "trajectory", path, "")
+
+    mom = _get(ctrl_d, "momentum", path, "controller", "estimate")
+    momentum = None if mom == "estimate" else _vec(mom, 6, path, "controller.momentum")
+    try:
+        kp, kd, ki = (as_gain(_get(ctrl_d, k, path, "controller"), f"controller.{k}")
+                      for k in ("kp", "kd", "ki"))
+    except SpacemanipError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(path, "controller gains", str(exc)) from exc
+
+    translation = _vec(init_d.get("base_translation", [0.0] * 3), 3, path,
+                       "initial_state.base_translation")
+    translation_rate = _vec(init_d.get("base_translation_rate", [0.0] * 3), 3, path,
+                            "initial_state.base_translation_rate")
+    rotation = _angles(init_d, "base_rotation", 3, path, "initial_state")
+    rotation_rate = _angles(init_d, "base_rotation_rate", 3, path, "initial_state")
+    scen = Scenario(
+        name=str(doc.get("name", os.path.splitext(os.path.basename(path))[0])),
+        description=str(doc.get("description", "")),
+        source_path=os.path.abspath(path), urdf_path=urdf_path, output_frame=output_frame,
+        plant_masses=_masses(plant_d.get("masses"), path, "plant.masses"),
+        controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
+        substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
+        dt=_positive(_get(ctrl_d, "dt", path, "controller"), path, "controller.dt"),
+        kp=kp, kd=kd, ki=ki,
+        w_t=_positive(ctrl_d.get("w_t", 10 ** 0.5), path, "controller.w_t"),
+        lambda0=_positive(ctrl_d.get("lambda0", 200.0), path, "controller.lambda0", True),
+        feedforward=str(ctrl_d.get("feedforward", "corrected")),
+        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", "paper")),
+        phi0=np.concatenate([translation, rotation, np.zeros(0)]),
+        dphi0=np.concatenate([translation_rate, rotation_rate]),
+        trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"))
+    robot = scen.controller_robot()
+    arm = _angles(init_d, "arm", robot.n_arm, path, "initial_state")
+    arm_rate = _angles(init_d, "arm_rate", robot.n_arm, path, "initial_state")
+    scen.phi0 = np.concatenate([scen.phi0, arm])
+    scen.dphi0 = np.concatenate([scen.dphi0, arm_rate])
+    scen.trajectory = _trajectory_spec(traj_d, path)
+    if scen.feedforward not in ("corrected", "paper"):
+        raise ScenarioError(path, "controller.feedforward",
+                            f"must be 'corrected' or 'paper', got {scen.feedforward!r}")
+    if scen.dynamics not in ("paper", "fast"):
+        raise ScenarioError(path, "controller.dynamics",
+                            f"must be 'paper' or 'fast', got {scen.dynamics!r}")
+    return scen
+
+
+def _trajectory_spec(d: dict, path: str) -> dict:
+    kind = _get(d, "type", path, "trajectory")
+    if kind == "hold":
+        return {"type": "hold"}
+    if kind != "trapezoid":
+        raise ScenarioError(path, "trajectory.type", f"unknown type {kind!r} (trapezoid, hold)")
+    return {
+        "type": "trapezoid",
+        "linear_accel": _vec(_get(d, "linear_accel", path, "trajectory"), 3, path,
+                             "trajectory.linear_accel"),
+        "angular_accel": _vec(_get(d, "angular_accel", path, "trajectory"), 3, path,
+                              "trajectory.angular_accel"),
+        "accel_time": _positive(_get(d, "accel_time", path, "trajectory"), path,
+                                "trajectory.accel_time"),
+        "blend_time": _positive(d.get("blend_time", 0.0), path, "trajectory.blend_time", True),
+        "cruise_time": _positive(d.get("cruise_time", 0.0), path, "trajectory.cruise_time",
+                                 True),
+    }

@@ -1,0 +1,219 @@
+"""
+Desired SE(3) trajectories of the output frame: ``bar g(t)``, ``bar V^b(t)``, ``d bar V^b/dt``.
+
+Every trajectory here moves the position along a curve ``p(t)`` and the orientation about one
+fixed spatial axis, ``R(t) = exp(r~ sigma(t)) R_0``, so pose, body twist and body acceleration
+follow in closed form and are mutually consistent (tested by numerical differentiation):
+
+* ``V^b = [R^T dp; R^T w_s]`` with ``w_s = r dsigma``  (the paper's ``bar V^b = g^-1 dg``, §8.2)
+* ``dV^b = [R^T ddp - w_b x (R^T dp); R^T dw_s]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lie import exp_so3, log_so3
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired output state at one time: pose (4, 4), body twist (6,), body acceleration (6,)."""
+
+    pose: np.ndarray
+    twist: np.ndarray
+    accel: np.ndarray
+
+
+def _reference(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
+               sig: tuple) -> Reference:
+    """Assemble a Reference from position (p, dp, ddp) and fixed-axis rotation (sigma, ...)."""
+    p, v_s, a_s = dp
+    s, ds, dds = sig
+    norm = float(np.linalg.norm(axis))
+    R = exp_so3(axis / norm, norm * s) @ R0 if norm > 0.0 else R0
+    w_s, dw_s = axis * ds, axis * dds
+    v_b, w_b = R.T @ v_s, R.T @ w_s
+    pose = np.eye(4)
+    pose[:3, :3] = R
+    pose[:3, 3] = p0 + p
+    twist = np.concatenate([v_b, w_b])
+    accel = np.concatenate([R.T @ a_s - np.cross(w_b, v_b), R.T @ dw_s])
+    return Reference(pose, twist, accel)
+
+
+class Trajectory:
+    """Base class: ``sample(t) -> Reference``; holds the last pose after ``duration``."""
+
+    duration: float = 0.0
+
+    def sample(self, t: float) -> Reference:  # pragma: no cover - interface
+        """Return the reference at time ``t`` (seconds from the trajectory's start)."""
+        raise NotImplementedError
+
+
+class Hold(Trajectory):
+    """Hold one pose at rest."""
+
+    def __init__(self, pose: np.ndarray) -> None:
+        self.pose = np.array(pose, dtype=float)
+        self.duration = 0.0
+
+    def sample(self, t: float) -> Reference:
+        """Return the held pose with zero twist and acceleration."""
+        return Reference(self.pose.copy(), np.zeros(6), np.zeros(6))
+
+
+class BlendedTrapezoid:
+    """
+    Scalar unit-acceleration profile ``+1, blend, 0, blend, -1`` (section 10.2.1's reading).
+
+    Accelerate at +1 for ``accel_time``, blend to 0 with a half cosine over ``blend_time``,
+    cruise for ``cruise_time``, blend to −1, decelerate for ``accel_time``: it ends at rest.
+    ``blend_time = 0`` gives the sharp trapezoid of section 10.2.2.
+    """
+
+    def __init__(self, accel_time: float, blend_time: float, cruise_time: float) -> None:
+        for name, val in (("accel_time", accel_time), ("blend_time", blend_time),
+                          ("cruise_time", cruise_time)):
+            if not (np.isfinite(val) and val >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {val}")
+        # Segments: (duration, accel at start, accel at end); blends are half cosines.
+        segs = [(accel_time, 1.0, 1.0), (blend_time, 1.0, 0.0), (cruise_time, 0.0, 0.0),
+                (blend_time, 0.0, -1.0), (accel_time, -1.0, -1.0)]
+        self.segments = [s for s in segs if s[0] > 0.0]
+        self.starts = []
+        t = v = x = 0.0
+        for T, c0, c1 in self.segments:
+            self.starts.append((t, x, v))
+            xe, ve, _ = self._within(T, T, c0, c1)
+            t, x, v = t + T, x + v * T + xe, v + ve
+        self.duration = t
+        self.end = (x, v)
+
+    @staticmethod
+    def _within(tau: float, T: float, c0: float, c1: float) -> tuple[float, float, float]:
+        """Displacement, velocity change and acceleration ``tau`` into a segment from rest."""
+        if c0 == c1:
+            return 0.5 * c0 * tau * tau, c0 * tau, c0
+        k = np.pi / T
+        d = c0 - c1  # accel = c1 + d (1 + cos(k tau)) / 2
+        acc = c1 + 0.5 * d * (1.0 + np.cos(k * tau))
+        vel = c1 * tau + 0.5 * d * (tau + np.sin(k * tau) / k)
+        pos = 0.5 * c1 * tau * tau + 0.5 * d * (0.5 * tau * tau + (1.0 - np.cos(k * tau)) / k ** 2)
+        return pos, vel, acc
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        """Return ``(s, ds, dds)`` at time ``t``; constant (at rest) after the end."""
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        if t >= self.duration:
+            return self.end[0], 0.0, 0.0
+        i = int(np.searchsorted([s[0] for s in self.starts], t, side="right")) - 1
+        t0, x0, v0 = self.starts[i]
+        T, c0, c1 = self.segments[i]
+        tau = t - t0
+        dx, dv, acc = self._within(tau, T, c0, c1)
+        return x0 + v0 * tau + dx, v0 + dv, acc
+
+
+class Trapezoid(Trajectory):
+    """
+    Full-pose trapezoidal profile of section 10.2.1 (and the linear-only one of 10.2.2).
+
+    Position ``p(t) = p_0 + a_lin s(t)`` along the spatial axes and orientation
+    ``R(t) = exp((a_ang s(t))~) R_0`` about the spatial axes, ``s`` a :class:`BlendedTrapezoid`.
+
+    :param start: Initial output pose ``bar g(0)``, shape (4, 4).
+    :param linear_accel: Per-axis linear acceleration of the first phase, m/s², shape (3,).
+    :param angular_accel: Per-axis angular acceleration, rad/s², shape (3,).
+    """
+
+    def __init__(self, start: np.ndarray, linear_accel: np.ndarray, angular_accel: np.ndarray,
+                 accel_time: float, blend_time: float, cruise_time: float) -> None:
+        self.start = np.array(start, dtype=float)
+        self.a_lin = np.asarray(linear_accel, dtype=float).reshape(3)
+        self.a_ang = np.asarray(angular_accel, dtype=float).reshape(3)
+        self.profile = BlendedTrapezoid(accel_time, blend_time, cruise_time)
+        self.duration = self.profile.duration
+
+    def sample(self, t: float) -> Reference:
+        """Return pose, body twist and body acceleration at ``t``, eqs. of the module doc."""
+        s = self.profile(t)
+        dp = (self.a_lin * s[0], self.a_lin * s[1], self.a_lin * s[2])
+        return _reference(self.start[:3, 3], self.start[:3, :3], dp, self.a_ang, s)
+
+
+def _quintic(T: float, x0: float, v0: float, x1: float) -> np.ndarray:
+    """Coefficients of the quintic from (x0, v0, 0) to (x1, 0, 0) over T (ascending powers)."""
+    A = np.array([[T ** 3, T ** 4, T ** 5], [3 * T ** 2, 4 * T ** 3, 5 * T ** 4],
+                  [6 * T, 12 * T ** 2, 20 * T ** 3]])
+    b = np.array([x1 - x0 - v0 * T, -v0, 0.0])
+    return np.concatenate([[x0, v0, 0.0], np.linalg.solve(A, b)])
+
+
+def _poly_eval(c: np.ndarray, t: float) -> tuple[float, float, float]:
+    powers = t ** np.arange(6)
+    d1 = np.arange(1, 6) * c[1:]
+    d2 = np.arange(2, 6) * np.arange(1, 5) * c[2:]
+    return float(c @ powers), float(d1 @ powers[:5]), float(d2 @ powers[:4])
+
+
+class PoseMove(Trajectory):
+    """
+    Smooth point-to-point SE(3) move to a goal pose with bounded velocity and acceleration.
+
+    Position: a quintic per axis from the current position and spatial linear velocity to the
+    goal at rest. Orientation: a rest-to-rest quintic angle about the fixed axis of
+    ``log(R_goal R_0^T)`` (an initial angular velocity is not carried over). The duration is
+    the shortest (10 % steps) for which the sampled peaks respect the bounds.
+    """
+
+    def __init__(self, start: Reference, goal: np.ndarray, v_max: float = 0.1,
+                 a_max: float = 0.1, w_max: float = 0.2, alpha_max: float = 0.2,
+                 min_duration: float = 0.5) -> None:
+        for name, val in (("v_max", v_max), ("a_max", a_max), ("w_max", w_max),
+                          ("alpha_max", alpha_max)):
+            if not (np.isfinite(val) and val > 0.0):
+                raise ValueError(f"{name} must be positive and finite, got {val}")
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (4, 4) or not np.all(np.isfinite(goal)):
+            raise ValueError("goal must be a finite 4x4 pose")
+        self.p0 = start.pose[:3, 3].copy()
+        self.R0 = start.pose[:3, :3].copy()
+        v0 = self.R0 @ start.twist[:3]
+        dp = goal[:3, 3] - self.p0
+        self.axis = log_so3(goal[:3, :3] @ self.R0.T)
+        dist, angle = float(np.linalg.norm(dp)), float(np.linalg.norm(self.axis))
+        T = max(min_duration, 1.875 * dist / v_max, np.sqrt(5.7735 * dist / a_max),
+                1.875 * angle / w_max, np.sqrt(5.7735 * angle / alpha_max))
+        for _ in range(60):
+            coeffs = [_quintic(T, 0.0, v0[i], dp[i]) for i in range(3)]
+            sig = _quintic(T, 0.0, 0.0, 1.0)
+            ts = np.linspace(0.0, T, 101)
+            lin = np.array([[_poly_eval(c, t)[1:] for c in coeffs] for t in ts])  # (101, 3, 2)
+            ang = np.array([_poly_eval(sig, t)[1:] for t in ts]) * angle
+            v_bound = max(v_max, float(np.linalg.norm(v0)))  # a faster start only slows down
+            if (np.linalg.norm(lin[:, :, 0], axis=1).max() <= v_bound * (1 + 1e-9)
+                    and np.linalg.norm(lin[:, :, 1], axis=1).max() <= a_max * (1 + 1e-9)
+                    and np.abs(ang[:, 0]).max() <= w_max * (1 + 1e-9)
+                    and np.abs(ang[:, 1]).max() <= alpha_max * (1 + 1e-9)):
+                break
+            T *= 1.1
+        self.coeffs, self.sigma, self.duration = coeffs, sig, T
+        self.goal = goal
+
+    def sample(self, t: float) -> Reference:
+        """Return the move's reference at ``t`` (the goal at rest after ``duration``)."""
+        t = min(max(t, 0.0), self.duration)
+        vals = np.array([_poly_eval(c, t) for c in self.coeffs])  # (3, 3): p, dp, ddp
+        dp = (vals[:, 0], vals[:, 1], vals[:, 2])
+        return _reference(self.p0, self.R0, dp, self.axis, _poly_eval(self.sigma, t))
+
+
+def plan_pose_move(ref_now: Reference, g_goal: np.ndarray, v_max: float = 0.1,
+                   a_max: float = 0.1, w_max: float = 0.2, alpha_max: float = 0.2) -> PoseMove:
+    """Return a :class:`PoseMove` from the current reference to ``g_goal`` (time from 0)."""
+    return PoseMove(ref_now, g_goal, v_max, a_max, w_max, alpha_max)
