@@ -1,0 +1,208 @@
+"""
+Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into a bag.
+
+``python -m spacemanip_ros.bag.recorder --output bags/run1 [--topics /a /b:pkg/msg/T ...]``
+
+- Default topics: the contract table of DESIGN.md plus ``/clock``
+  (:data:`.topics.CONTRACT_TOPICS`); their subscriptions exist before ``recorder ready`` is
+  printed (stdout, flushed), which a launcher waits for. Topics of unknown type are subscribed
+  when the graph shows them (polled).
+- Subscriptions are reliable, volatile, KEEP_ALL: in a lockstep run nothing is dropped. When a
+  topic gets a best-effort publisher (which a reliable reader cannot match), its subscription is
+  recreated best-effort.
+- ``log_time`` = middleware receive time, ``publish_time`` = source time (as rosbag2 Jazzy). The
+  channel is registered at the first message, with the offered QoS of the publishers seen then.
+- SIGINT/SIGTERM stop spinning, drain the messages already received by DDS, then close the bag
+  (summary, footer, metadata.yaml). The open chunk is flushed every ``--flush-period`` seconds, so
+  a SIGKILL loses at most that much (recover with ``bag_recover``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+import rclpy.executors
+import rclpy.utilities
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from .msgdef import message_class
+from .qos import profile_from_rclpy
+from .topics import CONTRACT_TOPICS, parse_topic_arg
+from .writer import DEFAULT_CHUNK_SIZE, BagWriter
+
+READY_LINE = "recorder ready"
+
+
+def subscription_qos(best_effort: bool = False) -> QoSProfile:
+    """
+    :param best_effort: Match best-effort publishers too (reliable readers cannot).
+    :returns: KEEP_ALL, volatile, reliable (or best-effort) QoS of the recorder's readers.
+    """
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL, depth=1,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE)
+
+
+class Recorder(Node):
+    """
+    Record topics into an open :class:`~.writer.BagWriter`.
+
+    :param bag: Open bag writer; the caller closes it.
+    :param topics: Topic -> type name, or None to discover the type from the graph.
+    :param record_all: Also record every other topic that appears in the graph.
+    :param flush_period: Seconds between chunk flushes (0 disables).
+    :param discovery_period: Seconds between graph polls.
+    """
+
+    def __init__(self, bag: BagWriter, topics: dict[str, str | None], record_all: bool = False,
+                 flush_period: float = 1.0, discovery_period: float = 0.25,
+                 node_name: str = "recorder") -> None:
+        super().__init__(node_name)
+        self._bag = bag
+        self._wanted = dict(topics)
+        self._record_all = record_all
+        self._subs: dict[str, Any] = {}
+        self._types: dict[str, str] = {}
+        self._best_effort: set[str] = set()
+        self.received = 0
+        self._unflushed = 0
+        for topic, type_name in self._wanted.items():
+            if type_name:
+                self._subscribe(topic, type_name)
+        self.create_timer(discovery_period, self._discover)
+        if flush_period > 0:
+            self.create_timer(flush_period, self._flush)
+
+    @property
+    def subscribed_topics(self) -> list[str]:
+        """Topics with a subscription."""
+        return list(self._subs)
+
+    # ------------------------------------------------------------------------- subscriptions
+    def _subscribe(self, topic: str, type_name: str, best_effort: bool = False) -> None:
+        msg_type = message_class(type_name)
+        self._types[topic] = type_name
+        old = self._subs.pop(topic, None)
+        if old is not None:
+            self.destroy_subscription(old)
+        self._subs[topic] = self.create_subscription(
+            msg_type, topic, self._callback_for(topic, type_name), subscription_qos(best_effort),
+            raw=True)
+        if best_effort:
+            self._best_effort.add(topic)
+
+    def _callback_for(self, topic: str, type_name: str) -> Callable[[bytes, Any], None]:
+        def callback(data: bytes, info: Any) -> None:
+            self._record(topic, type_name, data, info)
+        return callback
+
+    def _record(self, topic: str, type_name: str, data: bytes, info: Any) -> None:
+        if not self._bag.has_topic(topic):
+            offers = [profile_from_rclpy(e.qos_profile)
+                      for e in self.get_publishers_info_by_topic(topic)]
+            self._bag.add_topic(topic, type_name, offers)
+        log_time = int(info.get("received_timestamp") or 0) or time.time_ns()
+        publish_time = int(info.get("source_timestamp") or 0) or log_time
+        self._bag.write(topic, data, log_time, publish_time)
+        self.received += 1
+        self._unflushed += 1
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self._subs and (topic in self._wanted or self._record_all):
+                if types:
+                    self.get_logger().info(f"subscribing to {topic} ({types[0]})")
+                    self._subscribe(topic, types[0])
+        for topic in list(self._subs):
+            if topic in self._best_effort:
+                continue
+            if any(e.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+                   for e in self.get_publishers_info_by_topic(topic)):
+                self.get_logger().warn(f"{topic}: best-effort publisher; recording best-effort")
+                self._subscribe(topic, self._types[topic], best_effort=True)
+
+    def _flush(self) -> None:
+        if self._unflushed:
+            self._bag.flush()
+            self._unflushed = 0
+
+    # ------------------------------------------------------------------------- shutdown
+    def drain(self, executor: Any, quiet_s: float = 0.2, limit_s: float = 3.0) -> None:
+        """
+        Process messages DDS already holds, until none arrived for ``quiet_s`` (at most
+        ``limit_s``).
+
+        :param executor: Executor the node is added to.
+        """
+        deadline = time.monotonic() + limit_s
+        last, quiet_since = self.received, time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < quiet_s:
+            executor.spin_once(timeout_sec=0.02)
+            if self.received != last:
+                last, quiet_since = self.received, time.monotonic()
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """:returns: Parsed command line (ROS arguments removed)."""
+    parser = argparse.ArgumentParser(
+        prog="recorder", description="Record topics into a rosbag2-layout MCAP bag directory.")
+    parser.add_argument("--output", "-o", required=True, help="bag directory, e.g. bags/run1")
+    parser.add_argument("--topics", nargs="+", default=None, metavar="TOPIC[:TYPE]",
+                        help="topics to record (default: the contract topics and /clock)")
+    parser.add_argument("--all", action="store_true", help="record every topic that appears")
+    parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="bytes")
+    parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    parser.add_argument("--flush-period", type=float, default=1.0,
+                        help="seconds between chunk flushes (bounds loss on a crash; 0: never)")
+    return parser.parse_args(rclpy.utilities.remove_ros_args(list(argv or sys.argv[1:])))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """
+    Run the recorder until SIGINT/SIGTERM, then finish the bag.
+
+    :returns: Process exit code.
+    """
+    args = parse_args(argv)
+    topics = (dict(parse_topic_arg(t) for t in args.topics) if args.topics
+              else dict(CONTRACT_TOPICS))
+    stop = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.append(signum)
+
+    rclpy.init(args=list(argv or sys.argv), signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    bag = BagWriter(args.output, chunk_size=args.chunk_size, compression=args.compression)
+    node = None
+    try:
+        bag.open()
+        node = Recorder(bag, topics, record_all=args.all, flush_period=args.flush_period)
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        print(READY_LINE, flush=True)
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        node.drain(executor)
+    finally:
+        bag.close()
+        if node is not None:
+            print(f"recorded {bag.message_count} messages on {len(bag.topics)} topics into "
+                  f"{bag.mcap_path}", flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
