@@ -1,0 +1,161 @@
+"""
+Declarative parameter tables for the nodes: one :class:`Param` per parameter, declared once
+with a full ``ParameterDescriptor`` (description, range, read-only) and a validator whose
+message names the parameter and the value. Values are cached on the node and refreshed only
+when a parameter changes (never read per tick).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+#: A validator returns None when the value is fine, else the reason it is not.
+Validator = Callable[[Any], str | None]
+
+
+@dataclass(frozen=True)
+class Param:
+    """
+    One node parameter.
+
+    :param name: Parameter name.
+    :param default: Default value; None declares a typed parameter without a value ("unset").
+    :param description: What it means, with units.
+    :param type_: Parameter type (needed when ``default`` is None or an empty list).
+    :param low: Inclusive lower bound of a numeric parameter (descriptor range).
+    :param high: Inclusive upper bound of a numeric parameter (descriptor range).
+    :param choices: Allowed values of a string parameter.
+    :param read_only: True when a change needs a restart (or a lifecycle re-configure).
+    :param validator: Extra check; returns the reason a value is bad, or None.
+    """
+
+    name: str
+    default: Any
+    description: str
+    type_: Parameter.Type | None = None
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    validator: Validator | None = None
+
+    def ptype(self) -> Parameter.Type:
+        """Return the declared parameter type."""
+        return self.type_ if self.type_ is not None else Parameter(self.name, value=self.default).type_
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the ROS descriptor: description, type, range, read-only flag."""
+        desc = self.description
+        if self.choices:
+            desc += " (one of: " + ", ".join(self.choices) + ")"
+        d = ParameterDescriptor(description=desc, type=self.ptype().value,
+                                read_only=self.read_only)
+        if self.low is not None or self.high is not None:
+            if self.ptype() == Parameter.Type.INTEGER:
+                d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
+                                                step=0)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(self.low),
+                                                             to_value=float(self.high), step=0.0)]
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Return why ``value`` is not acceptable (naming parameter and value), or None."""
+        if value is None:
+            return None
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"parameter '{self.name}' = {value!r}: must be finite"
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if (self.low is not None and value < self.low) or (
+                    self.high is not None and value > self.high):
+                return (f"parameter '{self.name}' = {value!r}: must lie in "
+                        f"[{self.low}, {self.high}]")
+        if self.choices and value not in self.choices:
+            return (f"parameter '{self.name}' = {value!r}: must be one of "
+                    + ", ".join(repr(c) for c in self.choices))
+        if self.validator is not None:
+            reason = self.validator(value)
+            if reason:
+                return f"parameter '{self.name}' = {value!r}: {reason}"
+        return None
+
+
+def finite_list(n: int | None = None) -> Validator:
+    """Return a validator of a list of finite numbers (of length ``n`` if given)."""
+
+    def check(value: Any) -> str | None:
+        vals = list(value)
+        if n is not None and len(vals) not in (0, n):
+            return f"needs {n} numbers (or none), got {len(vals)}"
+        if not all(math.isfinite(v) for v in vals):
+            return "all entries must be finite"
+        return None
+
+    return check
+
+
+class ParamTable:
+    """
+    The parameters of one node, declared from a table and cached as attributes of ``values``.
+
+    :param node: The node to declare them on.
+    :param table: The parameter specifications.
+    :param on_change: Called with the names of parameters changed at run time (after caching).
+    :raises ValueError: If a value given at start-up fails its validator.
+    """
+
+    def __init__(self, node: Node, table: list[Param],
+                 on_change: Callable[[set[str]], None] | None = None) -> None:
+        self._node = node
+        self._specs = {p.name: p for p in table}
+        self._on_change = on_change
+        self.values: dict[str, Any] = {}
+        for p in table:
+            if p.default is None or (isinstance(p.default, list) and not p.default):
+                node.declare_parameter(p.name, p.ptype(), p.descriptor())
+            else:
+                node.declare_parameter(p.name, p.default, p.descriptor())
+            value = self._read(p.name)
+            reason = p.check(value)
+            if reason:
+                raise ValueError(reason)
+            self.values[p.name] = value
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._changed)
+
+    def _read(self, name: str) -> Any:
+        try:
+            value = self._node.get_parameter(name).value
+        except ParameterUninitializedException:
+            return None
+        return list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") \
+            else value
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        for prm in params:
+            spec = self._specs.get(prm.name)
+            if spec is None:
+                continue
+            reason = spec.check(prm.value)
+            if reason:
+                self._node.get_logger().error(reason)
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _changed(self, params: list[Parameter]) -> None:
+        names = {p.name for p in params if p.name in self._specs}
+        for name in names:
+            self.values[name] = self._read(name)
+        if names and self._on_change is not None:
+            self._on_change(names)

@@ -1,0 +1,116 @@
+"""
+Resolution of the model-related node parameters: a scenario supplies defaults, explicit
+parameters override them. Shared by the simulator, trajectory and controller nodes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.robot import RobotModel
+from spacemanip_ros.core.scenario import Scenario, load_scenario
+
+from .params import Param, finite_list
+from rclpy.parameter import Parameter
+
+DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
+
+#: Parameters naming the robot model (every node that loads one declares them).
+MODEL_PARAMS = [
+    Param("scenario", "", "Scenario name (config/scenarios/<name>.yaml) or path; supplies the "
+          "models, initial state, periods and gains unless the parameters below are set",
+          read_only=True),
+    Param("robot_description", "", "URDF XML string; takes precedence over urdf_path "
+          "(empty: urdf_path, the scenario's URDF or the package's paper arm)", read_only=True),
+    Param("urdf_path", "", "URDF file (empty: the scenario's or the package's paper arm)",
+          read_only=True),
+    Param("output_frame", "", "Controlled output frame, a URDF link (empty: the scenario's or "
+          "ee_output)", read_only=True),
+]
+
+
+def masses_param(name: str, role: str) -> Param:
+    """Return the ``<role>_masses`` parameter: '' (scenario's), table2 or table3."""
+    return Param(name, "", f"Masses of the {role} model: table2 (the URDF's), table3 (the "
+                 "paper's true masses), empty: the scenario's (else " +
+                 ("table3" if role == "plant" else "table2") + ")",
+                 choices=("", "table2", "table3"), read_only=True)
+
+
+def initial_state_params() -> list[Param]:
+    """Return the initial-state parameters (unset: the scenario's, else zeros)."""
+    return [
+        Param("arm_deg", None, "Initial arm angles [deg], URDF joint order (unset: arm, the "
+              "scenario's or zeros)", type_=DOUBLE_ARRAY, validator=finite_list()),
+        Param("arm", None, "Initial arm angles [rad] (used when arm_deg is unset)",
+              type_=DOUBLE_ARRAY, validator=finite_list()),
+        Param("arm_rate_deg", None, "Initial arm rates [deg/s] (unset: arm_rate, the "
+              "scenario's or zeros)", type_=DOUBLE_ARRAY, validator=finite_list()),
+        Param("arm_rate", None, "Initial arm rates [rad/s]", type_=DOUBLE_ARRAY,
+              validator=finite_list()),
+        Param("base", None, "Initial base coordinates theta: translations along z, y, x [m], "
+              "then Euler rotations about z, y, x [rad] (unset: the scenario's or zeros)",
+              type_=DOUBLE_ARRAY, validator=finite_list(6)),
+        Param("base_rate", None, "Initial base coordinate rates [m/s, rad/s] (fixes the "
+              "momentum; unset: the scenario's or zeros)", type_=DOUBLE_ARRAY,
+              validator=finite_list(6)),
+    ]
+
+
+def load_scenario_param(values: dict) -> Scenario | None:
+    """Return the scenario named by the ``scenario`` parameter, or None."""
+    name = values.get("scenario") or ""
+    return load_scenario(name) if name else None
+
+
+def load_model(values: dict, scenario: Scenario | None, masses_key: str,
+               role: str) -> RobotModel:
+    """
+    Return the robot model from the parameters, falling back on the scenario.
+
+    :param masses_key: Name of the masses parameter (``plant_masses``/``controller_masses``).
+    :param role: ``"plant"`` or ``"controller"`` (which scenario model is the fallback).
+    """
+    masses = values.get(masses_key) or None
+    explicit = values["robot_description"] or values["urdf_path"] or values["output_frame"]
+    if scenario is not None and not explicit and masses is None:
+        return scenario.plant_robot() if role == "plant" else scenario.controller_robot()
+    if masses is None:
+        if scenario is not None:
+            masses = scenario.plant_masses if role == "plant" else scenario.controller_masses
+        else:
+            masses = "table3" if role == "plant" else None
+    urdf_path = values["urdf_path"] or (scenario.urdf_path if scenario is not None else None)
+    output_frame = values["output_frame"] or (
+        scenario.output_frame if scenario is not None else None)
+    return sm.load_robot(urdf_path=None if values["robot_description"] else urdf_path,
+                         output_frame=output_frame, masses=masses,
+                         urdf_xml=values["robot_description"] or None)
+
+
+def _angles(values: dict, key: str, n: int, fallback: np.ndarray) -> np.ndarray:
+    deg, rad = values.get(f"{key}_deg"), values.get(key)
+    for arr, scale in ((deg, np.pi / 180.0), (rad, 1.0)):
+        if arr:
+            if len(arr) != n:
+                raise ValueError(f"parameter '{key}{'_deg' if arr is deg else ''}' = {arr}: "
+                                 f"needs {n} numbers")
+            return np.asarray(arr, dtype=float) * scale
+    return fallback
+
+
+def initial_state(values: dict, robot: RobotModel,
+                  scenario: Scenario | None) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(phi0, dphi0)`` from the initial-state parameters and the scenario."""
+    n, m = robot.n_dof, robot.n_arm
+    phi = scenario.phi0.copy() if scenario is not None else np.zeros(n)
+    dphi = scenario.dphi0.copy() if scenario is not None else np.zeros(n)
+    if phi.shape != (n,):
+        raise ValueError(f"scenario initial state has {phi.size} coordinates, the model {n}")
+    phi[6:] = _angles(values, "arm", m, phi[6:])
+    dphi[6:] = _angles(values, "arm_rate", m, dphi[6:])
+    for key, arr in (("base", phi), ("base_rate", dphi)):
+        if values.get(key):
+            arr[:6] = values[key]
+    return phi, dphi

@@ -1,0 +1,390 @@
+"""
+Simulator node (lifecycle): integrates the free-floating plant and publishes its state.
+
+Publishes ``/clock``, ``/joint_states`` (position, velocity, and the effort applied over the
+period that ended at the stamp), ``/base/odom`` (base CoM pose in ``world``, body twist in
+``base_link``), ``/robot/markers`` and ``/diagnostics``; applies the latest
+``/effort_controller/commands`` with zero-order hold.
+
+Modes:
+
+* ``lockstep``: publish the state at ``t_k`` (all stamps and ``/clock`` = ``t_k``), then advance
+  only when the command computed from that state arrives (its layout label carries ``t_k``; an
+  unlabelled command from a third-party controller is taken as the answer too). A state without
+  an answer is published again every ``resend_period``; after ``command_timeout`` the step is
+  taken with zero torque and reported.
+* ``realtime``: a wall-clock timer at ``dt``; the latest command is held, zero torque once it is
+  older than ``command_timeout``; ticks that start later than their deadline are counted.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import Point, PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+import spacemanip_ros as sm
+
+from .common import ERROR, OK, QOS_STREAM, WARN, Diagnostics, run_node
+from .convert import (WORLD_FRAME, InputError, command_msg, joint_state_msg, ns_to_time,
+                      odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
+from .params import Param, ParamTable
+from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
+                          load_scenario_param, load_model, masses_param)
+
+STATE_TOPICS = ("/clock", "/joint_states", "/base/odom")
+COMMAND_TOPIC = "/effort_controller/commands"
+
+PARAMS = [
+    *MODEL_PARAMS,
+    masses_param("plant_masses", "plant"),
+    *initial_state_params(),
+    Param("dt", 0.0, "Period of state publication and zero-order hold [s] (0: the scenario's, "
+          "else 0.01)", low=0.0, high=10.0, read_only=True),
+    Param("substep", 0.0, "Largest integration sub-step [s] (0: the scenario's, else 0.001)",
+          low=0.0, high=1.0, read_only=True),
+    Param("duration", 0.0, "Simulated time to run [s], then stop (0: the scenario's, else "
+          "until stopped)", low=0.0, high=1e9, read_only=True),
+    Param("mode", "lockstep", "Stepping: lockstep (wait for the command of each state) or "
+          "realtime (wall-clock rate)", choices=("lockstep", "realtime"), read_only=True),
+    Param("command_timeout", 1.0, "Wall seconds without a (current) command before zero "
+          "torque is applied and reported", low=1e-3, high=3600.0),
+    Param("resend_period", 0.25, "Lockstep: wall seconds before an unanswered state is "
+          "published again", low=1e-3, high=3600.0),
+    Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
+          "subscribe to /clock, /joint_states or /base/odom and a command publisher is matched "
+          "(0: start at once)", low=0, high=1000, read_only=True),
+    Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
+          low=0.0, high=1e6),
+    Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
+    Param("exit_at_end", True, "End the process when the duration is reached", read_only=True),
+]
+
+TRIAD_LENGTH = 0.3
+TRIAD_COLOURS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+class SimulatorNode(LifecycleNode):
+    """Lifecycle node wrapping :class:`spacemanip_ros.Plant`."""
+
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.params = ParamTable(self, PARAMS)
+        self.diag = Diagnostics(self, "spacemanip_ros: simulator")
+        #: Completes when the run reached its duration (ends the process if exit_at_end).
+        self.done = Future()
+        self._timers: list = []
+        if self.params["autostart"]:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # ---- lifecycle ------------------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load the model and initial state; create publishers, subscriptions, services."""
+        p = self.params
+        try:
+            scen = load_scenario_param(p.values)
+            self.robot = load_model(p.values, scen, "plant_masses", "plant")
+            self.phi0, self.dphi0 = initial_state(p.values, self.robot, scen)
+            self.dt = p["dt"] or (scen.dt if scen else 0.01)
+            substep = p["substep"] or (scen.substep if scen else 1e-3)
+            duration = p["duration"] or (scen.duration if scen else 0.0)
+            self.n_steps = int(round(duration / self.dt)) if duration > 0.0 else None
+            self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep)
+        except (ValueError, OSError) as exc:  # SpacemanipError is a ValueError
+            self.get_logger().error(f"configure failed: {exc}")
+            self.diag.set(ERROR, f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.dt_ns = s_to_ns(self.dt)
+        self.names = list(self.robot.arm_joint_names)
+        self.box_links = [n for n, li in self.robot.links.items() if li.box_size is not None]
+        self._g_desired: np.ndarray | None = None
+        self._reset_counters()
+        self.pub_clock = self.create_publisher(Clock, "/clock", QOS_STREAM)
+        self.pub_js = self.create_publisher(JointState, "/joint_states", QOS_STREAM)
+        self.pub_odom = self.create_publisher(Odometry, "/base/odom", QOS_STREAM)
+        self.pub_markers = self.create_publisher(MarkerArray, "/robot/markers", QOS_STREAM)
+        self.sub_cmd = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
+                                                self._on_command, QOS_STREAM)
+        self.sub_desired = self.create_subscription(PoseStamped, "/ee/desired_pose",
+                                                    self._on_desired, QOS_STREAM)
+        self.srv_reset = self.create_service(Trigger, "~/reset", self._on_reset)
+        self.get_logger().info(
+            f"configured: {self.robot.n_arm}-joint arm, dt={self.dt} s, mode={p['mode']}, "
+            f"steps={self.n_steps if self.n_steps is not None else 'unbounded'}")
+        self.diag.set(OK, "configured")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start the loop (after the subscribers are matched, if asked to wait)."""
+        self._started = False
+        self._timers.append(self.create_timer(0.01, self._watch))
+        self.diag.set(OK, "waiting for subscribers")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop stepping; the state is kept."""
+        self._stop_timers()
+        self.awaiting = False
+        self.diag.set(WARN, "inactive")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Destroy publishers, subscriptions and services."""
+        self._stop_timers()
+        for pub in (self.pub_clock, self.pub_js, self.pub_odom, self.pub_markers):
+            self.destroy_publisher(pub)
+        self.destroy_subscription(self.sub_cmd)
+        self.destroy_subscription(self.sub_desired)
+        self.destroy_service(self.srv_reset)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop stepping."""
+        self._stop_timers()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_timers(self) -> None:
+        for tmr in self._timers:
+            self.destroy_timer(tmr)
+        self._timers = []
+
+    # ---- loop -----------------------------------------------------------------------------
+
+    def _reset_counters(self) -> None:
+        self.k = 0
+        self.tau_applied = np.zeros(self.robot.n_arm)
+        self.tau_cmd = np.zeros(self.robot.n_arm)
+        self.cmd_wall = -math.inf
+        self.state_wall = 0.0
+        self.sent_wall = 0.0
+        self.awaiting = False
+        self.finished = False
+        self.missed_deadlines = 0
+        self.command_timeouts = 0
+        self.bad_commands = 0
+        self.next_marker_ns = 0
+        self.rt_start = 0.0
+
+    def _ready(self) -> bool:
+        want = self.params["wait_for_subscribers"]
+        if want <= 0:
+            return True
+        nodes = set()
+        pubs = {"/clock": self.pub_clock, "/joint_states": self.pub_js,
+                "/base/odom": self.pub_odom}
+        for topic, pub in pubs.items():
+            infos = self.get_subscriptions_info_by_topic(topic)
+            if pub.get_subscription_count() < len(infos):
+                return False  # discovered but not matched yet
+            nodes.update(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        return len(nodes) >= want and self.sub_cmd.get_publisher_count() >= 1
+
+    def _watch(self) -> None:
+        """Wall-clock watchdog: start, lockstep resend/timeout, diagnostics."""
+        now = time.monotonic()
+        if not self._started:
+            if not self._ready():
+                self.diag.tick()
+                return
+            self._started = True
+            self.get_logger().info("subscribers matched: stepping")
+            self.diag.set(OK, "running")
+            if self.params["mode"] == "realtime":
+                self.rt_start = now
+                self._timers.append(self.create_timer(self.dt, self._realtime_tick))
+            self._publish_state()
+        elif self.params["mode"] == "lockstep" and self.awaiting:
+            if now - self.state_wall > self.params["command_timeout"]:
+                self.command_timeouts += 1
+                self._report_timeout(now - self.state_wall)
+                self._advance(np.zeros(self.robot.n_arm))
+            elif now - self.sent_wall > self.params["resend_period"]:
+                self._publish_state(resend=True)
+        self.diag.values.update(t=f"{self.k * self.dt:.6f}", step=self.k,
+                                missed_deadlines=self.missed_deadlines,
+                                command_timeouts=self.command_timeouts,
+                                bad_commands=self.bad_commands)
+        self.diag.tick()
+
+    def _report_timeout(self, age: float) -> None:
+        msg = (f"{COMMAND_TOPIC}: no command for t={self.k * self.dt:.3f} s for {age:.2f} s "
+               f"(command_timeout {self.params['command_timeout']} s): zero torque")
+        self.get_logger().error(msg, throttle_duration_sec=1.0)
+        self.diag.set(ERROR, "command timeout: zero torque", command_timeouts=self.command_timeouts)
+
+    def _realtime_tick(self) -> None:
+        now = time.monotonic()
+        deadline = self.rt_start + (self.k + 1) * self.dt
+        if now > deadline:
+            self.missed_deadlines += 1
+            if now > deadline + 10.0 * self.dt:
+                self.rt_start = now - (self.k + 1) * self.dt  # resynchronize, keep counting
+        tau = self.tau_cmd
+        if now - self.cmd_wall > self.params["command_timeout"]:
+            if self.k > 0 and self.cmd_wall > -math.inf:
+                self.command_timeouts += 1
+                self._report_timeout(now - self.cmd_wall)
+            tau = np.zeros(self.robot.n_arm)
+        self._advance(tau)
+        if self.missed_deadlines and self.diag.level == OK:
+            self.diag.set(WARN, "missed real-time deadlines",
+                          missed_deadlines=self.missed_deadlines)
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        try:
+            tau, stamp = parse_command(msg, self.robot.n_arm, COMMAND_TOPIC)
+        except InputError as exc:
+            self.bad_commands += 1
+            self.get_logger().error(f"{exc}: zero torque", throttle_duration_sec=1.0)
+            self.diag.set(ERROR, f"bad command: {exc}", bad_commands=self.bad_commands)
+            tau, stamp = np.zeros(self.robot.n_arm), None
+        else:
+            if self.diag.level != OK and self.awaiting:
+                self.diag.set(OK, "running")
+        self.tau_cmd = tau
+        self.cmd_wall = time.monotonic()
+        if (self.params["mode"] == "lockstep" and self.awaiting
+                and (stamp is None or stamp == self.k * self.dt_ns)):
+            self._advance(tau)
+
+    def _advance(self, tau: np.ndarray) -> None:
+        """Step the plant by dt holding ``tau``; publish the next state or finish."""
+        self.awaiting = False
+        try:
+            self.plant.step(tau, self.dt)
+        except ValueError as exc:
+            self._fail(f"plant step failed: {exc}")
+            return
+        self.tau_applied = np.array(tau, dtype=float)
+        self.k += 1
+        if self.n_steps is not None and self.k >= self.n_steps:
+            self._finish()
+            return
+        self._publish_state()
+
+    def _publish_state(self, resend: bool = False) -> None:
+        stamp_ns = self.k * self.dt_ns
+        phi, dphi = self.plant.phi, self.plant.dphi
+        try:
+            g_s0 = sm.base_pose(self.robot, phi[:6])
+            V_b = sm.base_body_twist(self.robot, phi[:6], dphi[:6])
+        except sm.SingularBaseError as exc:
+            self._fail(f"base coordinates singular: {exc}")
+            return
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))
+                and np.all(np.isfinite(g_s0)) and np.all(np.isfinite(V_b))):
+            self._fail("non-finite plant state")
+            return
+        self.pub_clock.publish(Clock(clock=ns_to_time(stamp_ns)))
+        self.pub_js.publish(joint_state_msg(self.names, phi[6:], dphi[6:], self.tau_applied,
+                                            stamp_ns))
+        self.pub_odom.publish(odom_msg(g_s0, V_b, stamp_ns))
+        now = time.monotonic()
+        self.sent_wall = now
+        self.diag.stamp_ns = stamp_ns
+        if not resend:
+            self.state_wall = now
+            self.awaiting = self.params["mode"] == "lockstep"
+            period = self.params["marker_period"]
+            if period > 0.0 and stamp_ns >= self.next_marker_ns:
+                self.next_marker_ns = stamp_ns + s_to_ns(period)
+                self.pub_markers.publish(self._markers(phi, stamp_ns))
+
+    def _fail(self, reason: str) -> None:
+        self.get_logger().error(reason)
+        self.diag.set(ERROR, reason)
+        self._stop_timers()
+        self.awaiting = False
+
+    def _finish(self) -> None:
+        self.finished = True
+        self._stop_timers()
+        self.get_logger().info(f"finished: {self.k} steps, t={self.k * self.dt:.6f} s, "
+                               f"command timeouts {self.command_timeouts}, missed deadlines "
+                               f"{self.missed_deadlines}")
+        self.diag.values.update(step=self.k, t=f"{self.k * self.dt:.6f}")
+        self.diag.set(OK, "finished")
+        if self.params["exit_at_end"]:
+            self.done.set_result(True)
+
+    # ---- viewers and services -------------------------------------------------------------
+
+    def _on_desired(self, msg: PoseStamped) -> None:
+        try:
+            self._g_desired = pose_from_msg(msg.pose, "/ee/desired_pose", "pose")
+        except InputError as exc:
+            self.get_logger().warn(str(exc), throttle_duration_sec=5.0)
+
+    def _markers(self, phi: np.ndarray, stamp_ns: int) -> MarkerArray:
+        stamp = ns_to_time(stamp_ns)
+        poses = sm.link_poses(self.robot, phi)
+        out = MarkerArray()
+        for i, name in enumerate(self.box_links):
+            info = self.robot.links[name]
+            m = Marker(ns="links", id=i, type=Marker.CUBE, action=Marker.ADD)
+            m.header.frame_id, m.header.stamp = WORLD_FRAME, stamp
+            pose_to_msg(poses[name] @ info.g_link_visual, m.pose)
+            m.scale.x, m.scale.y, m.scale.z = (float(s) for s in info.box_size)
+            m.color.r, m.color.g, m.color.b, m.color.a = 0.7, 0.7, 0.75, 0.8
+            out.markers.append(m)
+        frames = [("actual", poses[self.robot.output_frame])]
+        if self._g_desired is not None:
+            frames.append(("desired", self._g_desired))
+        for ns, g in frames:
+            for axis, colour in enumerate(TRIAD_COLOURS):
+                m = Marker(ns=ns, id=axis, type=Marker.ARROW, action=Marker.ADD)
+                m.header.frame_id, m.header.stamp = WORLD_FRAME, stamp
+                m.pose.orientation.w = 1.0
+                tip = g[:3, 3] + TRIAD_LENGTH * g[:3, axis]
+                m.points = [Point(x=float(g[0, 3]), y=float(g[1, 3]), z=float(g[2, 3])),
+                            Point(x=float(tip[0]), y=float(tip[1]), z=float(tip[2]))]
+                m.scale.x, m.scale.y, m.scale.z = 0.02, 0.04, 0.06
+                m.color.r, m.color.g, m.color.b = colour
+                m.color.a = 1.0 if ns == "actual" else 0.5
+                out.markers.append(m)
+        return out
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        try:
+            self.phi0, self.dphi0 = initial_state(self.params.values, self.robot,
+                                                  load_scenario_param(self.params.values))
+            self.plant.reset(self.phi0, self.dphi0)
+        except ValueError as exc:
+            response.success, response.message = False, f"reset failed: {exc}"
+            return response
+        running = self._started and bool(self._timers) and not self.finished
+        self._reset_counters()
+        if self._started:
+            if not running:
+                self._timers.append(self.create_timer(0.01, self._watch))
+                if self.params["mode"] == "realtime":
+                    self.rt_start = time.monotonic()
+                    self._timers.append(self.create_timer(self.dt, self._realtime_tick))
+            else:
+                self.rt_start = time.monotonic()
+            self._publish_state()
+        self.get_logger().info("reset to the initial state, t = 0")
+        response.success, response.message = True, "reset to the initial state, t = 0"
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the simulator node (``ros2 run spacemanip_ros simulator``)."""
+    run_node(SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    main()
