@@ -71,19 +71,16 @@ def _exp_basis(xi: np.ndarray) -> np.ndarray:
     return G.reshape(n, 4, 16)
 
 
-class FastModel:
+class NumpyData:
     """
-    Constant arrays of a :class:`RobotModel` and work arrays for the fast dynamic terms.
+    Constant and work arrays of one :class:`RobotModel` for the numpy backend.
 
-    Every public method computes the kinematics once at its ``phi`` and shares it among the
-    terms it returns. Returned arrays are fresh (they never alias the work arrays).
-
-    :param robot: The robot model (serial chain on a free-floating base).
+    Every recursion is a prefix or suffix sum over batched 6-vectors and 6x6 matrices, so each
+    term costs a fixed number of numpy calls whatever the number of bodies.
     """
 
     def __init__(self, robot: RobotModel) -> None:
         n, nb = robot.n_dof, robot.n_bodies
-        self.robot = robot
         self.n, self.n_bodies, self.n_arm = n, nb, robot.n_arm
         self._G_exp = _exp_basis(robot.xi)
         self._xi_cols = np.ascontiguousarray(
@@ -101,7 +98,6 @@ class FastModel:
         self._upper = np.triu(np.ones((n, n), dtype=bool))
         self._out_l = int(robot.out_l)
         self._out_g0 = np.array(robot.out_g0)
-        self._rot = int(robot.base_rot_index)
         self._offsets = np.array([0.0, np.pi / 2.0])
         # Work arrays (the "Data"): rows past the last body / before the first joint stay zero.
         self._Z = np.ones((n, 1, 4))  # [1, sin, cos, phi]
@@ -160,11 +156,14 @@ class FastModel:
         np.cumsum(I[::-1], axis=0, out=self._I_comp[nb - 1::-1])
         return self._I_comp[self._first_body]
 
-    def _crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``J_s`` (n, 6) and ``F`` (n, 6), ``F_i = I^c_i J_i`` (CRBA, Featherstone §6.2)."""
+    def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return ``J_s`` (n, 6), ``F`` (n, 6) with ``F_i = I^c_i J_i`` (CRBA, Featherstone §6.2)
+        and ``I^c_0`` (6, 6), the whole system's world inertia (views of work arrays).
+        """
         J = self._kinematics(phi)
         F = (self._inertias() @ J[:, :, None])[:, :, 0]
-        return J, F
+        return J, F, self._I_comp[0]
 
     def _rnea(self, J: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         """
@@ -186,94 +185,35 @@ class FastModel:
         np.cumsum(f[::-1], axis=0, out=self._f_comp[nb - 1::-1])
         return np.einsum("ij,ij->i", J, self._f_comp[self._first_body])
 
-    def _mass_from(self, J: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Return ``[J_i^T I^c_max(i,j) J_j]_ij`` (CRBA) for the trailing ``len(J)`` coordinates."""
+    def mass(self, J: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Return ``[J_i^T I^c_max(i,j) J_j]_ij`` (CRBA): ``bar M``, or its trailing block."""
         G = J @ F.T  # G_ij = J_i^T I^c_j J_j, valid for i <= j
         m = len(J)
         return np.where(self._upper[-m:, -m:], G, G.T)
 
-    def _check_base(self, phi: np.ndarray) -> None:
-        if abs(np.cos(phi[self._rot])) < BASE_SINGULARITY_COS:
-            raise SingularBaseError(float(phi[self._rot]))
-
-    # -- public terms ----------------------------------------------------------------------
-
-    def mass_matrix(self, phi: np.ndarray) -> np.ndarray:
-        """Return ``bar M(phi)`` (eqs. 34–39) by CRBA, shape (n, n)."""
-        return self._mass_from(*self._crba(np.asarray(phi, dtype=float)))
-
     def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
-        """Return ``bar C(phi, dphi) dphi`` (eq. 48) by RNEA, shape (n,)."""
-        J, _ = self._crba(np.asarray(phi, dtype=float))
-        return self._rnea(J, np.asarray(dphi, dtype=float))
+        """Return ``bar C dphi`` (RNEA), shape (n,)."""
+        J, _, _ = self.crba(phi)
+        return self._rnea(J, dphi)
 
     def output_jacobian(self, phi: np.ndarray) -> np.ndarray:
-        """Return the output frame's body Jacobian ``J_N^b`` (eq. 27), shape (6, n)."""
-        J = self._kinematics(np.asarray(phi, dtype=float))
+        """Return ``J_N^b`` (eq. 27), shape (6, n)."""
+        J = self._kinematics(phi)
         out = np.zeros((6, self.n))
         out[:, :self._out_l] = self._Ad_out_inv() @ J[:self._out_l].T
         return out
 
-    def momentum(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
-        """
-        Return the total spatial momentum ``[linear; angular about the origin]``, eq. (65).
-
-        ``P^s = sum_k I^s_k V_k = sum_i F_i dphi_i`` (eqs. 58–60); unlike eq. (65) it needs no
-        inverse of the base Jacobian, so it is defined at the Euler singularity too.
-        """
-        _, F = self._crba(np.asarray(phi, dtype=float))
-        return F.T @ np.asarray(dphi, dtype=float)
-
-    def momentum_map(self, phi: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Return ``S = H_o^-1 H_om`` (eq. 69) and ``B = H_o^-1 (bar J_0^s)^T mu`` (eq. 70).
-
-        With ``H_o = J_0^T I^c_0 J_0`` and ``H_om = J_0^T F_m^T``: one 6x6 solve with
-        ``I^c_0 J_0`` for both. On the level set ``dtheta = B - S dq`` (eq. 68).
-
-        :raises SingularBaseError: Where the base Euler angles are singular.
-        """
-        phi = np.asarray(phi, dtype=float)
-        self._check_base(phi)
-        J, F = self._crba(phi)
-        rhs = np.empty((6, self.n_arm + 1))
-        rhs[:, 0] = mu
-        rhs[:, 1:] = F[6:].T
-        X = np.linalg.solve(self._I_comp[0] @ J[:6].T, rhs)
-        return X[:, 1:], X[:, 0]
-
     def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
                          tau_arm: np.ndarray) -> np.ndarray:
-        """
-        Return ``ddphi`` of eq. (51) with ``tau = [0; tau_m]``: CRBA + RNEA, one solve.
-
-        Drop-in for ``Plant(dynamics=...)``.
-        """
-        J, F = self._crba(np.asarray(phi, dtype=float))
-        b = self._rnea(J, np.asarray(dphi, dtype=float))
+        """Return ``ddphi`` of eq. (51): CRBA + RNEA + one solve."""
+        J, F, _ = self.crba(phi)
+        b = self._rnea(J, dphi)
         self._tau[6:] = tau_arm
-        return np.linalg.solve(self._mass_from(J, F), self._tau - b)
+        return np.linalg.solve(self.mass(J, F), self._tau - b)
 
-    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> ControlTerms:
-        """
-        Return :class:`ControlTerms` (eqs. 68, 83–91) from the full dynamics on the level set.
-
-        With ``H_o = J_0^T I^c_0 J_0``, ``H_om = J_0^T F_m^T`` and ``b = bar C dphi`` (RNEA at
-        the level-set velocity), the base rows give ``J_0 ddtheta = -(I^c_0)^-1 (F_m^T ddq +
-        f_0)`` with ``f_0 = b``'s total wrench, so ``M = H_m - F_m (I^c_0)^-1 F_m^T`` (84),
-        ``h = C dq + E = b_m - F_m (I^c_0)^-1 f_0`` (83), ``J* = Ad^-1 (J^s_m - (I^c_0)^-1
-        F_m^T)`` (90) and the output bias (91) is ``Ad^-1 (A_N - (I^c_0)^-1 f_0)``, ``A_N`` the
-        output frame's velocity-product acceleration.
-
-        :param phi: Generalized coordinates, shape (n_dof,).
-        :param dq: Arm joint velocities, shape (n_arm,).
-        :param mu: Total spatial momentum ``[linear; angular]``, shape (6,).
-        :raises SingularBaseError: Where the base Euler angles are singular.
-        """
-        phi = np.asarray(phi, dtype=float)
-        dq = np.asarray(dq, dtype=float)
-        self._check_base(phi)
-        J, F = self._crba(phi)
+    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> tuple:
+        """Return ``(M, h, J_star, out_bias, V_out, g_out, dphi)``, see ``FastModel``."""
+        J, F, _ = self.crba(phi)
         Fm = F[6:]
         I0_inv = np.linalg.inv(self._I_comp[0])
         Y = np.empty((6, self.n_arm + 1))  # (I^c_0)^-1 [F_m^T, f_0] = [J_0 S, -J_0 ddtheta_0]
@@ -283,9 +223,8 @@ class FastModel:
         dphi[:6] = np.linalg.solve(J[:6].T, I0_inv @ mu - Y[:, :-1] @ dq)
         b = self._rnea(J, dphi)
         Y[:, -1] = I0_inv @ self._f_comp[0]
-        h_all = b[6:] - Fm @ Y[:, -1]
-        M = Fm @ Y[:, :-1]
-        M = self._mass_from(J[6:], Fm) - M
+        h = b[6:] - Fm @ Y[:, -1]
+        M = self.mass(J[6:], Fm) - Fm @ Y[:, :-1]
         l = self._out_l
         Ad_inv = self._Ad_out_inv()
         X = np.empty((6, self.n_arm + 2))  # spatial [J_m - J_0 S, V_N, A_N + J_0 ddtheta_0]
@@ -294,8 +233,7 @@ class FastModel:
         X[:, -2:] = self._VA[l]
         X[:, -1] -= Y[:, -1]
         out = Ad_inv @ X
-        return ControlTerms(M=M, h=h_all, J_star=out[:, :-2], out_bias=out[:, -1],
-                            V_out=out[:, -2], g_out=self._g_out.copy(), dphi=dphi)
+        return M, h, out[:, :-2], out[:, -1], out[:, -2], self._g_out, dphi
 
     def _Ad_out_inv(self) -> np.ndarray:
         """Set ``g_out = P[l_N] g_N(0)`` (eq. 14) and return ``Ad_{g_out^-1}``, shape (6, 6)."""
@@ -307,3 +245,132 @@ class FastModel:
         A[3:, 3:] = Rt
         A[:3, 3:] = -Rt @ hat3(g[:3, 3])
         return A
+
+
+def _numba_available() -> bool:
+    try:
+        import numba  # noqa: F401, PLC0415
+    except ImportError:
+        return False
+    return True
+
+
+BACKENDS = ("numba", "numpy")
+
+
+class FastModel:
+    """
+    The fast dynamic terms of one robot: constant model arrays plus work arrays (a
+    Pinocchio-style Model/Data pair), with the kinematics computed once per call.
+
+    Two backends compute the same algorithms: ``"numba"`` (compiled loops,
+    :mod:`~spacemanip_ros.core.fast_numba`) and ``"numpy"`` (batched prefix/suffix sums,
+    :class:`NumpyData`). Returned arrays never alias the work arrays. Not thread-safe: use one
+    instance per thread.
+
+    :param robot: The robot model (serial chain on a free-floating base).
+    :param backend: ``"numba"``, ``"numpy"`` or ``"auto"`` (numba where it imports).
+    """
+
+    def __init__(self, robot: RobotModel, backend: str = "auto") -> None:
+        if backend == "auto":
+            backend = "numba" if _numba_available() else "numpy"
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend '{backend}' (use one of {BACKENDS} or 'auto')")
+        self.robot = robot
+        self.backend = backend
+        self.n = robot.n_dof
+        if backend == "numba":
+            from .fast_numba import NumbaData  # noqa: PLC0415 - optional dependency
+
+            self._data = NumbaData(robot)
+        else:
+            self._data = NumpyData(robot)
+        self._rot = int(robot.base_rot_index)
+
+    def _vec(self, x: np.ndarray, size: int, name: str) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (size,):
+            raise ValueError(f"{name} has shape {x.shape}, expected ({size},)")
+        return x
+
+    def _check_base(self, phi: np.ndarray) -> None:
+        """:raises SingularBaseError: Where ``bar J_0^s`` (eq. 62) is singular."""
+        if abs(np.cos(phi[self._rot])) < BASE_SINGULARITY_COS:
+            raise SingularBaseError(float(phi[self._rot]))
+
+    def mass_matrix(self, phi: np.ndarray) -> np.ndarray:
+        """Return ``bar M(phi)`` (eqs. 34–39) by CRBA, shape (n, n)."""
+        J, F, _ = self._data.crba(self._vec(phi, self.n, "phi"))
+        return self._data.mass(J, F)
+
+    def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+        """Return ``bar C(phi, dphi) dphi`` (eq. 48) by RNEA, shape (n,)."""
+        return self._data.bias(self._vec(phi, self.n, "phi"), self._vec(dphi, self.n, "dphi"))
+
+    def output_jacobian(self, phi: np.ndarray) -> np.ndarray:
+        """Return the output frame's body Jacobian ``J_N^b`` (eq. 27), shape (6, n)."""
+        return self._data.output_jacobian(self._vec(phi, self.n, "phi"))
+
+    def momentum(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+        """
+        Return the total spatial momentum ``[linear; angular about the origin]``, eq. (65).
+
+        ``P^s = sum_k I^s_k V_k = sum_i F_i dphi_i`` (eqs. 58–60); unlike eq. (65) it needs no
+        inverse of the base Jacobian, so it is defined at the Euler singularity too.
+        """
+        _, F, _ = self._data.crba(self._vec(phi, self.n, "phi"))
+        return F.T @ self._vec(dphi, self.n, "dphi")
+
+    def momentum_map(self, phi: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return ``S = H_o^-1 H_om`` (eq. 69) and ``B = H_o^-1 (bar J_0^s)^T mu`` (eq. 70).
+
+        With ``H_o = J_0^T I^c_0 J_0`` and ``H_om = J_0^T F_m^T``: one 6x6 solve with
+        ``I^c_0 J_0`` for both. On the level set ``dtheta = B - S dq`` (eq. 68).
+
+        :raises SingularBaseError: Where the base Euler angles are singular.
+        """
+        phi = self._vec(phi, self.n, "phi")
+        self._check_base(phi)
+        J, F, I0 = self._data.crba(phi)
+        rhs = np.empty((6, self.n - 5))
+        rhs[:, 0] = self._vec(mu, 6, "mu")
+        rhs[:, 1:] = F[6:].T
+        X = np.linalg.solve(I0 @ J[:6].T, rhs)
+        return X[:, 1:], X[:, 0]
+
+    def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
+                         tau_arm: np.ndarray) -> np.ndarray:
+        """
+        Return ``ddphi`` of eq. (51) with ``tau = [0; tau_m]``: CRBA + RNEA, one solve.
+
+        Drop-in for ``Plant(dynamics=...)``.
+        """
+        return self._data.forward_dynamics(self._vec(phi, self.n, "phi"),
+                                           self._vec(dphi, self.n, "dphi"),
+                                           self._vec(tau_arm, self.n - 6, "tau_arm"))
+
+    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> ControlTerms:
+        """
+        Return :class:`ControlTerms` (eqs. 68, 83–91) from the full dynamics on the level set.
+
+        With ``H_o = J_0^T I^c_0 J_0``, ``H_om = J_0^T F_m^T`` and ``b = bar C dphi`` (RNEA at
+        the level-set velocity ``dphi``, eq. 68), the base rows give ``J_0 ddtheta =
+        -(I^c_0)^-1 (F_m^T ddq + f_0)`` with ``f_0`` the total bias wrench, so
+        ``M = H_m - F_m (I^c_0)^-1 F_m^T`` (84), ``h = C dq + E = b_m - F_m (I^c_0)^-1 f_0``
+        (83), ``J* = Ad^-1 (J^s_m - (I^c_0)^-1 F_m^T)`` (90), ``V_out = Ad^-1 V_N`` (89) and
+        the output bias (91) is ``Ad^-1 (A_N - (I^c_0)^-1 f_0)``, ``A_N`` the output frame's
+        velocity-product acceleration and ``Ad^-1 = Ad_{g_out^-1}``.
+
+        :param phi: Generalized coordinates, shape (n_dof,).
+        :param dq: Arm joint velocities, shape (n_arm,).
+        :param mu: Total spatial momentum ``[linear; angular]``, shape (6,).
+        :raises SingularBaseError: Where the base Euler angles are singular.
+        """
+        phi = self._vec(phi, self.n, "phi")
+        self._check_base(phi)
+        M, h, J_star, out_bias, V_out, g_out, dphi = self._data.control_terms(
+            phi, self._vec(dq, self.n - 6, "dq"), self._vec(mu, 6, "mu"))
+        return ControlTerms(M=M, h=h, J_star=J_star, out_bias=out_bias, V_out=V_out,
+                            g_out=g_out, dphi=dphi)

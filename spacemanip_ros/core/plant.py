@@ -18,6 +18,7 @@ from typing import Callable
 import numpy as np
 
 from .dynamics import Dynamics
+from .fast import FastModel
 from .kinematics import Kinematics
 from .momentum import spatial_momentum
 from .reduction import momentum_map
@@ -47,18 +48,28 @@ class Plant:
     :param dphi0: Initial generalized velocities, shape (n_dof,); they fix the momentum.
     :param substep: Largest integration step in seconds.
     :param project: Project onto the momentum level set after every sub-step.
-    :param dynamics: Forward-dynamics function; None → the paper's route.
+    :param dynamics: Forward-dynamics function; None → that of ``route``.
+    :param route: ``"fast"`` (default): forward dynamics, momentum and projection from
+        :class:`~spacemanip_ros.core.fast.FastModel` (CRBA + RNEA); ``"paper"``: the paper's
+        route (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70).
     """
 
     def __init__(self, robot: RobotModel, phi0: np.ndarray, dphi0: np.ndarray,
                  substep: float = 1e-3, project: bool = True,
-                 dynamics: ForwardDynamics | None = None) -> None:
+                 dynamics: ForwardDynamics | None = None, route: str = "fast") -> None:
         if not substep > 0.0:
             raise ValueError(f"substep must be positive, got {substep}")
+        if route not in ("fast", "paper"):
+            raise ValueError(f"unknown route '{route}' (use 'fast' or 'paper')")
         self.robot = robot
         self.substep = float(substep)
         self.project = project
-        self.fd = dynamics if dynamics is not None else paper_forward_dynamics(robot)
+        self.route = route
+        self.fast = FastModel(robot) if route == "fast" else None
+        if dynamics is None:
+            dynamics = (self.fast.forward_dynamics if self.fast is not None
+                        else paper_forward_dynamics(robot))
+        self.fd = dynamics
         self.reset(phi0, dphi0)
 
     def _rk4(self, phi: np.ndarray, dphi: np.ndarray, tau: np.ndarray,
@@ -77,9 +88,12 @@ class Plant:
 
     def project_velocity(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         """Return ``dphi`` with the base part replaced by ``B - S dq`` (eq. 68) for ``mu``."""
-        kin = Kinematics(self.robot, phi)
-        M = sum(J.T @ D @ J for J, D in zip(kin.J_body, self.robot.body_D))
-        S, B = momentum_map(kin, M, self.mu)
+        if self.fast is not None:
+            S, B = self.fast.momentum_map(phi, self.mu)
+        else:
+            kin = Kinematics(self.robot, phi)
+            M = sum(J.T @ D @ J for J, D in zip(kin.J_body, self.robot.body_D))
+            S, B = momentum_map(kin, M, self.mu)
         out = dphi.copy()
         out[:6] = B - S @ dphi[6:]
         return out
@@ -108,5 +122,6 @@ class Plant:
             if arr.shape != (self.robot.n_dof,) or not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} must be {self.robot.n_dof} finite numbers, got {arr}")
         self.phi, self.dphi = phi, dphi
-        self.mu = spatial_momentum(self.robot, phi, dphi)
+        self.mu = (self.fast.momentum(phi, dphi) if self.fast is not None
+                   else spatial_momentum(self.robot, phi, dphi))
         self.t = 0.0

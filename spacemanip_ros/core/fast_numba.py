@@ -1,0 +1,300 @@
+"""
+Compiled (numba) kernels of the fast path: the algorithms of :mod:`~spacemanip_ros.core.fast`
+written as scalar loops, one kernel call per public term.
+
+Same mathematics as the numpy backend (:class:`~spacemanip_ros.core.fast.NumpyData`): world-frame
+CRBA for ``bar M`` (Featherstone 2008, §6.2), RNEA with zero acceleration for ``bar C dphi``
+(§5.3), ``sum_i F_i dphi_i`` for the momentum (eq. 65) and the level-set reduction of eqs.
+(68), (83)–(91). The numpy backend spends most of its time in numpy's per-call overhead (a few
+microseconds for each of ~60 small batched operations); here the recursions are plain loops
+and the whole control step is one call. Twists ``[v; w]``, wrenches ``[f; n]``.
+
+Importing this module needs numba; :class:`~spacemanip_ros.core.fast.FastModel` falls back to
+the numpy backend without it.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .robot import RobotModel
+
+_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+
+@_jit
+def _cross(a, b, out):  # pragma: no cover - compiled
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@_jit
+def _kinematics(phi, xi, P, J):  # pragma: no cover - compiled
+    """Prefix products ``P[i] = E_1 ... E_i`` (eqs. 5, 14) and spatial Jacobian rows (20)."""
+    n = phi.shape[0]
+    P[0] = np.eye(4)
+    E = np.zeros((4, 4))
+    E[3, 3] = 1.0
+    u = np.empty(3)
+    for i in range(n):
+        v, w = xi[i, :3], xi[i, 3:]
+        R, p = P[i, :3, :3], P[i, :3, 3]
+        for a in range(3):  # J_i = Ad_{P_i} xi_i = [R v + p x R w; R w]
+            J[i, 3 + a] = R[a, 0] * w[0] + R[a, 1] * w[1] + R[a, 2] * w[2]
+        _cross(p, J[i, 3:], u)
+        for a in range(3):
+            J[i, a] = R[a, 0] * v[0] + R[a, 1] * v[1] + R[a, 2] * v[2] + u[a]
+        t = phi[i]
+        s, c1 = np.sin(t), 1.0 - np.cos(t)
+        ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+        wv = w[0] * v[0] + w[1] * v[1] + w[2] * v[2]
+        _cross(w, v, u)  # K v; K^2 = w w^T - |w|^2 I
+        for a in range(3):
+            for b in range(3):
+                E[a, b] = c1 * w[a] * w[b]
+            E[a, a] += 1.0 - c1 * ww
+            E[a, 3] = t * v[a] + c1 * u[a] + (t - s) * (w[a] * wv - ww * v[a])
+        E[0, 1] -= s * w[2]
+        E[0, 2] += s * w[1]
+        E[1, 0] += s * w[2]
+        E[1, 2] -= s * w[0]
+        E[2, 0] -= s * w[1]
+        E[2, 1] += s * w[0]
+        for a in range(3):
+            for b in range(4):
+                P[i + 1, a, b] = (P[i, a, 0] * E[0, b] + P[i, a, 1] * E[1, b]
+                                  + P[i, a, 2] * E[2, b])
+            P[i + 1, a, 3] += P[i, a, 3]
+        P[i + 1, 3] = P[i, 3]
+
+
+@_jit
+def _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp,
+          F):  # pragma: no cover - compiled
+    """Kinematics, world inertias, composite inertias and ``F_i = I^c_i J_i`` (CRBA)."""
+    _kinematics(phi, xi, P, J)
+    nb = body_l.shape[0]
+    c = np.empty(3)
+    RI = np.empty((3, 3))
+    for k in range(nb):
+        g = P[body_l[k]]
+        for a in range(3):
+            c[a] = g[a, 0] * c0[k, 0] + g[a, 1] * c0[k, 1] + g[a, 2] * c0[k, 2] + g[a, 3]
+        for a in range(3):
+            for b in range(3):
+                RI[a, b] = g[a, 0] * I_com[k, 0, b] + g[a, 1] * I_com[k, 1, b] \
+                    + g[a, 2] * I_com[k, 2, b]
+        m = mass[k]
+        Ik = I_body[k]
+        Ik[:] = 0.0
+        for a in range(3):
+            Ik[a, a] = m
+            for b in range(3):  # R I R^T - m c~ c~ = R I R^T + m (|c|^2 1 - c c^T)
+                Ik[3 + a, 3 + b] = (RI[a, 0] * g[b, 0] + RI[a, 1] * g[b, 1]
+                                    + RI[a, 2] * g[b, 2] - m * c[a] * c[b])
+            Ik[3 + a, 3 + a] += m * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+        for a, b, e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # m c~: (a, b) = -m c_e
+            Ik[3 + a, b] = -m * c[e]
+            Ik[3 + b, a] = m * c[e]
+            Ik[a, 3 + b] = m * c[e]
+            Ik[b, 3 + a] = -m * c[e]
+    I_comp[nb] = 0.0
+    for k in range(nb - 1, -1, -1):
+        I_comp[k] = I_comp[k + 1] + I_body[k]
+    n = phi.shape[0]
+    for i in range(n):
+        Ic = I_comp[first_body[i]]
+        for a in range(6):
+            acc = 0.0
+            for b in range(6):
+                acc += Ic[a, b] * J[i, b]
+            F[i, a] = acc
+
+
+@_jit
+def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out):  # pragma: no cover
+    """``out = bar C dphi`` by RNEA with zero acceleration (eq. 48); fills ``VA``, ``f_comp``."""
+    n = J.shape[0]
+    V = np.zeros(6)
+    A = np.zeros(6)
+    u = np.empty(3)
+    u2 = np.empty(3)
+    for i in range(n):
+        VA[i, :, 0] = V
+        VA[i, :, 1] = A
+        Ji = J[i]
+        d = dphi[i]
+        _cross(V[3:], Ji[:3], u)  # ad_V J = [w x v_J + v x w_J; w x w_J]
+        _cross(V[:3], Ji[3:], u2)
+        for a in range(3):
+            A[a] += (u[a] + u2[a]) * d
+        _cross(V[3:], Ji[3:], u)
+        for a in range(3):
+            A[3 + a] += u[a] * d
+        for a in range(6):
+            V[a] += Ji[a] * d
+    VA[n, :, 0] = V
+    VA[n, :, 1] = A
+    nb = body_l.shape[0]
+    h = np.empty(6)
+    f = np.empty(6)
+    f_comp[nb] = 0.0
+    for k in range(nb - 1, -1, -1):
+        Ik = I_body[k]
+        Vk, Ak = VA[body_l[k], :, 0], VA[body_l[k], :, 1]
+        for a in range(6):
+            acc_h = 0.0
+            acc_f = 0.0
+            for b in range(6):
+                acc_h += Ik[a, b] * Vk[b]
+                acc_f += Ik[a, b] * Ak[b]
+            h[a] = acc_h
+            f[a] = acc_f
+        _cross(Vk[3:], h[:3], u)  # -ad_V^T h = [w x h_f; w x h_n + v x h_f]
+        for a in range(3):
+            f[a] += u[a]
+        _cross(Vk[3:], h[3:], u)
+        _cross(Vk[:3], h[:3], u2)
+        for a in range(3):
+            f[3 + a] += u[a] + u2[a]
+        f_comp[k] = f_comp[k + 1] + f
+    for i in range(n):
+        fc = f_comp[first_body[i]]
+        acc = 0.0
+        for a in range(6):
+            acc += J[i, a] * fc[a]
+        out[i] = acc
+
+
+@_jit
+def _mass(J, F, lo, out):  # pragma: no cover - compiled
+    """``out = [J_i^T I^c_max(i,j) J_j]`` for coordinates ``lo..n-1`` (CRBA)."""
+    n = J.shape[0]
+    for i in range(lo, n):
+        for j in range(i, n):
+            acc = 0.0
+            for a in range(6):
+                acc += J[i, a] * F[j, a]
+            out[i - lo, j - lo] = acc
+            out[j - lo, i - lo] = acc
+
+
+@_jit
+def _output(P, out_l, out_g0):  # pragma: no cover - compiled
+    """``g_out = P[l_N] g_N(0)`` (eq. 14) and ``Ad_{g_out^-1} = [[R^T, -R^T p~], [0, R^T]]``."""
+    g = P[out_l] @ out_g0
+    A = np.zeros((6, 6))
+    u = np.empty(3)
+    for a in range(3):
+        for b in range(3):
+            A[a, b] = g[b, a]
+            A[3 + a, 3 + b] = g[b, a]
+        _cross(g[:3, 3], g[:3, a], u)  # row a of -R^T p~ is (p x R e_a)^T
+        A[a, 3:] = u
+    return g, A
+
+
+@_jit
+def _control(phi, dq, mu, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P, J,
+             I_body, I_comp, F, VA, f_comp):  # pragma: no cover - compiled
+    """Level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``."""
+    n, na = phi.shape[0], dq.shape[0]
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
+    I0_inv = np.linalg.inv(I_comp[0])
+    Y = I0_inv @ np.ascontiguousarray(F[6:].T)  # J_0 S
+    dphi = np.empty(n)
+    dphi[6:] = dq
+    dphi[:6] = np.linalg.solve(np.ascontiguousarray(J[:6].T), I0_inv @ mu - Y @ dq)
+    b = np.empty(n)
+    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
+    y0 = I0_inv @ f_comp[0]  # -J_0 ddtheta at ddq = 0
+    M = np.empty((na, na))
+    _mass(J, F, 6, M)
+    M -= F[6:] @ Y
+    h = b[6:] - F[6:] @ y0
+    g, Ad_inv = _output(P, out_l, out_g0)
+    X = np.empty((6, na + 2))
+    for a in range(6):
+        for j in range(na):
+            X[a, j] = -Y[a, j] + (J[6 + j, a] if 6 + j < out_l else 0.0)
+        X[a, na] = VA[out_l, a, 0]
+        X[a, na + 1] = VA[out_l, a, 1] - y0[a]
+    out = Ad_inv @ X
+    return M, h, out[:, :na].copy(), out[:, na + 1].copy(), out[:, na].copy(), g, dphi
+
+
+@_jit
+def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
+             I_comp, F, VA, f_comp):  # pragma: no cover - compiled
+    """``ddphi = bar M^-1 ([0; tau_m] - bar C dphi)``, eq. (51): CRBA + RNEA + one solve."""
+    n = phi.shape[0]
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
+    rhs = np.empty(n)
+    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, rhs)
+    M = np.empty((n, n))
+    _mass(J, F, 0, M)
+    rhs[:6] = -rhs[:6]
+    rhs[6:] = tau_arm - rhs[6:]
+    return np.linalg.solve(M, rhs)
+
+
+class NumbaData:
+    """Work arrays of one :class:`RobotModel` and the compiled kernels (numba backend)."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        n, nb = robot.n_dof, robot.n_bodies
+        self.n, self.n_arm = n, robot.n_arm
+        body_l = np.ascontiguousarray(robot.body_l, dtype=np.int64)
+        self.out = (int(robot.out_l), np.ascontiguousarray(robot.out_g0, dtype=float))
+        self.J = np.empty((n, 6))
+        self.F = np.empty((n, 6))
+        self.I_comp = np.empty((nb + 1, 6, 6))
+        self.VA = np.empty((n + 1, 6, 2))
+        self.f_comp = np.empty((nb + 1, 6))
+        self.I_body = np.empty((nb, 6, 6))
+        self.first_body = np.searchsorted(body_l, np.arange(n), side="right")
+        self.P = np.empty((n + 1, 4, 4))
+        self.args = (np.ascontiguousarray(robot.xi, dtype=float), body_l,
+                     np.ascontiguousarray(robot.body_g0[:, :3, 3]),
+                     np.ascontiguousarray(robot.body_D[:, 0, 0]),
+                     np.ascontiguousarray(robot.body_D[:, 3:, 3:]), self.first_body, self.P,
+                     self.J, self.I_body, self.I_comp, self.F)
+        self.dyn_args = self.args + (self.VA, self.f_comp)
+        self.rnea_args = (body_l, self.first_body, self.I_body, self.VA, self.f_comp)
+
+    def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""
+        _crba(phi, *self.args)
+        return self.J, self.F, self.I_comp[0]
+
+    def mass(self, J: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Return ``bar M`` from :meth:`crba`'s ``J`` and ``F``, shape (n, n)."""
+        M = np.empty((self.n, self.n))
+        _mass(J, F, 0, M)
+        return M
+
+    def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+        """Return ``bar C dphi`` (RNEA), shape (n,)."""
+        _crba(phi, *self.args)
+        b = np.empty(self.n)
+        _rnea(self.J, dphi, *self.rnea_args, b)
+        return b
+
+    def output_jacobian(self, phi: np.ndarray) -> np.ndarray:
+        """Return ``J_N^b`` (eq. 27), shape (6, n)."""
+        _kinematics(phi, self.args[0], self.P, self.J)
+        out = np.zeros((6, self.n))
+        l = self.out[0]
+        out[:, :l] = _output(self.P, *self.out)[1] @ self.J[:l].T
+        return out
+
+    def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
+                         tau_arm: np.ndarray) -> np.ndarray:
+        """Return ``ddphi`` of eq. (51)."""
+        return _forward(phi, dphi, tau_arm, *self.dyn_args)
+
+    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> tuple:
+        """Return ``(M, h, J_star, out_bias, V_out, g_out, dphi)`` of eqs. (68)–(91)."""
+        return _control(phi, dq, mu, *self.out, *self.dyn_args)
