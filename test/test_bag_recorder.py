@@ -1,0 +1,258 @@
+"""
+Recorder over real DDS: separate publisher and recorder processes, the bag read back three ways.
+
+Run as a script (``python test_bag_recorder.py publish ...``) this file is the publisher process:
+plain rclpy, reliable publishers of real contract types, waits for a subscription on every topic,
+publishes N messages per topic, waits until all are acknowledged, prints ``published N``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
+os.environ.setdefault("ROS_DOMAIN_ID", "150")
+
+import pytest  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+
+
+def load_support():  # noqa: ANN201 - a module
+    """Load the shared helpers of test_bag_writer.py by path (no package layout needed)."""
+    spec = importlib.util.spec_from_file_location("_bag_test_support", HERE / "test_bag_writer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """Environment of a child process: localhost DDS on a test-unique domain."""
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
+               RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
+               PYTHONPATH=os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]),
+               PYTHONUNBUFFERED="1")
+    return env
+
+
+class Proc:
+    """A child process whose stdout lines are collected by a thread."""
+
+    def __init__(self, args: list[str], domain_id: int) -> None:
+        self.popen = subprocess.Popen([sys.executable, *args], env=ros_env(domain_id), cwd=REPO,
+                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in self.popen.stdout:
+            self.lines.append(line.rstrip("\n"))
+            self._queue.put(line.rstrip("\n"))
+
+    def wait_line(self, prefix: str, timeout: float = 30.0) -> str:
+        """Wait for a stdout line starting with ``prefix``; fail with the output so far."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                line = self._queue.get(timeout=0.05)
+            except queue.Empty:
+                if self.popen.poll() is not None and self._queue.empty():
+                    break
+                continue
+            if line.startswith(prefix):
+                return line
+        raise AssertionError(f"no line {prefix!r}; output:\n" + "\n".join(self.lines))
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        """Send a signal and wait for the exit code."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            raise AssertionError("process did not exit; output:\n" + "\n".join(self.lines))
+
+    def kill(self) -> None:
+        if self.popen.poll() is None:
+            self.popen.kill()
+            self.popen.wait(10)
+
+
+def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
+    """Start the recorder and wait for its ready line."""
+    proc = Proc(["-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir), *extra],
+                domain_id)
+    proc.wait_line("recorder ready")
+    return proc
+
+
+def publisher(domain_id: int, n: int, topics: list[str], period: float = 0.0) -> Proc:
+    """Start the publisher process (this file as a script)."""
+    return Proc([str(Path(__file__).resolve()), "publish", "--n", str(n), "--period",
+                 str(period), "--topics", *topics], domain_id)
+
+
+# ------------------------------------------------------------------------------------ tests
+@pytest.mark.dds
+def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
+    sup = load_support()
+    n = 80
+    bag_dir = tmp_path / "run1"
+    rec = recorder(bag_dir, 151)  # default topics: the contract table and /clock
+    pub = publisher(151, n, list(sup.TEST_TOPICS))
+    try:
+        pub.wait_line(f"published {n}", timeout=40)
+        assert pub.popen.wait(10) == 0
+        assert rec.stop(signal.SIGINT) == 0
+    finally:
+        pub.kill()
+        rec.kill()
+    assert any(line.startswith(f"recorded {n * len(sup.TEST_TOPICS)} messages")
+               for line in rec.lines), rec.lines
+    rows = sup.three_routes(bag_dir)
+    assert set(rows) == set(sup.TEST_TOPICS)
+    for topic in sup.TEST_TOPICS:
+        assert len(rows[topic]) == n, topic  # nothing dropped, nothing doubled
+        assert [sup.index_of(topic, p) for _, p in rows[topic]] == list(range(n)), topic
+        assert rows[topic][5][1] == sup.to_plain(sup.contract_message(topic, 5)), topic
+    assert sup.anyreader_count(bag_dir) == n * len(sup.TEST_TOPICS)
+    from spacemanip_ros.bag.source import bag_topics
+    for info in bag_topics(bag_dir):
+        assert info.type_description_hash.startswith("RIHS01_"), info.name
+        assert [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles] == [
+            ("reliable", "volatile")], info.name
+
+
+@pytest.mark.dds
+def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
+    sup = load_support()
+    n = 40
+    bag_dir = tmp_path / "run2"
+    # /ee/goal is a contract topic (type known); /elsewhere/odom must be discovered.
+    rec = recorder(bag_dir, 152, "--topics", "/ee/goal", "/elsewhere/odom")
+    pub = publisher(152, n, ["/ee/goal", "/elsewhere/odom=/base/odom"])
+    try:
+        pub.wait_line(f"published {n}", timeout=40)
+        assert rec.stop(signal.SIGTERM) == 0
+    finally:
+        pub.kill()
+        rec.kill()
+    rows = sup.three_routes(bag_dir)
+    assert sorted(rows) == ["/ee/goal", "/elsewhere/odom"]
+    assert [sup.index_of("/ee/goal", p) for _, p in rows["/ee/goal"]] == list(range(n))
+    assert [sup.index_of("/base/odom", p) for _, p in rows["/elsewhere/odom"]] == list(range(n))
+
+
+@pytest.mark.dds
+def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
+    sup = load_support()
+    n = 150
+    topics = ["/joint_states", "/controller/telemetry"]
+    bag_dir = tmp_path / "run3"
+    rec = recorder(bag_dir, 153, "--topics", *topics, "--chunk-size", "2048",
+                   "--flush-period", "0")
+    pub = publisher(153, n, topics)
+    path = bag_dir / "run3_0.mcap"
+    try:
+        pub.wait_line(f"published {n}", timeout=40)
+        # Wait until the recorder has written all it will write (chunk list stable for 0.5 s).
+        last, stable_since, deadline = None, time.monotonic(), time.monotonic() + 15
+        while time.monotonic() < deadline and time.monotonic() - stable_since < 0.5:
+            now = sup.chunk_message_counts(path)
+            if now != last:
+                last, stable_since = now, time.monotonic()
+            time.sleep(0.05)
+        rec.popen.send_signal(signal.SIGKILL)
+        assert rec.popen.wait(10) == -signal.SIGKILL
+    finally:
+        pub.kill()
+        rec.kill()
+    from spacemanip_ros.bag.recover import is_finished, recover_bag
+    assert not is_finished(path) and not (bag_dir / "metadata.yaml").exists()
+    chunks = sup.chunk_message_counts(path)
+    on_disk = sum(c for _, c in chunks)
+    per_chunk = max(c for _, c in chunks)
+    # The open chunk (< 2 KiB of messages) died with the process; every finished one is there.
+    assert 2 * n - per_chunk <= on_disk <= 2 * n, (on_disk, chunks)
+    # Tear the last finished chunk too, as a torn write at the moment of the kill would.
+    with open(path, "r+b") as f:
+        f.truncate((chunks[-2][0] + chunks[-1][0]) // 2)
+    survivors = on_disk - chunks[-1][1]
+    report = recover_bag(bag_dir)
+    assert report[0].messages == survivors
+    rows = sup.three_routes(bag_dir)
+    assert sum(len(v) for v in rows.values()) == survivors
+    assert survivors >= 2 * n - 2 * per_chunk
+    for topic, items in rows.items():  # survivors are the first messages of each topic
+        assert [sup.index_of(topic, p) for _, p in items] == list(range(len(items))), topic
+    assert sup.anyreader_count(bag_dir) == survivors
+    print(f"SIGKILL: {2 * n} published, {on_disk} in finished chunks, {survivors} survive the "
+          f"torn last chunk ({len(chunks)} chunks of <= {per_chunk} messages)")
+
+
+# ------------------------------------------------------------------------------ publisher
+def publish_main(argv: list[str]) -> int:
+    """Publisher process: ``publish --n N [--period S] --topics /t[=/contract_topic] ...``."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--n", type=int, required=True)
+    parser.add_argument("--period", type=float, default=0.0)
+    parser.add_argument("--topics", nargs="+", required=True)
+    args = parser.parse_args(argv)
+    sup = load_support()
+
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from spacemanip_ros.bag.msgdef import message_class
+    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node("bag_test_publisher")
+        qos = QoSProfile(depth=max(args.n, 10), reliability=ReliabilityPolicy.RELIABLE)
+        pubs = []
+        for entry in args.topics:
+            name, _, contract = entry.partition("=")
+            contract = contract or name
+            pubs.append((node.create_publisher(message_class(CONTRACT_TOPICS[contract]), name,
+                                               qos), contract))
+        deadline = time.monotonic() + 20
+        while any(p.get_subscription_count() < 1 for p, _ in pubs):
+            if time.monotonic() > deadline:
+                print("no subscriber", flush=True)
+                return 1
+            time.sleep(0.02)
+        for i in range(args.n):
+            for pub, contract in pubs:
+                pub.publish(sup.contract_message(contract, i))
+            if args.period:
+                time.sleep(args.period)
+        for pub, _ in pubs:
+            if not pub.wait_for_all_acked(Duration(seconds=15)):
+                print("not acknowledged", flush=True)
+                return 1
+        print(f"published {args.n}", flush=True)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "publish":
+        sys.exit(publish_main(sys.argv[2:]))
