@@ -160,6 +160,9 @@ class WorkspaceController:
     :param momentum: Fixed total momentum ``mu`` (6,); None estimates it from every measured
         state with this model (eq. 65).
     :param dynamics: ``"paper"`` (explicit tensors) or ``"fast"`` (recursive algorithms).
+    :param integral_hold: Not in the paper: hold ``F_i`` while the SR-inverse damps
+        (``lambda > 0``), so tracking errors the damping accepts on purpose do not wind up the
+        integral (default False: the paper's law).
     :param allow_unsafe_gains: Accept gains that violate Theorem 1 (with a warning).
     :raises GainError: For gains that violate Theorem 1, naming the condition.
     """
@@ -168,7 +171,7 @@ class WorkspaceController:
                  ki: float | np.ndarray, dt: float = 0.01, w_t: float = 10 ** 0.5,
                  lambda0: float = 200.0, feedforward: str = "corrected",
                  momentum: np.ndarray | None = None, dynamics: str = "paper",
-                 allow_unsafe_gains: bool = False) -> None:
+                 integral_hold: bool = False, allow_unsafe_gains: bool = False) -> None:
         if robot.n_arm < 6:
             raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "
                             "(Assumption 1)")
@@ -189,6 +192,7 @@ class WorkspaceController:
         self.robot = robot
         self.dt, self.w_t, self.lambda0 = float(dt), float(w_t), float(lambda0)
         self.literal = feedforward == "paper"
+        self.integral_hold = bool(integral_hold)
         self.kp_inv = np.linalg.inv(self.kp)
         self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
@@ -249,7 +253,8 @@ class WorkspaceController:
             tau = np.zeros(self.robot.n_arm)
         else:
             tau = np.clip(tau_demand, -self.tau_max, self.tau_max)
-            self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
+            if not (self.integral_hold and lam > 0.0):
+                self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
         sat = [n for n, d, m in zip(self.robot.arm_joint_names, tau_demand, self.tau_max)
                if not abs(d) <= m]
         R_e = g_e[:3, :3]

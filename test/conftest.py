@@ -1,0 +1,49 @@
+"""Shared test helpers: the paper's robot, random states, one central-difference helper."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+import spacemanip_ros as sm  # noqa: E402
+
+
+def central_difference(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Return ``(f(x + h d) - f(x - h d)) / 2h``: the derivative of ``f`` along ``d``."""
+    return (np.asarray(f(x + h * direction)) - np.asarray(f(x - h * direction))) / (2.0 * h)
+
+
+def assert_close_rel(actual: np.ndarray, expected: np.ndarray, rel: float, what: str) -> None:
+    """Assert ``|actual - expected| <= rel * max(|expected|, 1e-3 scale)`` elementwise-max."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    scale = max(float(np.abs(expected).max()), 1e-3)
+    err = float(np.abs(actual - expected).max())
+    assert err <= rel * scale, f"{what}: max error {err:.3e} > {rel:.1e} x scale {scale:.3e}"
+
+
+def random_state(robot, seed: int, spread: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
+    """Return a random (phi, dphi) away from the Euler singularity of the base."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-spread, spread, robot.n_dof)
+    phi[:3] = rng.uniform(-1.0, 1.0, 3)
+    dphi = rng.normal(0.0, 0.5, robot.n_dof)
+    return phi, dphi
+
+
+@pytest.fixture(scope="session")
+def robot():
+    """The paper's robot (Table 2 masses)."""
+    return sm.load_robot()
+
+
+@pytest.fixture(scope="session")
+def robot_true():
+    """The paper's plant (Table 3 true masses)."""
+    return sm.load_robot(masses="table3")
