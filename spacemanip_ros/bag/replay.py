@@ -100,14 +100,15 @@ class Player(Node):
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
         """
-        Wait until every publisher has at least one matched subscription.
+        Wait until every publisher (the synthetic ``/clock`` one too) has a matched subscription.
 
         :param timeout_s: Seconds to wait at most.
         :returns: Whether all matched in time.
         """
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if all(p.get_subscription_count() > 0 for p in self._pubs.values()):
+            pubs = [*self._pubs.values(), *([self._clock_pub] if self._clock_pub else [])]
+            if all(p.get_subscription_count() > 0 for p in pubs):
                 return True
             time.sleep(0.02)
         return False
