@@ -263,6 +263,16 @@ class NumbaData:
                      self.J, self.I_body, self.I_comp, self.F)
         self.dyn_args = self.args + (self.VA, self.f_comp)
         self.rnea_args = (body_l, self.first_body, self.I_body, self.VA, self.f_comp)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) every kernel now, not in a control loop."""
+        zeros = np.zeros(self.n)
+        self.bias(zeros, zeros)
+        self.mass(self.J, self.F)
+        self.output_jacobian(zeros)
+        self.forward_dynamics(zeros, zeros, zeros[6:])
+        self.control_terms(zeros, zeros[6:], zeros[:6])
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""

@@ -1,0 +1,187 @@
+"""
+Cost of every dynamic term: the paper's route against the fast path (both backends).
+
+Prints, on the paper's robot, per-term medians (M̄, bias C̄Φ̇, output Jacobian, momentum,
+control terms, forward dynamics) and one plant step (dt = 0.01 s, 1 ms RK4 sub-steps), then
+control terms and forward dynamics on generated 7-, 14-, 28- and 56-DOF chains on the same
+base with the fitted growth exponent between 14 and 56 arm DOF. Figures, not assertions:
+the machine is shared, so each figure is the median of several timed batches.
+
+Run: ``.venv/bin/python benchmarks/bench_dynamics.py [--budget SECONDS]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from typing import Callable
+
+import numpy as np
+import scipy
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from chain_urdf import load_chain  # noqa: E402
+
+from spacemanip_ros.core.dynamics import Dynamics, mass_matrix  # noqa: E402
+from spacemanip_ros.core.fast import BACKENDS, FastModel  # noqa: E402
+from spacemanip_ros.core.kinematics import Kinematics  # noqa: E402
+from spacemanip_ros.core.momentum import spatial_momentum  # noqa: E402
+from spacemanip_ros.core.plant import Plant, paper_forward_dynamics  # noqa: E402
+from spacemanip_ros.core.reduction import control_terms_paper  # noqa: E402
+from spacemanip_ros.core.robot import RobotModel, load_robot  # noqa: E402
+
+CHAIN_DOFS = (7, 14, 28, 56)
+
+
+def median_seconds(f: Callable[[], object], budget: float, batches: int = 7) -> float:
+    """Return the median over ``batches`` timed batches of the time of one call to ``f``."""
+    f()
+    t0 = time.perf_counter()
+    f()
+    once = max(time.perf_counter() - t0, 1e-7)
+    number = max(1, int(budget / batches / once))
+    times = []
+    for _ in range(batches):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            f()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def machine() -> str:
+    """Return the CPU model, core count and library versions."""
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    try:
+        import numba  # noqa: PLC0415
+
+        numba_version = numba.__version__
+    except ImportError:
+        numba_version = "not installed"
+    return (f"cpu: {cpu}, {os.cpu_count()} logical cores\n"
+            f"python {platform.python_version()}, numpy {np.__version__}, "
+            f"scipy {scipy.__version__}, numba {numba_version}")
+
+
+def state(robot: RobotModel, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """Return a random ``(phi, dphi, mu, tau_arm)`` away from the base singularity."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-1.0, 1.0, robot.n_dof)
+    dphi = 0.3 * rng.normal(size=robot.n_dof)
+    return phi, dphi, rng.normal(size=6), rng.normal(size=robot.n_arm)
+
+
+def routes(robot: RobotModel) -> dict[str, dict[str, Callable]]:
+    """Return, per route, the term functions on one robot (paper and each fast backend)."""
+    paper_fd = paper_forward_dynamics(robot)
+    out = {"paper": {
+        "mass matrix": lambda p, v, mu, t: mass_matrix(robot, p),
+        "bias C dphi": lambda p, v, mu, t: Dynamics(robot, p).bias(v),
+        "output Jacobian": lambda p, v, mu, t: Kinematics(robot, p).J_out,
+        "momentum": lambda p, v, mu, t: spatial_momentum(robot, p, v),
+        "control terms": lambda p, v, mu, t: control_terms_paper(robot, p, v[6:], mu),
+        "forward dynamics": lambda p, v, mu, t: paper_fd(p, v, t),
+    }}
+    for backend in available_backends():
+        fm = FastModel(robot, backend)
+        out[f"fast/{backend}"] = {
+            "mass matrix": lambda p, v, mu, t, fm=fm: fm.mass_matrix(p),
+            "bias C dphi": lambda p, v, mu, t, fm=fm: fm.bias(p, v),
+            "output Jacobian": lambda p, v, mu, t, fm=fm: fm.output_jacobian(p),
+            "momentum": lambda p, v, mu, t, fm=fm: fm.momentum(p, v),
+            "control terms": lambda p, v, mu, t, fm=fm: fm.control_terms(p, v[6:], mu),
+            "forward dynamics": lambda p, v, mu, t, fm=fm: fm.forward_dynamics(p, v, t),
+        }
+    return out
+
+
+def available_backends() -> list[str]:
+    """Return the fast backends that import here."""
+    out = []
+    for backend in BACKENDS:
+        try:
+            FastModel(load_robot(), backend)
+        except ImportError:
+            continue
+        out.append(backend)
+    return out
+
+
+def us(seconds: float) -> str:
+    """Format seconds as microseconds, right-aligned."""
+    return f"{seconds * 1e6:10.1f}"
+
+
+def paper_robot_table(budget: float) -> None:
+    """Print per-term medians on the paper's robot and the plant step."""
+    robot = load_robot()
+    args = state(robot)
+    table = routes(robot)
+    names = list(table)
+    print(f"\nPaper robot ({robot.n_dof} DOF, {robot.n_bodies} bodies): median µs per call")
+    print(f"{'term':18s}" + "".join(f"{n:>14s}" for n in names)
+          + "".join(f"{'x ' + n[5:]:>12s}" for n in names[1:]))
+    for term in table["paper"]:
+        t = [median_seconds(lambda f=table[n][term]: f(*args), budget) for n in names]
+        print(f"{term:18s}" + "".join(f"{us(x):>14s}" for x in t)
+              + "".join(f"{t[0] / x:12.0f}" for x in t[1:]))
+    print("\nPlant step (dt = 0.01 s, 1 ms RK4 sub-steps + momentum projection): median ms")
+    phi, dphi, _, tau = args
+    plant_robot = load_robot(masses="table3")
+    for route in ("paper", "fast"):
+        plant = Plant(plant_robot, phi, 0.1 * dphi, route=route)
+        t = median_seconds(lambda p=plant: p.step(tau, 0.01), budget, batches=5)
+        label = route if route == "paper" else f"fast/{plant.fast.backend}"
+        print(f"  {label:12s} {t * 1e3:9.3f}")
+
+
+def chain_table(budget: float) -> None:
+    """Print control terms and forward dynamics on generated chains, with growth exponents."""
+    print("\nGenerated chains on the paper's base: median µs per call")
+    with tempfile.TemporaryDirectory() as tmp:
+        robots = {n: load_chain(tmp, n) for n in CHAIN_DOFS}
+    results: dict[tuple[str, str], list[float]] = {}
+    for n in CHAIN_DOFS:
+        robot = robots[n]
+        args = state(robot)
+        for name, terms in routes(robot).items():
+            for term in ("control terms", "forward dynamics"):
+                f = terms[term]
+                results.setdefault((name, term), []).append(
+                    median_seconds(lambda f=f: f(*args), budget, batches=5))
+    print(f"{'route':12s} {'term':18s}" + "".join(f"{f'{n} DOF':>11s}" for n in CHAIN_DOFS)
+          + f"{'exp 14-56':>11s}")
+    i14, i56 = CHAIN_DOFS.index(14), CHAIN_DOFS.index(56)
+    for (name, term), t in results.items():
+        exponent = np.log(t[i56] / t[i14]) / np.log(56 / 14)
+        print(f"{name:12s} {term:18s}" + "".join(f"{us(x):>11s}" for x in t)
+              + f"{exponent:11.2f}")
+
+
+def main() -> None:
+    """Run the benchmark and print the tables."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--budget", type=float, default=0.5,
+                        help="seconds of timing per figure (default 0.5)")
+    parser.add_argument("--skip-chains", action="store_true", help="paper robot only")
+    args = parser.parse_args()
+    print(machine())
+    paper_robot_table(args.budget)
+    if not args.skip_chains:
+        chain_table(args.budget)
+
+
+if __name__ == "__main__":
+    main()
