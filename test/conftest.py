@@ -20,10 +20,16 @@ def central_difference(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-6)
     return (np.asarray(f(x + h * direction)) - np.asarray(f(x - h * direction))) / (2.0 * h)
 
 
-def assert_close_rel(actual: np.ndarray, expected: np.ndarray, rel: float, what: str) -> None:
-    """Assert ``|actual - expected| <= rel * max(|expected|, 1e-3 scale)`` elementwise-max."""
+def richardson(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-4) -> np.ndarray:
+    """Central difference with one Richardson step: error O(h^4) instead of O(h^2)."""
+    return (4.0 * central_difference(f, x, direction, h / 2) - central_difference(f, x, direction, h)) / 3.0
+
+
+def assert_close_rel(actual: np.ndarray, expected: np.ndarray, rel: float, what: str,
+                     scale: float = 0.0) -> None:
+    """Assert ``max |actual - expected| <= rel * max(max |expected|, scale)``."""
     actual, expected = np.asarray(actual), np.asarray(expected)
-    scale = max(float(np.abs(expected).max()), 1e-3)
+    scale = max(float(np.abs(expected).max()), scale, 1e-12)
     err = float(np.abs(actual - expected).max())
     assert err <= rel * scale, f"{what}: max error {err:.3e} > {rel:.1e} x scale {scale:.3e}"
 

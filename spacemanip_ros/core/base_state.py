@@ -9,6 +9,8 @@ about the base centre of mass (any order of each kind; the paper's is z, y, x th
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -48,7 +50,9 @@ def base_coordinates_from_pose(robot: RobotModel, g_s0: np.ndarray,
     for i, tok in enumerate(robot.base_order[:3]):
         theta[i] = p["xyz".index(tok[1])]
     seq = "".join(tok[1].upper() for tok in robot.base_order[3:])
-    angles = Rotation.from_matrix(g_s0[:3, :3]).as_euler(seq)
+    with warnings.catch_warnings():  # gimbal lock is reported below as SingularBaseError
+        warnings.simplefilter("ignore", UserWarning)
+        angles = Rotation.from_matrix(g_s0[:3, :3]).as_euler(seq)
     if abs(np.cos(angles[1])) < BASE_SINGULARITY_COS:
         raise SingularBaseError(float(angles[1]))
     if theta_hint is not None:

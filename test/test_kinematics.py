@@ -1,0 +1,84 @@
+"""Forward kinematics (eqs. 14–15, 131) and Jacobians (eqs. 20–27) of the paper's robot."""
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.base_state import (base_body_twist, base_coordinates_from_pose,
+                                            base_pose, base_rates_from_body_twist)
+from spacemanip_ros.core.kinematics import Kinematics, body_jacobian_eq25
+from spacemanip_ros.core.lie import Ad, inv_se3, vee6
+
+from conftest import central_difference, random_state
+
+
+def test_eq_131_initial_pose_of_10_2_1(robot):
+    """Phi_9 = 60 deg, Phi_10 = -90 deg: the output pose of eq. (131) to its printed digits."""
+    phi = np.zeros(13)
+    phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+    g = sm.forward_kinematics(robot, phi)
+    printed = np.array([[1, 0, 0, 0.14], [0, 0.866, 0.5, 3.25], [0, -0.5, 0.866, 1.37],
+                        [0, 0, 0, 1]])
+    assert np.abs(g - printed).max() < 0.005  # printed to 2-3 digits
+    assert np.allclose(g.round(3)[:3, :3], printed[:3, :3])
+    assert np.allclose(g[:3, 3].round(2), printed[:3, 3])
+
+
+def test_zero_configuration_is_g_sN0(robot):
+    g = sm.forward_kinematics(robot, np.zeros(13))
+    assert np.allclose(g[:3, :3], np.eye(3)) and np.allclose(g[:3, 3], [0.14, 4.5, 0.64])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_body_jacobian_is_derivative_of_forward_kinematics(robot, seed):
+    phi, _ = random_state(robot, seed)
+    J = sm.body_jacobian(robot, phi)
+    g_inv = inv_se3(sm.forward_kinematics(robot, phi))
+    for i in range(robot.n_dof):
+        e = np.eye(robot.n_dof)[i]
+        dg = central_difference(lambda p: sm.forward_kinematics(robot, p), phi, e)
+        assert np.allclose(vee6(g_inv @ dg), J[:, i], atol=1e-8), i
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_eq_25_equals_eq_27_and_spatial_jacobian(robot, seed):
+    """Two routes to J^b (eq. 25 column by column; eq. 27 from the spatial Jacobian)."""
+    phi, _ = random_state(robot, seed)
+    kin = Kinematics(robot, phi)
+    assert np.allclose(body_jacobian_eq25(robot, phi, robot.out_g0, robot.out_l), kin.J_out,
+                       atol=1e-12)
+    for k in range(robot.n_bodies):
+        J25 = body_jacobian_eq25(robot, phi, robot.body_g0[k], robot.body_l[k])
+        assert np.allclose(J25, kin.J_body[k], atol=1e-12)
+    assert np.allclose(Ad(kin.g_out) @ kin.J_out, sm.spatial_jacobian(robot, phi), atol=1e-12)
+
+
+def test_arm_joints_do_not_move_preceding_bodies(robot):
+    """Eq. (20): body k's Jacobian has zero columns past l_k."""
+    kin = Kinematics(robot, random_state(robot, 7)[0])
+    for k, lk in enumerate(robot.body_l):
+        assert np.all(kin.J_body[k][:, lk:] == 0.0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_base_pose_and_twist_conversions_round_trip(robot, seed):
+    phi, dphi = random_state(robot, seed)
+    theta, dtheta = phi[:6], dphi[:6]
+    g = base_pose(robot, theta)
+    assert np.allclose(g, Kinematics(robot, phi).g_body[0])
+    assert np.allclose(base_coordinates_from_pose(robot, g), theta, atol=1e-12)
+    V = base_body_twist(robot, theta, dtheta)
+    assert np.allclose(V, Kinematics(robot, phi).J_body[0] @ dphi)
+    assert np.allclose(base_rates_from_body_twist(robot, theta, V), dtheta)
+    wrapped = theta.copy()
+    wrapped[3] += 2 * np.pi
+    assert np.allclose(base_coordinates_from_pose(robot, g, theta_hint=wrapped), wrapped)
+
+
+def test_singular_base_is_detected(robot):
+    phi = np.zeros(13)
+    phi[4] = np.pi / 2
+    with pytest.raises(sm.SingularBaseError, match=r"phi\[4\]"):
+        sm.spatial_momentum(robot, phi, np.zeros(13))
+    with pytest.raises(sm.SingularBaseError):
+        base_coordinates_from_pose(robot, base_pose(robot, phi[:6]))
