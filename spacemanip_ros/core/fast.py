@@ -1,5 +1,5 @@
 """
-Fast path for every dynamic term of the free-floating system (Model/Data split, numpy only).
+Fast path for every dynamic term of the free-floating system (Model/Data split).
 
 The paper's route (:mod:`~spacemanip_ros.core.dynamics`, :mod:`~spacemanip_ros.core.reduction`)
 builds ``bar M`` from stacked body Jacobians and ``bar C dphi`` from the ``dM/dphi`` tensor,
@@ -24,9 +24,16 @@ Twists are ``[v; w]`` (linear first) and wrenches ``[f; n]``, so the blocks of F
 ``[w; v]`` formulas swap: ``ad_V = [[w~, v~], [0, w~]]`` and the force cross product is
 ``-ad_V^T``. A world inertia is ``I^s = Ad_{g^-1}^T D Ad_{g^-1}`` (eq. 30 moved to the world
 frame). Like Pinocchio's ``Data``, a :class:`FastModel` owns work arrays: use one per thread.
+
+Two backends implement these algorithms: :class:`NumpyData` here (batched prefix/suffix sums,
+numpy only) and :class:`~spacemanip_ros.core.fast_numba.NumbaData` (the same recursions as
+compiled loops, one call per term, ~7x faster on the paper's robot: see
+``benchmarks/bench_dynamics.py``). :class:`FastModel` picks numba where it is installed.
 """
 
 from __future__ import annotations
+
+import importlib.util
 
 import numpy as np
 
@@ -247,14 +254,6 @@ class NumpyData:
         return A
 
 
-def _numba_available() -> bool:
-    try:
-        import numba  # noqa: F401, PLC0415
-    except ImportError:
-        return False
-    return True
-
-
 BACKENDS = ("numba", "numpy")
 
 
@@ -274,7 +273,7 @@ class FastModel:
 
     def __init__(self, robot: RobotModel, backend: str = "auto") -> None:
         if backend == "auto":
-            backend = "numba" if _numba_available() else "numpy"
+            backend = "numba" if importlib.util.find_spec("numba") is not None else "numpy"
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend '{backend}' (use one of {BACKENDS} or 'auto')")
         self.robot = robot
