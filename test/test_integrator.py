@@ -33,7 +33,7 @@ def test_projected_rk4_conserves_momentum_to_rounding(robot_true, route):
         plant.step(_torque(plant.t), 0.01)
         # Independent route: the sum of body momenta, eqs. (58)-(60).
         P = spatial_momentum_of_bodies(robot_true, plant.phi, plant.dphi)
-        assert np.abs(P - mu0).max() < 1e-10 * np.abs(mu0).max()
+        assert np.abs(P - mu0).max() < 1e-13 * np.abs(mu0).max()
         steps += 1
     assert steps == (50 if route == "fast" else 10) and np.isclose(plant.t, steps * 0.01)
 
