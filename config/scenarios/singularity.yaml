@@ -18,7 +18,7 @@ controller:
   lambda0: 200.0
   feedforward: corrected
   momentum: estimate
-  dynamics: paper
+  dynamics: fast                     # or: paper (the explicit-tensor route, slower)
 initial_state:
   base_translation: [0.0, 0.0, 0.0]
   base_rotation_deg: [-28.0, 20.0, 15.0]

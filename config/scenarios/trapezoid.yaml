@@ -18,7 +18,7 @@ controller:
   lambda0: 200.0
   feedforward: corrected             # or: paper (eqs. 107 and 110 as printed)
   momentum: estimate                 # or six numbers [linear; angular]
-  dynamics: paper
+  dynamics: fast                     # or: paper (the explicit-tensor route, slower)
 initial_state:
   base_translation: [0.0, 0.0, 0.0]  # Phi_1..3 [m] (z, y, x)
   base_rotation_deg: [0.0, 0.0, 0.0] # Phi_4..6 (z, y, x Euler angles)

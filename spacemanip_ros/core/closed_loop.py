@@ -5,6 +5,10 @@ controller at ``dt`` with zero-order hold.
 Semantics (the lockstep node set reproduces them): ``t_k = k dt`` for ``k = 0 .. K-1``;
 ``ref_k = traj(t_k)``; ``tau_k = controller(phi_k, dphi_k, ref_k)``; the plant then integrates
 ``dt`` holding ``tau_k``.
+
+A run stops early, with ``stopped`` saying why, when the plant state is no longer finite or
+an arm joint exceeds its URDF velocity limit (a real arm's speed protection would trip; past it
+the fixed-step plant is no longer accurate either). The arrays then hold the steps done.
 """
 
 from __future__ import annotations
@@ -38,6 +42,15 @@ class ClosedLoopResult:
     mu_estimate: np.ndarray  # (K, 6) the controller's momentum
     telemetry: dict  # name -> (K,)
     name: str = ""
+    stopped: str = ""  # why the run ended early ("" if it ran to the end)
+    stopped_at: float = float("nan")  # time of the last completed step when stopped
+
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` instants of every array."""
+        for key, val in vars(self).items():
+            if isinstance(val, np.ndarray):
+                setattr(self, key, val[:n])
+        self.telemetry = {k: v[:n] for k, v in self.telemetry.items()}
 
 
 def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: Trajectory,
@@ -63,7 +76,23 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: T
         for f in TELEMETRY_FIELDS:
             out.telemetry[f][k] = info[f]
         plant.step(tau, dt)
+        reason = _stop_reason(plant)
+        if reason:
+            out.stopped, out.stopped_at = reason, t_k + dt
+            out.truncate(k + 1)
+            break
     return out
+
+
+def _stop_reason(plant: Plant) -> str:
+    """Return why the run cannot go on ("" if it can)."""
+    if not (np.all(np.isfinite(plant.phi)) and np.all(np.isfinite(plant.dphi))):
+        return "plant state not finite"
+    over = np.abs(plant.dphi[6:]) > plant.robot.velocity_limits
+    if over.any():
+        names = [n for n, o in zip(plant.robot.arm_joint_names, over) if o]
+        return f"joint velocity limit exceeded at t = {plant.t:.2f} s: {', '.join(names)}"
+    return ""
 
 
 def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLoopResult:

@@ -170,7 +170,7 @@ class WorkspaceController:
     def __init__(self, robot: RobotModel, kp: float | np.ndarray, kd: float | np.ndarray,
                  ki: float | np.ndarray, dt: float = 0.01, w_t: float = 10 ** 0.5,
                  lambda0: float = 200.0, feedforward: str = "corrected",
-                 momentum: np.ndarray | None = None, dynamics: str = "paper",
+                 momentum: np.ndarray | None = None, dynamics: str = "fast",
                  integral_hold: bool = False, allow_unsafe_gains: bool = False) -> None:
         if robot.n_arm < 6:
             raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "

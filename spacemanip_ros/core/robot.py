@@ -103,6 +103,7 @@ class RobotModel:
     out_l: int  # number of coordinates preceding the output frame
     out_g0: np.ndarray  # (4, 4) g_sN(0)
     effort_limits: np.ndarray  # (n_arm,) |tau| bounds from <limit effort>
+    velocity_limits: np.ndarray  # (n_arm,) |dq| bounds from <limit velocity>
     links: dict = field(repr=False)  # name -> LinkInfo
     base_rot_index: int = 4  # coordinate whose ±pi/2 makes the Euler base singular
 
@@ -297,6 +298,7 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
     screws: list[np.ndarray] = []  # arm screws, base-link frame (shifted to the CoM below)
     arm_names: list[str] = []
     effort: list[float] = []
+    speed: list[float] = []
     group_of = {base_link: base_link}  # link -> rigid group head
     stack = [base_link]
     visit_order = []
@@ -338,7 +340,8 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
                 for sub_name, s in new:
                     arm_names.append(sub_name)
                     screws.append(s)
-                    effort.append(_effort(j, path))
+                    effort.append(_limit(j, "effort", path))
+                    speed.append(_limit(j, "velocity", path))
                 group_of[child] = child
             else:
                 group_of[child] = group_of[name]
@@ -423,22 +426,24 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
         arm_joint_names=tuple(arm_names), body_names=tuple(body_names), xi=xi,
         body_groups=tuple(tuple(group_links[h]) for h in heads),
         body_l=np.array(body_l), body_g0=np.array(body_g0), body_D=np.array(body_D),
-        out_l=out_l, out_g0=out_g0, effort_limits=np.array(effort), links=link_infos,
+        out_l=out_l, out_g0=out_g0, effort_limits=np.array(effort),
+        velocity_limits=np.array(speed), links=link_infos,
         base_rot_index=_second_rotation_index(order))
     for arr in (robot.xi, robot.body_l, robot.body_g0, robot.body_D, robot.out_g0,
-                robot.effort_limits):
+                robot.effort_limits, robot.velocity_limits):
         arr.setflags(write=False)
     return robot
 
 
-def _effort(joint: ET.Element, path: str) -> float:
-    """Effort bound of a joint from ``<limit effort>``; unbounded (inf) if absent."""
+def _limit(joint: ET.Element, key: str, path: str) -> float:
+    """Bound ``key`` (effort or velocity) of ``<limit>``; unbounded (inf) if absent."""
     lim = joint.find("limit")
-    if lim is None or lim.get("effort") is None:
+    if lim is None or lim.get(key) is None:
         return float("inf")
-    val = float(_floats(lim.get("effort"), 1, path, f"joint '{joint.get('name')}' effort", "")[0])
+    what = f"joint '{joint.get('name')}'"
+    val = float(_floats(lim.get(key), 1, path, f"{what} limit {key}", "")[0])
     if val <= 0.0:
-        raise URDFError(path, f"joint '{joint.get('name')}'", f"non-positive effort limit {val}")
+        raise URDFError(path, what, f"non-positive {key} limit {val}")
     return val
 
 

@@ -186,7 +186,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         w_t=_positive(ctrl_d.get("w_t", 10 ** 0.5), path, "controller.w_t"),
         lambda0=_positive(ctrl_d.get("lambda0", 200.0), path, "controller.lambda0", True),
         feedforward=str(ctrl_d.get("feedforward", "corrected")),
-        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", "paper")),
+        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", "fast")),
         phi0=np.concatenate([translation, rotation, np.zeros(0)]),
         dphi0=np.concatenate([translation_rate, rotation_rate]),
         trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"))
