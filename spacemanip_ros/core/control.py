@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import GainError
+from .errors import GainError, SingularBaseError
 from .lie import Ad_inv, ad, inv_se3, vee3
 from .momentum import spatial_momentum
 from .reduction import ControlTerms, control_terms_paper
@@ -223,8 +223,9 @@ class WorkspaceController:
 
         Implements U = U_pi + U_d + U_ff (105–110), tau = M J*◇ (U − 𝕁* dq − 𝕁_o B − J_o 𝔹)
         + C dq + E (95), then saturates at the URDF effort limits. Advances ``F_i`` by one
-        period (explicit Euler of eq. 109). A non-finite result gives zero torque and
-        ``info["fault"]``.
+        period (explicit Euler of eq. 109). Non-finite inputs, a model that cannot be evaluated
+        (singular base) or a non-finite result give zero torque and ``info["fault"]`` (a
+        reason); the telemetry of such a step is NaN, and it is never published by the nodes.
 
         :param phi: Measured generalized coordinates, shape (n_dof,).
         :param dphi: Measured generalized velocities, shape (n_dof,).
@@ -233,9 +234,20 @@ class WorkspaceController:
             :data:`TELEMETRY_FIELDS`, ``saturated`` (joint names), ``U``, ``V_e``, ``g_out``,
             ``V_out``, ``mu``, ``tau_demand`` and ``fault`` (str or None).
         """
-        mu = self.fixed_mu if self.fixed_mu is not None else self.momentum(phi, dphi)
+        phi, dphi = np.asarray(phi, dtype=float), np.asarray(dphi, dtype=float)
+        n = self.robot.n_dof
+        if phi.shape != (n,) or dphi.shape != (n,):
+            raise ValueError(f"phi and dphi must have shape ({n},), got {phi.shape}, "
+                             f"{dphi.shape}")
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))
+                and all(np.all(np.isfinite(a)) for a in (ref.pose, ref.twist, ref.accel))):
+            return self._safe("non-finite measurement or reference")
+        try:
+            mu = self.fixed_mu if self.fixed_mu is not None else self.momentum(phi, dphi)
+            T = self.terms(phi, dphi[6:], mu)
+        except (np.linalg.LinAlgError, SingularBaseError) as exc:
+            return self._safe(f"model evaluation failed: {exc}")
         dq = dphi[6:]
-        T = self.terms(phi, dq, mu)
         g_e = pose_error(ref.pose, T.g_out)
         psi = error_function(g_e)
         grad = error_gradient(g_e, self.literal)
@@ -247,14 +259,11 @@ class WorkspaceController:
         lam = damping_factor(w, self.w_t, self.lambda0)
         ddq = sr_inverse_apply(T.J_star, lam, U - T.out_bias)
         tau_demand = T.M @ ddq + T.h
-        fault = None
         if not np.all(np.isfinite(tau_demand)):
-            fault = "non-finite torque demand"
-            tau = np.zeros(self.robot.n_arm)
-        else:
-            tau = np.clip(tau_demand, -self.tau_max, self.tau_max)
-            if not (self.integral_hold and lam > 0.0):
-                self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
+            return self._safe("non-finite torque demand")
+        tau = np.clip(tau_demand, -self.tau_max, self.tau_max)
+        if not (self.integral_hold and lam > 0.0):
+            self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
         sat = [n for n, d, m in zip(self.robot.arm_joint_names, tau_demand, self.tau_max)
                if not abs(d) <= m]
         R_e = g_e[:3, :3]
@@ -266,6 +275,15 @@ class WorkspaceController:
             "torque_demand_max": float(np.max(np.abs(tau_demand))),
             "saturated_count": float(len(sat)),
             "saturated": sat, "U": U, "V_e": V_e, "g_out": T.g_out, "V_out": T.V_out, "mu": mu,
-            "tau_demand": tau_demand, "fault": fault,
+            "tau_demand": tau_demand, "fault": None,
         }
         return tau, info
+
+    def _safe(self, fault: str) -> tuple[np.ndarray, dict]:
+        """Zero torque and NaN telemetry for a step that cannot be computed (``F_i`` kept)."""
+        zeros = np.zeros(self.robot.n_arm)
+        info = {f: float("nan") for f in TELEMETRY_FIELDS}
+        info.update(saturated=[], U=np.full(6, np.nan), V_e=np.full(6, np.nan),
+                    g_out=np.full((4, 4), np.nan), V_out=np.full(6, np.nan),
+                    mu=np.full(6, np.nan), tau_demand=zeros, fault=fault)
+        return zeros, info

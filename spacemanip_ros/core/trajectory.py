@@ -106,8 +106,13 @@ class BlendedTrapezoid:
         return pos, vel, acc
 
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Return ``(s, ds, dds)`` at time ``t``; constant (at rest) after the end."""
-        if t <= 0.0:
+        """
+        Return ``(s, ds, dds)`` at time ``t``; at rest before 0 and after the end.
+
+        Right-continuous at the acceleration steps (``dds(0) = +1``), so a controller sampling
+        at ``t_k`` and holding sees the acceleration of the interval it holds over.
+        """
+        if t < 0.0:
             return 0.0, 0.0, 0.0
         if t >= self.duration:
             return self.end[0], 0.0, 0.0

@@ -1,0 +1,187 @@
+"""The controller: error function (97–107), feedforward (110, corrected), Lyapunov (111),
+feedback linearization (95–96), SR-inverse (123–128), gain checks (Theorem 1), saturation."""
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core import control as C
+from spacemanip_ros.core.dynamics import Dynamics
+from spacemanip_ros.core.kinematics import Kinematics
+from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6
+from spacemanip_ros.core.reduction import momentum_map
+
+from conftest import central_difference
+
+GAINS = dict(kp=60.0, kd=15.0, ki=10.0)
+
+
+def _motion(seed):
+    """Two SE(3) curves g(t), gbar(t) through random poses with random twists/accelerations."""
+    rng = np.random.default_rng(seed)
+    g0, gb0 = exp_se3_general(rng.normal(size=6)), exp_se3_general(rng.normal(size=6))
+    V, A, Vb, Ab = (rng.normal(size=6) for _ in range(4))
+
+    def g(t):  # body twist V + A t (to first order), any smooth curve will do
+        return g0 @ exp_se3_general(V * t + 0.5 * A * t * t)
+
+    def gb(t):
+        return gb0 @ exp_se3_general(Vb * t + 0.5 * Ab * t * t)
+
+    return g, gb, V, Vb, Ab
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gradient_of_psi_exact_and_printed(seed):
+    """dpsi/dt = grad psi . V_e (107) with the exact gradient; the printed one is off."""
+    g, gb, V, Vb, _ = _motion(seed)
+    ge = lambda t: C.pose_error(gb(t), g(t))  # noqa: E731
+    dpsi = float(central_difference(lambda s: C.error_function(ge(s[0])), np.zeros(1),
+                                    np.ones(1)))
+    V_e = C.velocity_error(ge(0.0), V, Vb)
+    assert np.isclose(C.error_gradient(ge(0.0)) @ V_e, dpsi, rtol=1e-7, atol=1e-9)
+    printed = C.error_gradient(ge(0.0), literal=True) @ V_e
+    assert abs(printed - dpsi) > 1e-4 * max(1.0, abs(dpsi))
+    # V_e is the body velocity of g_e (104)
+    dge = central_difference(lambda s: ge(s[0]), np.zeros(1), np.ones(1))
+    assert np.allclose(vee6(inv_se3(ge(0.0)) @ dge), V_e, atol=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_corrected_feedforward_makes_eq_114_hold(seed):
+    """d/dt (Ad_{g_e^-1} bar V) = U_ff (corrected): then dV_e/dt = dV/dt - U_ff = U_pi + U_d."""
+    g, gb, V, Vb, Ab = _motion(seed)
+
+    def transported(s):
+        t = s[0]
+        ge = C.pose_error(gb(t), g(t))
+        return C.Ad_inv(ge) @ (Vb + Ab * t)
+
+    d = central_difference(transported, np.zeros(1), np.ones(1))
+    ge0 = C.pose_error(gb(0.0), g(0.0))
+    assert np.allclose(C.feedforward(ge0, V, Vb, Ab), d, atol=1e-7)
+    assert np.abs(C.feedforward(ge0, V, Vb, Ab, literal=True) - d).max() > 1e-3
+
+
+def test_manipulability_damping_and_sr_inverse():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(6, 7))
+    x = rng.normal(size=6)
+    assert np.isclose(C.manipulability(J), np.sqrt(np.linalg.det(J @ J.T)))
+    assert np.allclose(C.sr_inverse_apply(J, 0.0, x), np.linalg.pinv(J) @ x)
+    lam = 0.7  # eq. (126) with the plus sign: the minimizer of |J y - x|^2 + lam |y|^2 (125)
+    y = C.sr_inverse_apply(J, lam, x)
+    assert np.allclose((J.T @ J + lam * np.eye(7)) @ y, J.T @ x)
+    Jsq = J[:, :6]
+    assert np.allclose(C.sr_inverse_apply(Jsq, 0.0, x), np.linalg.solve(Jsq, x))
+    w_t, l0 = 10 ** 0.5, 200.0
+    assert C.damping_factor(w_t, w_t, l0) == 0.0 and C.damping_factor(5.0, w_t, l0) == 0.0
+    assert C.damping_factor(0.0, w_t, l0) == l0
+    assert np.isclose(C.damping_factor(0.5, w_t, l0), l0 * (1 - 0.5 / w_t) ** 2)
+
+
+@pytest.mark.parametrize("kw, pattern", [
+    (dict(kp=60, kd=10, ki=15), r"Kd - Ki is not positive definite"),
+    (dict(kp=60, kd=10, ki=10), r"Kd - Ki is not positive definite"),
+    (dict(kp=-1, kd=15, ki=10), r"Kp is not positive definite"),
+    (dict(kp=60, kd=np.triu(np.ones((6, 6))) * 15, ki=10), r"Kd is not symmetric"),
+    (dict(kp=60, kd=15, ki=np.zeros(6)), r"Ki is not positive definite"),
+    (dict(kp=np.ones(5), kd=15, ki=10), r"kp: expected a scalar, 6 values or a 6x6"),
+])
+def test_gains_violating_theorem_1_are_refused(robot, kw, pattern):
+    with pytest.raises(sm.GainError, match=pattern):
+        sm.WorkspaceController(robot, **kw)
+
+
+def test_unsafe_gains_override_warns(robot):
+    with pytest.warns(UserWarning, match="Kd - Ki"):
+        sm.WorkspaceController(robot, kp=60, kd=10, ki=15, allow_unsafe_gains=True)
+
+
+def _on_trajectory_start(robot, spin=0.2):
+    """A state whose output is at rest although the base spins (mu != 0): dq in J*'s range."""
+    phi = np.zeros(13)
+    phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+    dphi = np.zeros(13)
+    dphi[3] = spin
+    mu = sm.spatial_momentum(robot, phi, dphi)  # base spin alone
+    rd = sm.reduced_dynamics(robot, phi, np.zeros(7), mu)
+    dq = -np.linalg.pinv(rd.J_star) @ (rd.J_o @ rd.B)
+    dphi = sm.reduced_dynamics(robot, phi, dq, mu).dphi
+    assert np.abs(sm.reduced_dynamics(robot, phi, dq, mu).V_out).max() < 1e-12
+    return phi, dphi
+
+
+@pytest.mark.parametrize("dynamics", ["fast", "paper"])
+def test_one_step_linearizes_the_output(robot, dynamics):
+    """With plant = model and no damping, tau of (95) gives dV_N^b/dt = U exactly (eq. 96)."""
+    phi, dphi = _on_trajectory_start(robot)
+    dphi[6:] += 0.05  # output moving too
+    ctrl = sm.WorkspaceController(robot, **GAINS, dynamics=dynamics)
+    g = sm.forward_kinematics(robot, phi)
+    ref = sm.Reference(g @ exp_se3_general(np.full(6, 0.01)), np.full(6, 0.02), np.full(6, 0.1))
+    tau, info = ctrl.step(phi, dphi, ref)
+    assert info["damping"] == 0.0 and not info["saturated"]
+    dd = sm.forward_dynamics(robot, phi, dphi, tau)  # the paper's route, full system (51)
+    dyn = Dynamics(robot, phi)
+    Vdot = Kinematics(robot, phi).J_out @ dd + np.tensordot(dphi, dyn.dJ_out, axes=1) @ dphi
+    assert np.abs(Vdot - info["U"]).max() < 1e-8 * max(1.0, np.abs(info["U"]).max())
+
+
+def _nominal_run(robot, phi, dphi, traj, dt, steps, **kw):
+    plant = sm.Plant(robot, phi, dphi, substep=dt)
+    ctrl = sm.WorkspaceController(robot, **GAINS, dt=dt, **kw)
+    return sm.run_closed_loop(plant, ctrl, traj, dt, steps)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spin", [0.0, 0.2])
+def test_nominal_tracking_from_the_trajectory(robot, spin):
+    """
+    Plant = model: starting on the trapezoid of 10.2.1, the error stays below 1e-6 m / 1e-6 rad.
+
+    The only error left is the zero-order hold (U is held over dt while the state moves): it
+    is first order in dt (halves with dt), 6e-6 at 1 ms, below 1e-6 at 0.1 ms.
+    """
+    phi, dphi = _on_trajectory_start(robot, spin)
+    traj = sm.Trapezoid(sm.forward_kinematics(robot, phi), [0.2] * 3, [0.09] * 3, 0.65, 0.1,
+                        0.75)
+    peak = {}
+    for dt in (1e-3, 5e-4, 1e-4):
+        res = _nominal_run(robot, phi, dphi, traj, dt, int(round(2.4 / dt)))
+        assert res.stopped == "" and len(res.t) == int(round(2.4 / dt))
+        peak[dt] = (res.telemetry["position_error"].max(), res.telemetry["rotation_error"].max())
+        mu = res.mu_true
+        assert np.abs(mu - mu[0]).max() < 1e-12 * max(1.0, abs(mu).max())
+    assert peak[1e-4][0] < 1e-6 and peak[1e-4][1] < 1e-6, peak
+    for i in range(2):
+        assert 1.8 < peak[1e-3][i] / peak[5e-4][i] < 2.2, peak  # first order in dt
+
+
+def test_lyapunov_decreases_from_an_offset_start(robot):
+    """Off the trajectory: V_L (111) never increases beyond integration tolerance; error -> 0."""
+    phi, dphi = _on_trajectory_start(robot)
+    g = sm.forward_kinematics(robot, phi)
+    offset = exp_se3_general(np.array([0.02, -0.015, 0.01, 0.02, -0.01, 0.015]))
+    res = _nominal_run(robot, phi, dphi, sm.Hold(g @ offset), 1e-3, 3000)
+    V_L = res.telemetry["lyapunov"]
+    rises = np.diff(V_L)
+    assert rises.max() < 1e-4 * V_L[0], rises.max() / V_L[0]
+    assert V_L[-1] < 0.05 * V_L[0]
+    assert res.telemetry["position_error"][-1] < 0.05 * res.telemetry["position_error"][0]
+
+
+def test_saturation_and_non_finite_input(robot):
+    xml = open(robot.urdf_path).read().replace('effort="200"', 'effort="0.5"')
+    weak = sm.load_robot(urdf_xml=xml)
+    phi, dphi = _on_trajectory_start(weak)
+    ctrl = sm.WorkspaceController(weak, **GAINS)
+    g = sm.forward_kinematics(weak, phi)
+    tau, info = ctrl.step(phi, dphi, sm.Reference(g @ exp_se3_general(np.full(6, 0.2)),
+                                                  np.zeros(6), np.zeros(6)))
+    assert np.all(np.abs(tau) <= weak.effort_limits)
+    assert "shoulder_z" in info["saturated"] and info["saturated_count"] == len(info["saturated"])
+    bad = dphi.copy()
+    bad[7] = np.nan
+    tau, info = ctrl.step(phi, bad, sm.Reference(g, np.zeros(6), np.zeros(6)))
+    assert np.all(tau == 0.0) and info["fault"]
