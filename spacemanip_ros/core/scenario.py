@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
-from .control import WorkspaceController, as_gain
+from .control import WorkspaceController, as_gain, check_gains
 from .errors import ScenarioError, SpacemanipError
 from .robot import MASS_VARIANTS, RobotModel, config_path, load_robot
 from .trajectory import Hold, Trajectory, Trapezoid
@@ -43,6 +43,7 @@ class Scenario:
     trajectory: dict
     duration: float
     description: str = ""
+    allow_unsafe_gains: bool = False
     _robots: dict = field(default_factory=dict, repr=False)
 
     def _robot(self, masses: str | dict | None) -> RobotModel:
@@ -71,7 +72,8 @@ class Scenario:
         """Return a fresh controller with the scenario's gains (keyword overrides allowed)."""
         kwargs = dict(kp=self.kp, kd=self.kd, ki=self.ki, dt=self.dt, w_t=self.w_t,
                       lambda0=self.lambda0, feedforward=self.feedforward,
-                      momentum=self.momentum, dynamics=self.dynamics)
+                      momentum=self.momentum, dynamics=self.dynamics,
+                      allow_unsafe_gains=self.allow_unsafe_gains)
         kwargs.update(overrides)
         return WorkspaceController(self.controller_robot(), **kwargs)
 
@@ -167,6 +169,10 @@ def load_scenario(name_or_path: str) -> Scenario:
         if isinstance(exc, ScenarioError):
             raise
         raise ScenarioError(path, "controller gains", str(exc)) from exc
+    problems = check_gains(kp, kd, ki)
+    if problems and not ctrl_d.get("allow_unsafe_gains", False):
+        raise ScenarioError(path, "controller gains", "; ".join(problems)
+                            + " (set controller.allow_unsafe_gains: true to override)")
 
     translation = _vec(init_d.get("base_translation", [0.0] * 3), 3, path,
                        "initial_state.base_translation")
@@ -189,7 +195,8 @@ def load_scenario(name_or_path: str) -> Scenario:
         momentum=momentum, dynamics=str(ctrl_d.get("dynamics", "fast")),
         phi0=np.concatenate([translation, rotation, np.zeros(0)]),
         dphi0=np.concatenate([translation_rate, rotation_rate]),
-        trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"))
+        trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"),
+        allow_unsafe_gains=bool(ctrl_d.get("allow_unsafe_gains", False)))
     robot = scen.controller_robot()
     arm = _angles(init_d, "arm", robot.n_arm, path, "initial_state")
     arm_rate = _angles(init_d, "arm_rate", robot.n_arm, path, "initial_state")
