@@ -1,0 +1,72 @@
+"""Section 10 of the paper, offline: 10.2.1 (mu != 0, uncertain masses) and 10.2.2 (singularity)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.tools.report import RunData, singularity_rows, trapezoid_rows
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def trapezoid():
+    return sm.run_scenario(sm.load_scenario("trapezoid"))
+
+
+@pytest.fixture(scope="module")
+def singularity():
+    return sm.run_scenario(sm.load_scenario("singularity"))
+
+
+def test_10_2_1_converges_with_nonzero_momentum_and_wrong_masses(trapezoid):
+    r = trapezoid
+    assert r.stopped == "" and len(r.t) == 345
+    assert np.abs(r.mu_true[0]).max() > 1.0  # non-zero momentum (base spin)
+    assert np.abs(r.mu_true - r.mu_true[0]).max() < 1e-12 * np.abs(r.mu_true).max()
+    assert np.abs(r.mu_estimate - r.mu_true).max() > 1e-3  # Table 2 model, Table 3 plant
+    pe = np.linalg.norm(r.ee_pose[:, :3, 3] - r.ref_pose[:, :3, 3], axis=1)
+    assert pe[-1] < 1e-4 and r.telemetry["rotation_error"][-1] < 1e-3
+    assert np.all(np.diff(r.telemetry["damping"]) == 0.0)  # well away from singularities
+
+
+def test_10_2_1_numbers_are_of_the_papers_order(trapezoid):
+    run = RunData.from_result(trapezoid, sm.load_robot().arm_joint_names)
+    ve, pe = run.velocity_error, run.position_error
+    assert np.isclose(ve[0, 4], -0.1, atol=0.005) and np.isclose(ve[0, 5], 0.17, atol=0.005)
+    assert 0.5 < 100 * np.abs(pe[:, 0]).max() < 5.0  # paper: 1.66 cm
+    assert 0.001 < np.abs(run.rotation_error[:, 2]).max() < 0.02  # paper: 0.0038 rad
+    tau_max = np.abs(run.tau).max(axis=0)
+    assert tau_max.argmax() == 0  # T7 the largest (paper)
+    assert tau_max[3] < 1.5  # elbow within 1.5 Nm (paper)
+    assert len(trapezoid_rows(run)) == 15
+
+
+def test_10_2_2_damping_limits_torques_near_the_singularity(singularity):
+    r = singularity
+    w, lam = r.telemetry["manipulability"], r.telemetry["damping"]
+    k = int(w.argmin())
+    assert w[0] > 10 ** 0.5 > w.min()
+    assert 0.3 < w[k] < 0.8 and 1.4 < r.t[k] < 1.8  # paper: 0.5 at 1.7 s
+    assert 120.0 < lam.max() < 170.0  # paper: 142
+    assert np.abs(r.tau_demand[k, :4]).max() < 10.0  # paper: within 10 Nm
+    rows = singularity_rows(RunData.from_result(r))
+    assert rows[1].ours.startswith(f"{w[k]:.3g}")
+
+
+def test_10_2_2_plain_pseudo_inverse_demands_far_larger_torques(singularity):
+    pinv = sm.run_scenario(sm.load_scenario("singularity"), lambda0=0.0)
+    k_sr = int(singularity.telemetry["manipulability"].argmin())
+    sr_peak = np.abs(singularity.tau_demand[:k_sr + 1]).max()
+    assert np.all(pinv.telemetry["damping"] == 0.0)
+    assert np.abs(pinv.tau_demand).max() > 5.0 * sr_peak
+    assert pinv.stopped  # the undamped arm trips its joint-speed limit
+
+
+def test_core_never_imports_rclpy():
+    code = ("import sys, spacemanip_ros as sm; sm.run_scenario; import spacemanip_ros.core.fast;"
+            "import spacemanip_ros.tools.report; sys.exit('rclpy' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
