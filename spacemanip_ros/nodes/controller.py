@@ -1,0 +1,343 @@
+"""
+Controller node (lifecycle): the paper's workspace controller over the topic contract.
+
+Subscribes ``/joint_states`` (matched by joint NAME), ``/base/odom`` and ``/ee/reference``;
+rebuilds ``phi``/``dphi`` (base coordinates from the odometry pose, rates from its body twist);
+runs :meth:`WorkspaceController.step`; publishes ``/effort_controller/commands`` (its layout
+label carries the stamp of the state it answers), ``/ee/pose``, ``/controller/telemetry`` and
+``/diagnostics``.
+
+Input synchronization (``sync``):
+
+* ``exact`` (lockstep): compute once the joint state, odometry and reference of the same stamp
+  are all held; a state already answered is answered again with the cached command (the
+  simulator re-sends a state whose answer it did not get).
+* ``latest``: compute at every joint state with the latest odometry and reference.
+
+Bad input (unknown/missing joints, wrong lengths, NaN/Inf, non-unit quaternion, an Euler-
+singular base pose) and stale input (``input_timeout``) give a log naming topic and field, an
+ERROR diagnostic and a zero-torque command; good input clears them by itself. Deactivating
+publishes zero torque once and stops computing.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
+
+from .common import ERROR, OK, QOS_STREAM, WARN, Diagnostics, run_node
+from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
+                      parse_odom, parse_reference, pose_stamped, time_to_ns)
+from .params import Param, ParamTable, finite_list
+from .setup_model import MODEL_PARAMS, load_model, load_scenario_param, masses_param
+
+JS_TOPIC, ODOM_TOPIC, REF_TOPIC = "/joint_states", "/base/odom", "/ee/reference"
+COMMAND_TOPIC = "/effort_controller/commands"
+DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
+#: Stamps kept per input while waiting for the other inputs of the same stamp.
+BUFFER = 16
+
+
+def _gain(value: list) -> str | None:
+    if value is not None and len(value) not in (0, 1, 6):
+        return "needs 1 (scalar) or 6 (diagonal) numbers"
+    return finite_list()(value or [])
+
+
+PARAMS = [
+    *MODEL_PARAMS,
+    masses_param("controller_masses", "controller"),
+    *(Param(k, None, f"Gain {k} (eqs. 105-110): 1 or 6 numbers (unset: the scenario's)",
+            type_=DOUBLE_ARRAY, validator=_gain, read_only=True) for k in ("kp", "kd", "ki")),
+    Param("dt", 0.0, "Control period [s] for the integral term (0: the scenario's, else 0.01)",
+          low=0.0, high=10.0, read_only=True),
+    Param("w_t", 0.0, "Manipulability threshold of the damping (eq. 127) (0: the scenario's, "
+          "else sqrt(10))", low=0.0, high=1e9, read_only=True),
+    Param("lambda0", -1.0, "Largest damping factor (eq. 127) (negative: the scenario's, else "
+          "200)", low=-1.0, high=1e9, read_only=True),
+    Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
+          "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
+    Param("dynamics", "", "Dynamics route: paper or fast (empty: the scenario's, else paper)",
+          choices=("", "paper", "fast"), read_only=True),
+    Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
+          "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
+          validator=finite_list(6), read_only=True),
+    Param("sync", "exact", "Input pairing: exact (same stamp, lockstep) or latest",
+          choices=("exact", "latest"), read_only=True),
+    Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
+          "torque)", low=1e-3, high=3600.0),
+    Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
+]
+
+
+class ControllerNode(LifecycleNode):
+    """Lifecycle node wrapping :class:`spacemanip_ros.WorkspaceController`."""
+
+    def __init__(self) -> None:
+        super().__init__("controller")
+        self.params = ParamTable(self, PARAMS)
+        self.diag = Diagnostics(self, "spacemanip_ros: controller")
+        self.active = False
+        self._subs: list = []
+        self._timer = None
+        if self.params["autostart"]:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # ---- lifecycle ------------------------------------------------------------------------
+
+    def _make_controller(self) -> WorkspaceController:
+        v = self.params.values
+        scen = load_scenario_param(v)
+        self.robot = load_model(v, scen, "controller_masses", "controller")
+
+        def pick(name: str, unset: object, fallback: object) -> object:
+            val = v[name]
+            if val is None or val == unset or (isinstance(val, list) and not val):
+                return getattr(scen, name) if scen is not None else fallback
+            return val[0] if isinstance(val, list) and len(val) == 1 else val
+
+        momentum = v["momentum"] or (scen.momentum if scen is not None else None)
+        return WorkspaceController(
+            self.robot, kp=pick("kp", None, 60.0), kd=pick("kd", None, 15.0),
+            ki=pick("ki", None, 10.0), dt=pick("dt", 0.0, 0.01), w_t=pick("w_t", 0.0, 10 ** 0.5),
+            lambda0=pick("lambda0", -1.0, 200.0), feedforward=pick("feedforward", "", "corrected"),
+            momentum=None if momentum is None else np.asarray(momentum, dtype=float),
+            dynamics=pick("dynamics", "", "paper"))
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load the model and gains; create publishers and subscriptions."""
+        try:
+            self.ctrl = self._make_controller()
+        except (ValueError, OSError) as exc:  # SpacemanipError/GainError are ValueErrors
+            self.get_logger().error(f"configure failed: {exc}")
+            self.diag.set(ERROR, f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
+        self.zero = np.zeros(self.robot.n_arm)
+        self.labels = ["t", *TELEMETRY_FIELDS]
+        self._clear()
+        self.pub_cmd = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
+        self.pub_pose = self.create_publisher(PoseStamped, "/ee/pose", QOS_STREAM)
+        self.pub_tel = self.create_publisher(Float64MultiArray, "/controller/telemetry",
+                                             QOS_STREAM)
+        self._subs = [
+            self.create_subscription(JointState, JS_TOPIC, self._on_js, QOS_STREAM),
+            self.create_subscription(Odometry, ODOM_TOPIC, self._on_odom, QOS_STREAM),
+            self.create_subscription(MultiDOFJointTrajectory, REF_TOPIC, self._on_ref,
+                                     QOS_STREAM),
+        ]
+        self.get_logger().info(f"configured: {self.robot.n_arm}-joint arm, output "
+                               f"'{self.robot.output_frame}', sync={self.params['sync']}")
+        self.diag.set(OK, "configured")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start computing."""
+        self.active = True
+        self._timer = self.create_timer(0.05, self._watch)
+        self.diag.set(WARN, "waiting for input")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish zero torque once and stop computing."""
+        self.active = False
+        self._publish_command(self.zero, self.last_js_stamp)
+        self.destroy_timer(self._timer)
+        self.diag.set(WARN, "inactive: zero torque")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Destroy publishers and subscriptions."""
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        for pub in (self.pub_cmd, self.pub_pose, self.pub_tel):
+            self.destroy_publisher(pub)
+        self._subs = []
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish zero torque if active."""
+        if self.active:
+            self.active = False
+            self._publish_command(self.zero, self.last_js_stamp)
+        return TransitionCallbackReturn.SUCCESS
+
+    # ---- inputs ---------------------------------------------------------------------------
+
+    def _clear(self) -> None:
+        self.js: dict[int, tuple] = {}
+        self.odom: dict[int, tuple] = {}
+        self.ref: dict[int, object] = {}
+        self.theta_prev: np.ndarray | None = None
+        self.bad: dict[str, str] = {}
+        self.last_js_stamp: int | None = None
+        self.js_wall = 0.0
+        self.stale_wall = -1e9
+        self.answered: int | None = None
+        self.cached: np.ndarray = np.zeros(self.robot.n_arm)
+        self.steps = 0
+
+    @staticmethod
+    def _store(buf: dict, stamp: int, item: object) -> None:
+        buf[stamp] = item
+        while len(buf) > BUFFER:
+            del buf[min(buf)]
+
+    def _reject(self, topic: str, exc: Exception, stamp: int | None) -> None:
+        reason = str(exc) if str(exc).startswith(topic) else f"{topic}: {exc}"
+        self.bad[topic] = reason
+        self.get_logger().error(f"rejected: {reason}: zero torque", throttle_duration_sec=1.0)
+        self.diag.set(ERROR, f"bad input: {reason}", zero_torque=True)
+        if stamp is None:
+            stamp = self.last_js_stamp
+        self._answer(stamp, self.zero)
+
+    def _accept(self, topic: str) -> None:
+        if self.bad.pop(topic, None) is not None:
+            self.get_logger().info(f"{topic}: good input again")
+
+    def _check_time(self, stamp: int) -> None:
+        if self.answered is not None and stamp < self.answered:
+            self.get_logger().info("time jumped back (simulator reset): controller reset")
+            self.ctrl.reset()
+            self.js, self.odom, self.ref = {}, {}, {}
+            self.answered, self.theta_prev = None, None
+
+    def _on_js(self, msg: JointState) -> None:
+        if not self.active:
+            return
+        stamp = time_to_ns(msg.header.stamp)
+        self._check_time(stamp)
+        self.last_js_stamp, self.js_wall = stamp, time.monotonic()
+        try:
+            q, dq = parse_joint_state(msg, self.index, JS_TOPIC)
+        except InputError as exc:
+            self._reject(JS_TOPIC, exc, stamp)
+            return
+        self._accept(JS_TOPIC)
+        self._store(self.js, stamp, (q, dq))
+        if stamp == self.answered:
+            self._publish_command(self.cached, stamp)  # a re-sent state: same answer
+            return
+        self._try_compute(stamp)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        if not self.active:
+            return
+        stamp = time_to_ns(msg.header.stamp)
+        self._check_time(stamp)
+        try:
+            g_s0, V_b = parse_odom(msg, ODOM_TOPIC)
+            theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
+            dtheta = sm.base_rates_from_body_twist(self.robot, theta, V_b)
+        except (InputError, sm.SingularBaseError) as exc:
+            self._reject(ODOM_TOPIC, exc, stamp)
+            return
+        self.theta_prev = theta
+        self._accept(ODOM_TOPIC)
+        self._store(self.odom, stamp, (theta, dtheta))
+        self._try_compute(stamp)
+
+    def _on_ref(self, msg: MultiDOFJointTrajectory) -> None:
+        if not self.active:
+            return
+        stamp = time_to_ns(msg.header.stamp)
+        try:
+            ref = parse_reference(msg, REF_TOPIC)
+        except InputError as exc:
+            self._reject(REF_TOPIC, exc, stamp)
+            return
+        self._accept(REF_TOPIC)
+        self._store(self.ref, stamp, ref)
+        self._try_compute(stamp)
+
+    # ---- control --------------------------------------------------------------------------
+
+    def _try_compute(self, stamp: int) -> None:
+        if self.bad or (self.answered is not None and stamp <= self.answered):
+            return
+        if self.params["sync"] == "exact":
+            if stamp not in self.js or stamp not in self.odom or stamp not in self.ref:
+                return
+            js, odom, ref = self.js[stamp], self.odom[stamp], self.ref[stamp]
+        else:
+            if stamp not in self.js or not self.odom or not self.ref:
+                return
+            js, odom, ref = self.js[stamp], self.odom[max(self.odom)], self.ref[max(self.ref)]
+        phi = np.concatenate([odom[0], js[0]])
+        dphi = np.concatenate([odom[1], js[1]])
+        tau, info = self.ctrl.step(phi, dphi, ref)
+        self.steps += 1
+        self._answer(stamp, tau)
+        if info["fault"]:
+            self.diag.set(ERROR, f"controller fault: {info['fault']}: zero torque")
+        elif info["saturated"]:
+            self.diag.set(WARN, "saturated: " + ", ".join(info["saturated"]))
+        elif info["damping"] > 0.0:
+            self.diag.set(WARN, "near singularity: damped inverse")
+        else:
+            self.diag.set(OK, "running")
+        self.diag.stamp_ns = stamp
+        self.diag.values.update(t=f"{ns_to_s(stamp):.6f}", steps=self.steps,
+                                manipulability=f"{info['manipulability']:.6g}",
+                                damping=f"{info['damping']:.6g}")
+        if np.all(np.isfinite(info["g_out"])):
+            self.pub_pose.publish(pose_stamped(info["g_out"], stamp))
+        values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS)]
+        if np.all(np.isfinite(values)):
+            self.pub_tel.publish(labelled_array(self.labels, values))
+
+    def _answer(self, stamp: int | None, tau: np.ndarray) -> None:
+        if stamp is not None and (self.answered is None or stamp >= self.answered):
+            self.answered, self.cached = stamp, tau
+        self._publish_command(tau, stamp)
+
+    def _publish_command(self, tau: np.ndarray, stamp: int | None) -> None:
+        if not np.all(np.isfinite(tau)):
+            self.get_logger().error(f"non-finite torque {tau}: zero torque published")
+            self.diag.set(ERROR, "non-finite torque: zero torque")
+            tau = self.zero
+        self.pub_cmd.publish(command_msg(tau, stamp))
+
+    def _watch(self) -> None:
+        """Stale-input check (wall clock) and periodic diagnostics."""
+        if not self.active:
+            return
+        now, timeout = time.monotonic(), self.params["input_timeout"]
+        age = now - self.js_wall
+        if self.last_js_stamp is not None and age > timeout and not self.bad:
+            if self.answered == self.last_js_stamp:
+                stale = [f"{JS_TOPIC} (no message for {age:.2f} s)"]
+            else:
+                exact = self.params["sync"] == "exact"
+                stale = [f"{t} (none for t={ns_to_s(self.last_js_stamp):.3f} s)"
+                         for t, buf in ((ODOM_TOPIC, self.odom), (REF_TOPIC, self.ref))
+                         if (self.last_js_stamp not in buf if exact else not buf)]
+            reason = "stale input: " + (", ".join(stale) or "no usable inputs")
+            if now - self.stale_wall >= timeout:  # zero torque once per timeout, not per tick
+                self.stale_wall = now
+                self.get_logger().error(f"{reason}: zero torque")
+                self.diag.set(ERROR, reason, zero_torque=True)
+                self._answer(self.last_js_stamp, self.zero)
+        self.diag.tick()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the controller node (``ros2 run spacemanip_ros controller``)."""
+    run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,273 @@
+"""
+Support for the node tests (no tests here): node processes over real DDS and a probe process.
+
+Every child process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the test's own
+``ROS_DOMAIN_ID`` in its environment, so rclpy sees them at import. The test process itself
+never imports rclpy.
+
+Run as ``python test_nodes_support.py`` this file is the probe: it prints every message of the
+contract topics as one JSON line on stdout and publishes what JSON lines on stdin ask for.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PY = sys.executable
+
+
+def log_dir(name: str) -> str:
+    """Return a fresh folder for the logs of one test's processes (kept after the test)."""
+    return tempfile.mkdtemp(prefix=f"spacemanip_nodes_{name}_")
+
+
+def dds_env(domain_id: int) -> dict:
+    """Return the environment of a child process on DDS domain ``domain_id`` (localhost)."""
+    assert 100 <= domain_id <= 149, "the node tests use ROS_DOMAIN_ID 100-149"
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
+               RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
+               PYTHONPATH=ROOT + os.pathsep + env.get("PYTHONPATH", ""),
+               PYTHONUNBUFFERED="1")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+class Proc:
+    """A child process in its own process group; stdout lines collected by a thread."""
+
+    def __init__(self, args: list[str], domain_id: int, log_path: str) -> None:
+        self.log_path = log_path
+        self._log = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - closed in stop()
+        self.popen = subprocess.Popen(args, cwd=ROOT, env=dds_env(domain_id),
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      stderr=self._log, text=True, start_new_session=True)
+        self.lines: queue.Queue[str] = queue.Queue()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.popen.stdout:
+            self.lines.put(line)
+        self.lines.put("")
+
+    def log(self) -> str:
+        """Return what the process wrote on stderr so far (its ROS log)."""
+        self._log.flush()
+        with open(self.log_path, encoding="utf-8") as f:
+            return f.read()
+
+    def wait_log(self, text: str, timeout: float) -> bool:
+        """Poll the stderr log for ``text``; return whether it appeared within ``timeout``."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if text in self.log():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def send(self, obj: dict) -> None:
+        """Write one JSON line on the process's stdin (probe commands)."""
+        self.popen.stdin.write(json.dumps(obj) + "\n")
+        self.popen.stdin.flush()
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Signal the process group, then kill it after ``timeout``; return the exit code."""
+        if self.popen.poll() is None:
+            try:
+                os.killpg(self.popen.pid, sig)
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.popen.pid, signal.SIGKILL)
+                self.popen.wait(timeout)
+            except ProcessLookupError:
+                pass
+        self._log.close()
+        return self.popen.returncode
+
+
+def node(name: str, domain_id: int, log_dir: str, **params: object) -> Proc:
+    """Start ``python -m spacemanip_ros.nodes.<name>`` with ``-p`` parameters."""
+    args = [PY, "-m", f"spacemanip_ros.nodes.{name}", "--ros-args"]
+    for key, val in params.items():
+        text = json.dumps(val) if isinstance(val, (list, bool)) else str(val)
+        args += ["-p", f"{key}:={text}"]
+    return Proc(args, domain_id, os.path.join(log_dir, f"{name}-{time.monotonic_ns()}.log"))
+
+
+class Probe(Proc):
+    """The probe process: :meth:`events` yields the JSON messages it reports."""
+
+    def __init__(self, domain_id: int, log_dir: str, topics: list[str]) -> None:
+        super().__init__([PY, os.path.abspath(__file__), *topics], domain_id,
+                         os.path.join(log_dir, f"probe-{time.monotonic_ns()}.log"))
+        self.seen: list[dict] = []
+
+    def next(self, timeout: float) -> dict | None:
+        """Return the next event within ``timeout`` seconds, or None."""
+        try:
+            line = self.lines.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        if not line:
+            raise RuntimeError("probe exited:\n" + self.log())
+        ev = json.loads(line)
+        self.seen.append(ev)
+        return ev
+
+    def wait_for(self, pred, timeout: float, what: str) -> dict:
+        """Return the first event satisfying ``pred`` within ``timeout``; fail naming ``what``."""
+        end = time.monotonic() + timeout
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            ev = self.next(min(left, 0.5))
+            if ev is not None and pred(ev):
+                return ev
+
+
+# ---- the probe process (imports rclpy: only ever run as a child with dds_env) ---------------
+
+def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a child process
+    import numpy as np
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from spacemanip_ros.core.trajectory import Reference
+    from spacemanip_ros.nodes.common import QOS_STREAM
+    from spacemanip_ros.nodes.convert import (joint_state_msg, odom_msg, parse_command,
+                                              reference_msg, time_to_ns)
+    from spacemanip_ros.core.lie import rot_from_quat
+
+    out = sys.stdout
+
+    def emit(obj: dict) -> None:
+        out.write(json.dumps(obj) + "\n")
+        out.flush()
+
+    def pose(p, q) -> np.ndarray:
+        g = np.eye(4)
+        g[:3, :3] = rot_from_quat(np.asarray(q, dtype=float))
+        g[:3, 3] = p
+        return g
+
+    def xyzq(ps):
+        return ([ps.position.x, ps.position.y, ps.position.z],
+                [ps.orientation.x, ps.orientation.y, ps.orientation.z, ps.orientation.w])
+
+    rclpy.init()
+    nd = rclpy.create_node("probe")
+    handlers = {
+        "/joint_states": (JointState, lambda m: dict(
+            stamp=time_to_ns(m.header.stamp), name=list(m.name), position=list(m.position),
+            velocity=list(m.velocity), effort=list(m.effort))),
+        "/base/odom": (Odometry, lambda m: dict(
+            stamp=time_to_ns(m.header.stamp), pose=xyzq(m.pose.pose),
+            twist=[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z,
+                   m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z],
+            frame=m.header.frame_id, child=m.child_frame_id)),
+        "/effort_controller/commands": (Float64MultiArray, lambda m: dict(
+            stamp=parse_command(m, len(m.data), "cmd")[1] if all(
+                np.isfinite(m.data)) else None, data=list(m.data))),
+        "/ee/pose": (PoseStamped, lambda m: dict(stamp=time_to_ns(m.header.stamp),
+                                                 pose=xyzq(m.pose))),
+        "/ee/desired_pose": (PoseStamped, lambda m: dict(stamp=time_to_ns(m.header.stamp),
+                                                         pose=xyzq(m.pose))),
+        "/controller/telemetry": (Float64MultiArray, lambda m: dict(
+            labels=[d.label for d in m.layout.dim], data=list(m.data))),
+        "/diagnostics": (DiagnosticArray, lambda m: dict(status=[
+            dict(name=s.name, level=int.from_bytes(s.level, "little"), message=s.message,
+                 values={kv.key: kv.value for kv in s.values}) for s in m.status])),
+        "/rosout": (Log, lambda m: dict(name=m.name, level=int(m.level), msg=m.msg)),
+    }
+    pubs = {}
+    for topic in topics:
+        mtype, conv = handlers[topic]
+        qos = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability)
+        nd.create_subscription(mtype, topic, lambda m, t=topic, c=conv: emit(
+            dict(topic=t, **c(m))), qos)
+    pubs["js"] = nd.create_publisher(JointState, "/joint_states", QOS_STREAM)
+    pubs["odom"] = nd.create_publisher(Odometry, "/base/odom", QOS_STREAM)
+    pubs["ref"] = nd.create_publisher(MultiDOFJointTrajectory, "/ee/reference", QOS_STREAM)
+    pubs["goal"] = nd.create_publisher(PoseStamped, "/ee/goal", QOS_STREAM)
+    cmds: queue.Queue = queue.Queue()
+
+    def read_stdin() -> None:
+        for line in sys.stdin:
+            cmds.put(json.loads(line))
+
+    threading.Thread(target=read_stdin, daemon=True).start()
+
+    def do(c: dict) -> None:
+        op = c["op"]
+        if op == "wait_matched":
+            for key in c["pubs"]:
+                if pubs[key].get_subscription_count() < 1:
+                    cmds.put(c)  # not yet: retry at the next tick
+                    return
+            emit(dict(event="matched"))
+        elif op == "js":
+            m = joint_state_msg(c["name"], c["position"], c["velocity"], [], c["stamp"])
+            m.position, m.velocity = list(c["position"]), list(c["velocity"])
+            pubs["js"].publish(m)
+        elif op == "odom":
+            m = odom_msg(np.eye(4), np.zeros(6), c["stamp"])
+            m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = c["p"]
+            o = m.pose.pose.orientation
+            o.x, o.y, o.z, o.w = c["q"]
+            tw = m.twist.twist
+            tw.linear.x, tw.linear.y, tw.linear.z = c["v"][:3]
+            tw.angular.x, tw.angular.y, tw.angular.z = c["v"][3:]
+            pubs["odom"].publish(m)
+        elif op == "ref":
+            ref = Reference(pose(c["p"], c["q"]), np.asarray(c["v"]), np.asarray(c["a"]))
+            m = reference_msg(ref, "ee_output", c["stamp"])
+            pubs["ref"].publish(m)
+        elif op == "goal":
+            m = PoseStamped()
+            m.header.frame_id = "world"
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = c["p"]
+            o = m.pose.orientation
+            o.x, o.y, o.z, o.w = c["q"]
+            pubs["goal"].publish(m)
+        emit(dict(event="done", op=op))
+
+    def tick() -> None:
+        for _ in range(cmds.qsize()):
+            do(cmds.get())
+
+    nd.create_timer(0.01, tick)
+    emit(dict(event="ready"))
+    try:
+        rclpy.spin(nd)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        nd.destroy_node()
+        rclpy.try_shutdown()
+
+
+def wait_line_ready(probe: Probe, timeout: float = 30.0) -> None:
+    """Wait for the probe's ``ready`` event."""
+    probe.wait_for(lambda e: e.get("event") == "ready", timeout, "probe ready")
+
+
+if __name__ == "__main__":
+    _probe_main(sys.argv[1:])
