@@ -124,8 +124,20 @@ class Probe(Proc):
         self.seen.append(ev)
         return ev
 
-    def wait_for(self, pred, timeout: float, what: str) -> dict:
-        """Return the first event satisfying ``pred`` within ``timeout``; fail naming ``what``."""
+    def mark(self) -> int:
+        """Return a position in the events seen so far, for :meth:`wait_for`'s ``since``."""
+        return len(self.seen)
+
+    def wait_for(self, pred, timeout: float, what: str, since: int | None = None) -> dict:
+        """
+        Return the first event satisfying ``pred`` within ``timeout``; fail naming ``what``.
+
+        :param since: Also search the events already seen from this mark on.
+        """
+        if since is not None:
+            for ev in self.seen[since:]:
+                if pred(ev):
+                    return ev
         end = time.monotonic() + timeout
         while True:
             left = end - time.monotonic()

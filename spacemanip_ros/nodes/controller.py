@@ -185,6 +185,7 @@ class ControllerNode(LifecycleNode):
         self.last_js_stamp: int | None = None
         self.js_wall = 0.0
         self.stale_wall = -1e9
+        self.last_reason, self.last_reason_wall = "", -1e9
         self.answered: int | None = None
         self.cached: np.ndarray = np.zeros(self.robot.n_arm)
         self.steps = 0
@@ -198,7 +199,10 @@ class ControllerNode(LifecycleNode):
     def _reject(self, topic: str, exc: Exception, stamp: int | None) -> None:
         reason = str(exc) if str(exc).startswith(topic) else f"{topic}: {exc}"
         self.bad[topic] = reason
-        self.get_logger().error(f"rejected: {reason}: zero torque", throttle_duration_sec=1.0)
+        now = time.monotonic()
+        if reason != self.last_reason or now - self.last_reason_wall > 1.0:  # no flood
+            self.last_reason, self.last_reason_wall = reason, now
+            self.get_logger().error(f"rejected: {reason}: zero torque")
         self.diag.set(ERROR, f"bad input: {reason}", zero_torque=True)
         if stamp is None:
             stamp = self.last_js_stamp
