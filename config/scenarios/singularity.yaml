@@ -7,7 +7,7 @@ robot:
   output_frame: ee_output
 plant:
   masses: table3
-  substep: 0.001
+  substep: 0.005
 controller:
   masses: table2
   dt: 0.01

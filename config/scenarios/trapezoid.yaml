@@ -7,7 +7,7 @@ robot:
   output_frame: ee_output
 plant:
   masses: table3                     # the paper's true masses (Table 3)
-  substep: 0.001                     # RK4 sub-step [s]
+  substep: 0.005                     # RK4 sub-step [s]; vs 0.25 ms: 1.6e-9 m on 10.2.1
 controller:
   masses: table2                     # the estimated masses (Table 2, as in the URDF)
   dt: 0.01                           # control period [s], zero-order hold

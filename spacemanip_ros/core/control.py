@@ -13,6 +13,8 @@ Errata applied by default (``feedforward="corrected"``; ``"paper"`` keeps (107)/
 
 from __future__ import annotations
 
+import importlib.util
+import math
 import warnings
 from typing import Callable
 
@@ -27,7 +29,7 @@ from .trajectory import Reference
 
 #: Scalar telemetry of every step, in this order (``info`` keys and the ROS telemetry labels).
 TELEMETRY_FIELDS = (
-    "manipulability", "damping", "psi", "lyapunov", "position_error", "rotation_error",
+    "psi", "lyapunov", "manipulability", "damping", "position_error", "rotation_error",
     "ve_vx", "ve_vy", "ve_vz", "ve_wx", "ve_wy", "ve_wz", "torque_demand_max", "saturated_count",
 )
 
@@ -141,6 +143,49 @@ def check_gains(kp: np.ndarray, kd: np.ndarray, ki: np.ndarray) -> list[str]:
     return problems
 
 
+def control_law(T: ControlTerms, ref: Reference, F_i: np.ndarray, kp: np.ndarray,
+                kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float,
+                literal: bool, out: np.ndarray) -> None:
+    """
+    Evaluate the control law at one state into ``out`` (the numpy reference).
+
+    ``out`` = [psi, V_L, w, lambda, |p_e|, angle(R_e), V_e (6), U (6), grad psi (6),
+    tau_demand (n)]: eqs. (97)–(111) for U, (127)–(128) for the damping, (126) and (95) for
+    the torque. :mod:`~spacemanip_ros.core.control_numba` computes the same in one call.
+    """
+    g_e = pose_error(ref.pose, T.g_out)
+    psi = error_function(g_e)
+    grad = error_gradient(g_e, literal)
+    V_e = velocity_error(g_e, T.V_out, ref.twist)
+    U = (-kp @ grad - ki @ F_i - kd @ V_e
+         + feedforward(g_e, T.V_out, ref.twist, ref.accel, literal))
+    w = manipulability(T.J_star)
+    lam = damping_factor(w, w_t, lambda0)
+    R_e = g_e[:3, :3]
+    out[:6] = (psi, lyapunov(psi, V_e, F_i, kp_inv), w, lam, np.linalg.norm(g_e[:3, 3]),
+               np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0)))
+    out[6:12], out[12:18], out[18:24] = V_e, U, grad
+    out[24:] = T.M @ sr_inverse_apply(T.J_star, lam, U - T.out_bias) + T.h
+
+
+def _numba_law() -> Callable | None:
+    """Return the compiled control law, or None where numba is not installed."""
+    if importlib.util.find_spec("numba") is None:
+        return None
+    from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
+
+    def law(T: ControlTerms, ref: Reference, F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+            ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float, literal: bool,
+            out: np.ndarray) -> None:
+        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, ref.pose,
+                           ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
+                           out)
+
+    return law
+
+
+#: Order of the first twelve entries of the control law's output vector.
+_HEAD_FIELDS = TELEMETRY_FIELDS[:12]
 TermsFunction = Callable[[np.ndarray, np.ndarray, np.ndarray], ControlTerms]
 MomentumFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -159,7 +204,9 @@ class WorkspaceController:
     :param feedforward: ``"corrected"`` (default) or ``"paper"`` (eqs. 107 and 110 as printed).
     :param momentum: Fixed total momentum ``mu`` (6,); None estimates it from every measured
         state with this model (eq. 65).
-    :param dynamics: ``"paper"`` (explicit tensors) or ``"fast"`` (recursive algorithms).
+    :param dynamics: ``"fast"`` (recursive algorithms, default) or ``"paper"`` (explicit
+        tensors). With ``"fast"`` and numba installed the control law itself runs compiled
+        (:mod:`~spacemanip_ros.core.control_numba`); ``"paper"`` keeps it in numpy.
     :param integral_hold: Not in the paper: hold ``F_i`` while the SR-inverse damps
         (``lambda > 0``), so tracking errors the damping accepts on purpose do not wind up the
         integral (default False: the paper's law).
@@ -198,7 +245,9 @@ class WorkspaceController:
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
             raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
         self.terms, self.momentum = self._routes(robot, dynamics)
+        self.law = (_numba_law() if dynamics == "fast" else None) or control_law
         self.tau_max = np.asarray(robot.effort_limits, dtype=float)
+        self._out = np.empty(24 + robot.n_arm)
         self.reset()
 
     @staticmethod
@@ -239,44 +288,32 @@ class WorkspaceController:
         if phi.shape != (n,) or dphi.shape != (n,):
             raise ValueError(f"phi and dphi must have shape ({n},), got {phi.shape}, "
                              f"{dphi.shape}")
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))
-                and all(np.all(np.isfinite(a)) for a in (ref.pose, ref.twist, ref.accel))):
+        # One sum per array: NaN or Inf anywhere makes it non-finite (cheaper than isfinite).
+        if not math.isfinite(phi.sum() + dphi.sum() + ref.pose.sum() + ref.twist.sum()
+                             + ref.accel.sum()):
             return self._safe("non-finite measurement or reference")
         try:
             mu = self.fixed_mu if self.fixed_mu is not None else self.momentum(phi, dphi)
             T = self.terms(phi, dphi[6:], mu)
         except (np.linalg.LinAlgError, SingularBaseError) as exc:
             return self._safe(f"model evaluation failed: {exc}")
-        dq = dphi[6:]
-        g_e = pose_error(ref.pose, T.g_out)
-        psi = error_function(g_e)
-        grad = error_gradient(g_e, self.literal)
-        V_e = velocity_error(g_e, T.V_out, ref.twist)
-        V_L = lyapunov(psi, V_e, self.F_i, self.kp_inv)
-        U = (-self.kp @ grad - self.ki @ self.F_i - self.kd @ V_e
-             + feedforward(g_e, T.V_out, ref.twist, ref.accel, self.literal))
-        w = manipulability(T.J_star)
-        lam = damping_factor(w, self.w_t, self.lambda0)
-        ddq = sr_inverse_apply(T.J_star, lam, U - T.out_bias)
-        tau_demand = T.M @ ddq + T.h
-        if not np.all(np.isfinite(tau_demand)):
+        out = self._out
+        self.law(T, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
+                 self.lambda0, self.literal, out)
+        if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
-        tau = np.clip(tau_demand, -self.tau_max, self.tau_max)
+        tau_demand = out[24:].copy()
+        tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)
+        lam = out[3]
         if not (self.integral_hold and lam > 0.0):
-            self.F_i = self.F_i + self.dt * (self.kp @ grad + self.kd @ V_e)
-        sat = [n for n, d, m in zip(self.robot.arm_joint_names, tau_demand, self.tau_max)
-               if not abs(d) <= m]
-        R_e = g_e[:3, :3]
-        info = {
-            "manipulability": w, "damping": lam, "psi": psi, "lyapunov": V_L,
-            "position_error": float(np.linalg.norm(g_e[:3, 3])),
-            "rotation_error": float(np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0))),
-            **{f"ve_{c}": float(v) for c, v in zip(("vx", "vy", "vz", "wx", "wy", "wz"), V_e)},
-            "torque_demand_max": float(np.max(np.abs(tau_demand))),
-            "saturated_count": float(len(sat)),
-            "saturated": sat, "U": U, "V_e": V_e, "g_out": T.g_out, "V_out": T.V_out, "mu": mu,
-            "tau_demand": tau_demand, "fault": None,
-        }
+            self.F_i = self.F_i + self.dt * (self.kp @ out[18:24] + self.kd @ out[6:12])
+        over = np.abs(tau_demand) > self.tau_max
+        sat = [n for n, o in zip(self.robot.arm_joint_names, over) if o] if over.any() else []
+        info = dict(zip(_HEAD_FIELDS, out[:12].tolist()))
+        info["torque_demand_max"] = float(np.abs(tau_demand).max())
+        info["saturated_count"] = float(len(sat))
+        info.update(saturated=sat, U=out[12:18].copy(), V_e=out[6:12].copy(), g_out=T.g_out,
+                    V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return tau, info
 
     def _safe(self, fault: str) -> tuple[np.ndarray, dict]:

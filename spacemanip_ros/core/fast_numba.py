@@ -240,6 +240,36 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
     return np.linalg.solve(M, rhs)
 
 
+@_jit
+def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, xi, body_l, c0, mass,
+               I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp):  # pragma: no cover
+    """
+    ``n_sub`` classical RK4 steps of eq. (51), each followed (``project``) by the momentum
+    projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)`` (eq. 68, as
+    ``FastModel.momentum_map``). Returns ``(phi, dphi, ok)``; ``ok`` is False where the base
+    Euler angles reach their singularity (nothing is projected then).
+    """
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp)
+    n = phi.shape[0]
+    for _ in range(n_sub):
+        a1 = _forward(phi, dphi, tau_arm, *a)
+        v2 = dphi + 0.5 * h * a1
+        a2 = _forward(phi + 0.5 * h * dphi, v2, tau_arm, *a)
+        v3 = dphi + 0.5 * h * a2
+        a3 = _forward(phi + 0.5 * h * v2, v3, tau_arm, *a)
+        v4 = dphi + h * a3
+        a4 = _forward(phi + h * v3, v4, tau_arm, *a)
+        phi = phi + h / 6.0 * (dphi + 2.0 * v2 + 2.0 * v3 + v4)
+        dphi = dphi + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if project:
+            if abs(np.cos(phi[rot])) < cos_min:
+                return phi, dphi, False
+            _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
+            rhs = mu - np.ascontiguousarray(F[6:n].T) @ dphi[6:]
+            dphi[:6] = np.linalg.solve(I_comp[0] @ np.ascontiguousarray(J[:6].T), rhs)
+    return phi, dphi, True
+
+
 class NumbaData:
     """Work arrays of one :class:`RobotModel` and the compiled kernels (numba backend)."""
 
@@ -273,6 +303,7 @@ class NumbaData:
         self.output_jacobian(zeros)
         self.forward_dynamics(zeros, zeros, zeros[6:])
         self.control_terms(zeros, zeros[6:], zeros[:6])
+        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6)
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""
@@ -308,3 +339,10 @@ class NumbaData:
     def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> tuple:
         """Return ``(M, h, J_star, out_bias, V_out, g_out, dphi)`` of eqs. (68)–(91)."""
         return _control(phi, dq, mu, *self.out, *self.dyn_args)
+
+    def rk4(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
+            n_sub: int, mu: np.ndarray, project: bool, rot: int,
+            cos_min: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``)."""
+        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min,
+                          *self.dyn_args)

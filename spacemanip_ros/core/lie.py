@@ -10,6 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return ``a x b`` for 3-vectors (``np.cross`` costs ~10x more on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def hat3(u: np.ndarray) -> np.ndarray:
     """Return the skew-symmetric matrix of ``u`` (the tilde operator, eq. 2), shape (3, 3)."""
     return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
@@ -60,7 +66,7 @@ def exp_se3(xi: np.ndarray, angle: float) -> np.ndarray:
         return g
     R = exp_so3(w, angle)
     g[:3, :3] = R
-    g[:3, 3] = (np.eye(3) - R) @ np.cross(w, v) + w * (w @ v) * angle
+    g[:3, 3] = (np.eye(3) - R) @ cross3(w, v) + w * (w @ v) * angle
     return g
 
 
@@ -75,7 +81,7 @@ def exp_se3_general(xi: np.ndarray) -> np.ndarray:
     g = np.eye(4)
     if theta < 1e-12:
         g[:3, :3] = np.eye(3) + hat3(w)
-        g[:3, 3] = v + 0.5 * np.cross(w, v)
+        g[:3, 3] = v + 0.5 * cross3(w, v)
         return g
     w_hat = hat3(w / theta)
     R = np.eye(3) + np.sin(theta) * w_hat + (1.0 - np.cos(theta)) * (w_hat @ w_hat)

@@ -66,6 +66,9 @@ class Plant:
         self.project = project
         self.route = route
         self.fast = FastModel(robot) if route == "fast" else None
+        # The whole step in one compiled call where the fast path runs on numba.
+        self._compiled = (dynamics is None and self.fast is not None
+                          and self.fast.backend == "numba")
         if dynamics is None:
             dynamics = (self.fast.forward_dynamics if self.fast is not None
                         else paper_forward_dynamics(robot))
@@ -109,6 +112,11 @@ class Plant:
             raise ValueError(f"tau_arm must be {self.robot.n_arm} finite numbers, got {tau}")
         n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
         h = dt / n_sub
+        if self._compiled:
+            self.phi, self.dphi = self.fast.integrate(self.phi, self.dphi, tau, h, n_sub,
+                                                      self.mu, self.project)
+            self.t += dt
+            return
         for _ in range(n_sub):
             self.phi, self.dphi = self._rk4(self.phi, self.dphi, tau, h)
             if self.project:

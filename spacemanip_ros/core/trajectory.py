@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lie import exp_so3, log_so3
+from .lie import cross3, exp_so3, log_so3
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ def _reference(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
     pose[:3, :3] = R
     pose[:3, 3] = p0 + p
     twist = np.concatenate([v_b, w_b])
-    accel = np.concatenate([R.T @ a_s - np.cross(w_b, v_b), R.T @ dw_s])
+    accel = np.concatenate([R.T @ a_s - cross3(w_b, v_b), R.T @ dw_s])
     return Reference(pose, twist, accel)
 
 

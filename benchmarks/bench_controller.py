@@ -1,0 +1,124 @@
+"""
+Cost of the controller step and of the offline closed loops (figures, not assertions).
+
+Prints: one ``WorkspaceController.step`` on the paper's robot for both dynamics routes
+(median and p99 of single calls); one RK4 plant sub-step; the real-time factor of the offline
+10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
+sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56).
+
+Run: ``.venv/bin/python benchmarks/bench_controller.py [--budget SECONDS]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from bench_dynamics import machine, median_seconds, us  # noqa: E402
+from chain_urdf import load_chain  # noqa: E402
+
+import spacemanip_ros as sm  # noqa: E402
+from spacemanip_ros.core.robot import RobotModel  # noqa: E402
+
+CHAIN_DOFS = (7, 14, 28, 56)
+
+
+def start_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference]:
+    """A generic state (base spinning, arm moving) and a reference near the output."""
+    rng = np.random.default_rng(1)
+    phi = rng.uniform(-0.4, 0.4, robot.n_dof)
+    dphi = rng.normal(0.0, 0.1, robot.n_dof)
+    g = sm.forward_kinematics(robot, phi)
+    return phi, dphi, sm.Reference(g, np.full(6, 0.01), np.zeros(6))
+
+
+def step_timings(robot: RobotModel, dynamics: str, n: int) -> np.ndarray:
+    """Wall time of ``n`` single controller steps (after a warm-up), seconds."""
+    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=dynamics)
+    phi, dphi, ref = start_state(robot)
+    for _ in range(5):
+        ctrl.step(phi, dphi, ref)
+    out = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        ctrl.step(phi, dphi, ref)
+        out[i] = time.perf_counter() - t0
+    return out
+
+
+def controller_table() -> None:
+    """Controller step on the paper's robot, both routes: median and p99."""
+    robot = sm.load_robot()
+    print("\nController step on the paper's robot (13 DOF), single calls")
+    print(f"{'route':<8}{'median':>12}{'p99':>12}{'calls':>8}")
+    med = {}
+    for route, n in (("fast", 5000), ("paper", 200)):
+        t = step_timings(robot, route, n)
+        med[route] = np.median(t)
+        print(f"{route:<8}{us(np.median(t)):>12}{us(np.percentile(t, 99)):>12}{n:>8}")
+    print(f"speed-up fast vs paper: {med['paper'] / med['fast']:.0f}x")
+
+
+def closed_loop_table() -> None:
+    """Real-time factor of the offline 10.2.1 and 10.2.2 runs (fast route, after warm-up)."""
+    print("\nOffline closed loops (plant Table 3 masses, scenario RK4 sub-step, controller 100 Hz)")
+    print(f"{'scenario':<13}{'simulated':>11}{'wall':>9}{'x real time':>13}  momentum drift")
+    for name in ("trapezoid", "singularity"):
+        scen = sm.load_scenario(name)
+        sm.run_scenario(scen)  # warm-up (numba cache, imports)
+        t0 = time.perf_counter()
+        res = sm.run_scenario(scen)
+        wall = time.perf_counter() - t0
+        sim = len(res.t) * scen.dt
+        drift = np.abs(res.mu_true - res.mu_true[0]).max()
+        note = f"  (stopped: {res.stopped})" if res.stopped else ""
+        print(f"{name:<13}{sim:>10.2f}s{wall:>8.3f}s{sim / wall:>12.0f}x  {drift:.1e}"
+              f"  (sub-step {scen.substep * 1e3:g} ms){note}")
+
+
+def chain_table(budget: float) -> None:
+    """Controller step and one plant sub-step on generated chains, both routes."""
+    print("\nGenerated chains on the paper's base: controller step / plant RK4 sub-step")
+    print(f"{'arm DOF':<9}" + "".join(f"{d:>12}" for d in CHAIN_DOFS) + f"{'exponent':>11}")
+    tmp = tempfile.mkdtemp(prefix="spacemanip_chains_")
+    for route in ("fast", "paper"):
+        for what in ("controller", "plant"):
+            row = []
+            for dof in CHAIN_DOFS:
+                robot = load_chain(tmp, dof)
+                phi, dphi, ref = start_state(robot)
+                if what == "controller":
+                    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=route)
+                    f = lambda c=ctrl: c.step(phi, dphi, ref)  # noqa: E731
+                else:
+                    plant = sm.Plant(robot, phi, dphi, substep=1e-3, route=route)
+                    tau = np.zeros(robot.n_arm)
+                    f = lambda p=plant: p.step(tau, 1e-3)  # noqa: E731
+                row.append(median_seconds(f, budget if route == "fast" else budget / 2,
+                                          batches=3 if route == "paper" else 7))
+            slope = np.polyfit(np.log(CHAIN_DOFS[1:]), np.log(row[1:]), 1)[0]
+            print(f"{route + ' ' + what:<9}"[:22].ljust(9) + "".join(f"{us(x):>12}" for x in row)
+                  + f"{slope:>11.2f}")
+
+
+def main() -> None:
+    """Print every table."""
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument("--budget", type=float, default=0.5, help="seconds per timed figure")
+    args = ap.parse_args()
+    print(machine())
+    controller_table()
+    closed_loop_table()
+    chain_table(args.budget)
+
+
+if __name__ == "__main__":
+    main()
