@@ -1,0 +1,126 @@
+"""
+Acceptance (3) and (5) over real DDS, in lockstep on a hold scenario (the 10.2.1 set-up with
+its spinning base, holding the initial output pose):
+
+(3) a goal published on ``/ee/goal`` by a separate plain rclpy process (the probe) is reached
+    within 1 mm and 1 mrad;
+(5) killing the controller mid-run: the simulator keeps stepping with zero torque after its
+    own timeout (reported), and a restarted controller takes over.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+import yaml
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
+from test_nodes_support import ROOT, Probe, log_dir, node
+
+pytestmark = pytest.mark.dds
+
+
+def hold_scenario(folder: str, duration: float, spin: bool) -> str:
+    """
+    Write the 10.2.1 set-up holding its initial output pose; ``spin=False`` starts at rest.
+
+    With the base spinning (mu != 0) no inertial pose can be held for ever: the arm winds up
+    within seconds, so the goal test starts at rest.
+    """
+    with open(os.path.join(ROOT, "config", "scenarios", "trapezoid.yaml"), encoding="utf-8") as f:
+        doc = yaml.safe_load(f)
+    doc.update(name="hold", duration=duration, trajectory={"type": "hold"})
+    if not spin:
+        doc["initial_state"]["base_rotation_rate"] = [0.0, 0.0, 0.0]
+    path = os.path.join(folder, "hold.yaml")
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.safe_dump(doc, f)
+    return path
+
+
+def _pose(ev: dict) -> np.ndarray:
+    g = np.eye(4)
+    g[:3, :3] = rot_from_quat(np.asarray(ev["pose"][1]))
+    g[:3, 3] = ev["pose"][0]
+    return g
+
+
+def test_goal_reached(request: pytest.FixtureRequest) -> None:
+    d = log_dir("goal")
+    scen_path = hold_scenario(d, 5.0, spin=False)
+    scen = sm.load_scenario(scen_path)
+    g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
+    g_goal = np.eye(4)
+    g_goal[:3, :3] = exp_so3(np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), 0.05) @ g0[:3, :3]
+    g_goal[:3, 3] = g0[:3, 3] + [0.05, -0.04, 0.03]
+    probe = Probe(103, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
+    procs = [probe]
+    request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
+    probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+    procs.append(node("controller", 103, d, scenario=scen_path))
+    procs.append(node("trajectory", 103, d, scenario=scen_path))
+    sim = node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3)
+    procs.append(sim)
+    probe.send({"op": "wait_matched", "pubs": ["goal"]})
+    probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
+    probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
+                   120.0, "t = 0.2 s")
+    probe.send({"op": "goal", "p": list(g_goal[:3, 3]), "q": list(quat_from_rot(g_goal[:3, :3]))})
+    last = scen.n_steps - 1
+    ev = probe.wait_for(lambda e: e.get("topic") == "/ee/pose"
+                        and e["stamp"] == last * 10_000_000, 300.0, "the last output pose")
+    desired = probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 1.0,
+                             "a desired pose", since=0)
+    assert np.linalg.norm(_pose(desired)[:3, 3] - g0[:3, 3]) < 1e-9, "starts holding g0"
+    g = _pose(ev)
+    pos_err = float(np.linalg.norm(g[:3, 3] - g_goal[:3, 3]))
+    R_e = g_goal[:3, :3].T @ g[:3, :3]
+    rot_err = float(np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0)))
+    print(f"goal error at t={last * 0.01:.2f} s: {pos_err * 1e3:.2e} mm, "
+          f"{rot_err * 1e3:.2e} mrad")
+    assert pos_err < 1e-3 and rot_err < 1e-3
+
+
+def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None:
+    d = log_dir("restart")
+    scen_path = hold_scenario(d, 20.0, spin=True)
+    probe = Probe(105, d, ["/joint_states", "/effort_controller/commands", "/diagnostics"])
+    procs = [probe]
+    request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
+    probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+    ctrl = node("controller", 105, d, scenario=scen_path)
+    procs.append(ctrl)
+    procs.append(node("trajectory", 105, d, scenario=scen_path))
+    sim = node("simulator", 105, d, scenario=scen_path, wait_for_subscribers=3,
+               command_timeout=0.3)
+    procs.append(sim)
+    probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000
+                   and max(map(abs, e["effort"])) > 0.0, 120.0, "controlled motion")
+
+    def sim_diag(pred):
+        return lambda e: e.get("topic") == "/diagnostics" and any(
+            s["name"].endswith("simulator") and pred(s) for s in e["status"])
+
+    ctrl.stop(signal.SIGKILL)
+    procs.remove(ctrl)
+    probe.wait_for(sim_diag(lambda s: s["level"] == 2 and "timeout" in s["message"]), 30.0,
+                   "the simulator's ERROR on the command timeout")
+    ev = probe.wait_for(lambda e: e.get("topic") == "/joint_states" and max(
+        map(abs, e["effort"])) == 0.0, 30.0, "a step with zero torque")
+    stamp_dead = ev["stamp"]
+    probe.wait_for(lambda e: e.get("topic") == "/joint_states"
+                   and e["stamp"] >= stamp_dead + 3 * 10_000_000, 30.0,
+                   "the simulator stepping on without a controller")
+    mark = probe.mark()
+    procs.append(node("controller", 105, d, scenario=scen_path))
+    probe.wait_for(lambda e: e.get("topic") == "/effort_controller/commands"
+                   and e.get("stamp") is not None and max(map(abs, e["data"])) > 0.0, 60.0,
+                   "commands of the restarted controller", mark)
+    probe.wait_for(lambda e: e.get("topic") == "/joint_states" and max(
+        map(abs, e["effort"])) > 0.0, 30.0, "torque applied again", mark)
+    probe.wait_for(sim_diag(lambda s: s["level"] == 0), 30.0, "the simulator back to OK", mark)
+    assert sim.popen.poll() is None, "the simulator kept running"
