@@ -66,6 +66,8 @@ PARAMS = [
           "(0: start at once)", low=0, high=1000, read_only=True),
     Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
           low=0.0, high=1e6),
+    Param("progress_period", 0.0, "Simulated seconds between progress log lines (0: none)",
+          low=0.0, high=1e6),
     Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
     Param("exit_at_end", True, "End the process when the duration is reached", read_only=True),
 ]
@@ -269,6 +271,10 @@ class SimulatorNode(LifecycleNode):
             return
         self.tau_applied = np.array(tau, dtype=float)
         self.k += 1
+        period = self.params["progress_period"]
+        if period > 0.0 and self.k % max(1, round(period / self.dt)) == 0:
+            total = f" / {self.n_steps * self.dt:.2f}" if self.n_steps is not None else ""
+            self.get_logger().info(f"t = {self.k * self.dt:.2f}{total} s")
         if self.n_steps is not None and self.k >= self.n_steps:
             self._finish()
             return

@@ -1,0 +1,18 @@
+# Node parameters of the "trapezoid" scenario (ROS 2 format: --ros-args --params-file THIS).
+# The scenario file supplies models, initial state, periods and gains; set a parameter here to
+# override it (see docs/nodes.md for the full tables).
+simulator:
+  ros__parameters:
+    scenario: trapezoid
+    mode: lockstep               # or realtime
+    wait_for_subscribers: 3      # controller, trajectory, recorder
+    command_timeout: 1.0         # wall seconds, then zero torque (reported)
+    progress_period: 0.5
+controller:
+  ros__parameters:
+    scenario: trapezoid
+    sync: exact                  # lockstep pairing by stamp; "latest" for foreign sources
+    input_timeout: 1.0
+trajectory:
+  ros__parameters:
+    scenario: trapezoid

@@ -1,0 +1,197 @@
+"""
+Run a scenario end to end, each node its own process over DDS, and record it.
+
+``run_scenario trapezoid [--output DIR] [--mode lockstep|realtime] [--duration S] [--no-record]``
+(or ``python -m spacemanip_ros.tools.run_scenario trapezoid``).
+
+Order: the recorder (``python -m spacemanip_ros.bag.recorder --output DIR/bag``) until it prints
+``recorder ready``; then controller, trajectory and simulator with
+``--ros-args --params-file DIR/params.yaml`` (written from ``config/params/<scenario>.yaml`` and
+the options). The simulator waits until controller, trajectory and recorder are matched
+(``wait_for_subscribers``), steps to the scenario's end and exits; the others are then stopped
+(SIGINT to their process groups; the recorder finishes its bag). Ctrl-C/SIGTERM stop every
+child. Prints and returns the run's output directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Sequence
+
+import yaml
+
+from spacemanip_ros.core.robot import config_path
+from spacemanip_ros.core.scenario import load_scenario
+
+NODES = ("controller", "trajectory", "simulator")
+READY_LINE = "recorder ready"
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Return the command-line options."""
+    ap = argparse.ArgumentParser(prog="run_scenario", description=__doc__.split("\n\n")[0])
+    ap.add_argument("scenario", help="scenario name (config/scenarios/<name>.yaml) or path")
+    ap.add_argument("--output", "-o", help="run directory (default: runs/<name>-<time>)")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default=None)
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    ap.add_argument("--no-record", action="store_true", help="run without the recorder")
+    ap.add_argument("--timeout", type=float, default=60.0,
+                    help="wall seconds to wait for the recorder and the nodes to start")
+    return ap.parse_args(argv)
+
+
+def write_params(args: argparse.Namespace, scenario_arg: str, out: str) -> str:
+    """Write the run's ``params.yaml`` (ros__parameters format) and return its path."""
+    name = os.path.splitext(os.path.basename(scenario_arg))[0]
+    template = config_path("params", f"{name}.yaml")
+    doc: dict = {}
+    if os.path.isfile(template):
+        with open(template, encoding="utf-8") as f:
+            doc = yaml.safe_load(f) or {}
+    for node in NODES:
+        doc.setdefault(node, {}).setdefault("ros__parameters", {})["scenario"] = scenario_arg
+    sim = doc["simulator"]["ros__parameters"]
+    sim["wait_for_subscribers"] = 2 if args.no_record else 3
+    sim.setdefault("progress_period", 0.5)
+    sim["exit_at_end"] = True
+    if args.mode:
+        sim["mode"] = args.mode
+    if args.duration:
+        sim["duration"] = float(args.duration)
+    if sim.get("mode", "lockstep") == "realtime":
+        doc["controller"]["ros__parameters"]["sync"] = "latest"
+    path = os.path.join(out, "params.yaml")
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.safe_dump(doc, f, sort_keys=False)
+    return path
+
+
+class Children:
+    """Child processes, each in its own process group, stopped together."""
+
+    def __init__(self, env: dict, log_dir: str) -> None:
+        self.env, self.log_dir = env, log_dir
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, args: list[str], pipe: bool = False) -> subprocess.Popen:
+        """Start ``args``; stderr (and stdout unless ``pipe``) go to ``<log_dir>/<name>.log``."""
+        log = open(os.path.join(self.log_dir, f"{name}.log"), "w", encoding="utf-8")  # noqa: SIM115
+        proc = subprocess.Popen(args, env=self.env, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE if pipe else log, stderr=log, text=True,
+                                start_new_session=True)
+        self.procs[name] = proc
+        return proc
+
+    def stop(self, names: Sequence[str] | None = None, timeout: float = 15.0) -> None:
+        """SIGINT the process groups, wait, then SIGKILL what is left."""
+        names = list(names) if names is not None else list(self.procs)
+        for name in names:
+            if self.procs[name].poll() is None:
+                os.killpg(self.procs[name].pid, signal.SIGINT)
+        end = time.monotonic() + timeout
+        for name in names:
+            try:
+                self.procs[name].wait(max(0.1, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(self.procs[name].pid, signal.SIGKILL)
+                self.procs[name].wait()
+
+
+def _wait_line(proc: subprocess.Popen, line: str, timeout: float) -> bool:
+    found = threading.Event()
+
+    def read() -> None:
+        for text in proc.stdout:
+            if line in text:
+                found.set()
+                break
+
+    threading.Thread(target=read, daemon=True).start()
+    end = time.monotonic() + timeout
+    while not found.is_set() and proc.poll() is None and time.monotonic() < end:
+        found.wait(0.1)
+    return found.is_set()
+
+
+def _follow(path: str, stop: threading.Event) -> None:
+    """Print the simulator's progress lines from its log while it runs."""
+    with open(path, encoding="utf-8") as f:
+        while not stop.is_set():
+            line = f.readline()
+            if not line:
+                time.sleep(0.1)
+                continue
+            if "[simulator]" in line:
+                print("  " + line.split("]: ", 1)[-1].rstrip(), flush=True)
+
+
+def run(argv: Sequence[str] | None = None) -> str:
+    """
+    Run a scenario; return its output directory.
+
+    :raises RuntimeError: If a process fails to start or the simulator fails.
+    """
+    args = parse_args(argv)
+    scen = load_scenario(args.scenario)  # validates before anything starts
+    out = os.path.abspath(args.output or os.path.join(
+        "runs", f"{scen.name}-{time.strftime('%Y%m%d-%H%M%S')}"))
+    os.makedirs(out, exist_ok=True)
+    params = write_params(args, args.scenario, out)
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    kids = Children(env, out)
+
+    def on_signal(signum: int, _frame: object) -> None:
+        kids.stop()
+        raise SystemExit(128 + signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if not args.no_record:
+            rec = kids.start("recorder", [sys.executable, "-m", "spacemanip_ros.bag.recorder",
+                                          "--output", os.path.join(out, "bag")], pipe=True)
+            if not _wait_line(rec, READY_LINE, args.timeout):
+                raise RuntimeError(f"recorder not ready within {args.timeout} s "
+                                   f"(see {out}/recorder.log)")
+        for name in NODES:
+            kids.start(name, [sys.executable, "-m", f"spacemanip_ros.nodes.{name}",
+                              "--ros-args", "--params-file", params])
+        print(f"run_scenario: {scen.name} ({scen.duration if not args.duration else args.duration}"
+              f" s simulated) -> {out}", flush=True)
+        stop = threading.Event()
+        threading.Thread(target=_follow, args=(os.path.join(out, "simulator.log"), stop),
+                         daemon=True).start()
+        rc = kids.procs["simulator"].wait()
+        stop.set()
+        kids.stop([n for n in kids.procs if n != "recorder"])
+        if "recorder" in kids.procs:
+            kids.stop(["recorder"])
+        if rc != 0:
+            raise RuntimeError(f"simulator exited with {rc} (see {out}/simulator.log)")
+    finally:
+        kids.stop()
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script: run, print the output directory; exit code 0 on success."""
+    try:
+        out = run(argv)
+    except RuntimeError as exc:
+        print(f"run_scenario: {exc}", file=sys.stderr)
+        return 1
+    print(out, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
