@@ -1,0 +1,30 @@
+"""The launcher runs a (shortened) scenario end to end with the recorder and returns its run
+directory; the bag holds one joint state per control instant."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import pytest
+import yaml
+
+from test_nodes_support import PY, ROOT, dds_env, log_dir
+
+pytestmark = pytest.mark.dds
+
+
+def test_run_scenario_records_a_lockstep_run() -> None:
+    out = os.path.join(log_dir("run_scenario"), "run")
+    proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", "trapezoid",
+                           "--output", out, "--duration", "0.3"], cwd=ROOT, env=dds_env(106),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == out
+    assert "finished: 30 steps" in proc.stdout
+    with open(os.path.join(out, "bag", "metadata.yaml"), encoding="utf-8") as f:
+        meta = yaml.safe_load(f)["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    assert counts["/joint_states"] == 30
+    assert counts["/effort_controller/commands"] >= 30
