@@ -178,6 +178,8 @@ class SimulatorNode(LifecycleNode):
         self.bad_commands = 0
         self.next_marker_ns = 0
         self.rt_start = 0.0
+        self.run_wall = time.monotonic()
+        self.latencies: list[float] = []
 
     def _ready(self) -> bool:
         want = self.params["wait_for_subscribers"]
@@ -201,6 +203,7 @@ class SimulatorNode(LifecycleNode):
                 self.diag.tick()
                 return
             self._started = True
+            self.run_wall = now
             self.get_logger().info("subscribers matched: stepping")
             self.diag.set(OK, "running")
             if self.params["mode"] == "realtime":
@@ -259,6 +262,7 @@ class SimulatorNode(LifecycleNode):
         self.cmd_wall = time.monotonic()
         if (self.params["mode"] == "lockstep" and self.awaiting
                 and (stamp is None or stamp == self.k * self.dt_ns)):
+            self.latencies.append(self.cmd_wall - self.state_wall)
             self._advance(tau)
 
     def _advance(self, tau: np.ndarray) -> None:
@@ -320,7 +324,14 @@ class SimulatorNode(LifecycleNode):
         self.get_logger().info(f"finished: {self.k} steps, t={self.k * self.dt:.6f} s, "
                                f"command timeouts {self.command_timeouts}, missed deadlines "
                                f"{self.missed_deadlines}")
-        self.diag.values.update(step=self.k, t=f"{self.k * self.dt:.6f}")
+        wall = time.monotonic() - self.run_wall
+        stats = {"loop_rate_hz": f"{self.k / wall:.1f}"}
+        if self.latencies:
+            lat = np.array(self.latencies) * 1e3
+            stats.update(latency_median_ms=f"{np.median(lat):.3f}",
+                         latency_p99_ms=f"{np.percentile(lat, 99):.3f}")
+        self.get_logger().info("timing: " + ", ".join(f"{k} {v}" for k, v in stats.items()))
+        self.diag.values.update(step=self.k, t=f"{self.k * self.dt:.6f}", **stats)
         self.diag.set(OK, "finished")
         if self.params["exit_at_end"]:
             self.done.set_result(True)
