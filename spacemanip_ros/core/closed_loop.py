@@ -76,34 +76,9 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: T
         for f in TELEMETRY_FIELDS:
             out.telemetry[f][k] = info[f]
         plant.step(tau, dt)
-        reason = _stop_reason(plant)
+        reason = plant.out_of_range()
         if reason:
             out.stopped, out.stopped_at = reason, t_k + dt
             out.truncate(k + 1)
             break
     return out
-
-
-def _stop_reason(plant: Plant) -> str:
-    """Return why the run cannot go on ("" if it can)."""
-    if not (np.all(np.isfinite(plant.phi)) and np.all(np.isfinite(plant.dphi))):
-        return "plant state not finite"
-    over = np.abs(plant.dphi[6:]) > plant.robot.velocity_limits
-    if over.any():
-        names = [n for n, o in zip(plant.robot.arm_joint_names, over) if o]
-        return f"joint velocity limit exceeded at t = {plant.t:.2f} s: {', '.join(names)}"
-    return ""
-
-
-def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLoopResult:
-    """
-    Run a scenario offline: plant with the scenario's plant masses, controller with its own.
-
-    :param controller_overrides: Passed to :meth:`Scenario.make_controller` (e.g.
-        ``lambda0=0.0`` for the plain pseudo-inverse, ``feedforward="paper"``).
-    """
-    plant = Plant(scenario.plant_robot(), scenario.phi0, scenario.dphi0, scenario.substep)
-    ctrl = scenario.make_controller(**controller_overrides)
-    traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(),
-                                                       scenario.phi0))
-    return run_closed_loop(plant, ctrl, traj, scenario.dt, scenario.n_steps, scenario.name)

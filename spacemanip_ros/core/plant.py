@@ -123,6 +123,20 @@ class Plant:
                 self.dphi = self.project_velocity(self.phi, self.dphi)
         self.t += dt
 
+    def out_of_range(self) -> str:
+        """
+        Return why the state is no longer valid ("" while it is): not finite, or an arm joint
+        above its URDF velocity limit (a real arm's speed protection would trip; past it the
+        fixed-step integration is not accurate either). Simulators stop on it.
+        """
+        if not (np.all(np.isfinite(self.phi)) and np.all(np.isfinite(self.dphi))):
+            return "plant state not finite"
+        over = np.abs(self.dphi[6:]) > self.robot.velocity_limits
+        if over.any():
+            names = [n for n, o in zip(self.robot.arm_joint_names, over) if o]
+            return f"joint velocity limit exceeded at t = {self.t:.2f} s: {', '.join(names)}"
+        return ""
+
     def reset(self, phi0: np.ndarray, dphi0: np.ndarray) -> None:
         """Set a new state and the momentum it carries (eq. 65); time restarts at 0."""
         phi, dphi = np.array(phi0, dtype=float), np.array(dphi0, dtype=float)
