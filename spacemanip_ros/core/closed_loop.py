@@ -82,3 +82,17 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: T
             out.truncate(k + 1)
             break
     return out
+
+
+def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLoopResult:
+    """
+    Run a scenario offline: plant with the scenario's plant masses, controller with its own.
+
+    :param controller_overrides: Passed to :meth:`Scenario.make_controller` (e.g.
+        ``lambda0=0.0`` for the plain pseudo-inverse, ``feedforward="paper"``).
+    """
+    plant = Plant(scenario.plant_robot(), scenario.phi0, scenario.dphi0, scenario.substep)
+    ctrl = scenario.make_controller(**controller_overrides)
+    traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(),
+                                                       scenario.phi0))
+    return run_closed_loop(plant, ctrl, traj, scenario.dt, scenario.n_steps, scenario.name)
