@@ -63,7 +63,8 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
     procs.append(node("controller", 103, d, scenario=scen_path))
     procs.append(node("trajectory", 103, d, scenario=scen_path))
-    sim = node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3)
+    sim = node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3,
+               command_timeout=120.0)
     procs.append(sim)
     probe.send({"op": "wait_matched", "pubs": ["goal"]})
     probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
@@ -96,7 +97,7 @@ def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None
     procs.append(ctrl)
     procs.append(node("trajectory", 105, d, scenario=scen_path))
     sim = node("simulator", 105, d, scenario=scen_path, wait_for_subscribers=3,
-               command_timeout=0.3)
+               command_timeout=1.0)
     procs.append(sim)
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000
                    and max(map(abs, e["effort"])) > 0.0, 120.0, "controlled motion")
@@ -122,5 +123,5 @@ def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None
                    "commands of the restarted controller", mark)
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and max(
         map(abs, e["effort"])) > 0.0, 30.0, "torque applied again", mark)
-    probe.wait_for(sim_diag(lambda s: s["level"] == 0), 30.0, "the simulator back to OK", mark)
+    probe.wait_for(sim_diag(lambda s: s["level"] == 0), 60.0, "the simulator back to OK", mark)
     assert sim.popen.poll() is None, "the simulator kept running"

@@ -30,8 +30,10 @@ def run_lockstep(domain_id: int, log_dir: str, n_steps: int, duration: float | N
         procs.append(node("controller", domain_id, log_dir, scenario="trapezoid"))
         procs.append(node("trajectory", domain_id, log_dir, scenario="trapezoid"))
         extra = {"duration": duration} if duration else {}
+        # A long command timeout: a loaded machine must not turn a slow answer into a
+        # zero-torque step (that would be correct behaviour, but not the offline run).
         sim = node("simulator", domain_id, log_dir, scenario="trapezoid",
-                   wait_for_subscribers=3, **extra)
+                   wait_for_subscribers=3, command_timeout=120.0, **extra)
         procs.append(sim)
         last_s = (n_steps - 1) * 0.01 - 1e-6
 
