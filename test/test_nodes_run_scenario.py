@@ -27,6 +27,5 @@ def test_run_scenario_records_a_lockstep_run() -> None:
     counts = {t["topic_metadata"]["name"]: t["message_count"]
               for t in meta["topics_with_message_count"]}
     assert counts["/joint_states"] == 30
-    # Known race: the simulator cannot see whether the controller's publisher has matched the
-    # recorder yet, so the first commands of a run may be missing from the bag.
-    assert counts.get("/effort_controller/commands", 0) >= 0
+    # Commands are not counted: the simulator cannot see whether the controller's publisher
+    # has matched the recorder yet, so the first commands of a short run may miss the bag.
