@@ -53,3 +53,14 @@ def robot():
 def robot_true():
     """The paper's plant (Table 3 true masses)."""
     return sm.load_robot(masses="table3")
+
+
+def pytest_sessionstart(session) -> None:
+    """Compile (or load from numba's cache) the fast path once, before any node process."""
+    robot = sm.load_robot()
+    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0)
+    phi = np.zeros(robot.n_dof)
+    phi[8], phi[9] = 1.0, -1.5
+    ctrl.step(phi, np.zeros(robot.n_dof), sm.Reference(sm.forward_kinematics(robot, phi),
+                                                       np.zeros(6), np.zeros(6)))
+    sm.Plant(robot, phi, np.zeros(robot.n_dof)).step(np.zeros(robot.n_arm), 0.01)

@@ -43,7 +43,8 @@ def run_lockstep(domain_id: int, log_dir: str, n_steps: int, duration: float | N
 
         end = time.monotonic() + 300.0
         while sim.popen.poll() is None or not have_last():
-            assert time.monotonic() < end, "lockstep run did not finish:\n" + sim.log()
+            assert time.monotonic() < end, ("lockstep run did not finish:\n" + sim.log() + str(
+                [e for e in probe.seen if e.get("topic") == "/controller/telemetry"][-2:]))
             probe.next(0.2)
         assert sim.popen.returncode == 0, sim.log()
     finally:

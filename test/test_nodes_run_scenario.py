@@ -1,9 +1,10 @@
 """The launcher runs a (shortened) scenario end to end with the recorder and returns its run
-directory; the bag holds one joint state per control instant."""
+directory; the bag holds exactly what every node published, topic by topic (nothing lost)."""
 
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 
 import pytest
@@ -26,6 +27,15 @@ def test_run_scenario_records_a_lockstep_run() -> None:
         meta = yaml.safe_load(f)["rosbag2_bagfile_information"]
     counts = {t["topic_metadata"]["name"]: t["message_count"]
               for t in meta["topics_with_message_count"]}
-    assert counts["/joint_states"] == 30
-    # Commands are not counted: the simulator cannot see whether the controller's publisher
-    # has matched the recorder yet, so the first commands of a short run may miss the bag.
+    assert counts["/joint_states"] >= 30
+    # Every node logs what it published ("published: /topic=N ..."); the bag must hold exactly
+    # that on every topic (the nodes publish nothing before the recorder is matched).
+    published: dict = {}
+    for node in ("simulator", "controller", "trajectory"):
+        with open(os.path.join(out, f"{node}.log"), encoding="utf-8") as f:
+            lines = [ln for ln in f if "published: " in ln]
+        assert len(lines) == 1, (node, lines)
+        for topic, n in re.findall(r"(\S+)=(\d+)", lines[0].split("published: ", 1)[1]):
+            published[topic] = published.get(topic, 0) + int(n)
+    assert published["/effort_controller/commands"] == 30
+    assert len(published) == 10 and published == counts, (published, counts)

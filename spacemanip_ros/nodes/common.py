@@ -12,6 +12,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
@@ -28,8 +29,84 @@ QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
+#: Parameter of every node: publish nothing until this subscriber node (the recorder) is matched.
+WAIT_FOR_RECORDER_DOC = ("Publish nothing until this node (e.g. the recorder) subscribes to "
+                         "every output topic and all subscriptions are matched ('': no wait)")
+
 #: The diagnostic level names used in logs.
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
+
+
+class CountingPublisher:
+    """A publisher that counts what it published (for the recorder's "nothing lost" check)."""
+
+    def __init__(self, pub: Publisher) -> None:
+        self.pub = pub
+        self.count = 0
+
+    @property
+    def topic_name(self) -> str:
+        """The publisher's topic."""
+        return self.pub.topic_name
+
+    def publish(self, msg: object) -> None:
+        """Publish ``msg`` and count it."""
+        self.pub.publish(msg)
+        self.count += 1
+
+    def get_subscription_count(self) -> int:
+        """Number of matched subscriptions."""
+        return self.pub.get_subscription_count()
+
+
+class Outputs:
+    """
+    A node's publishers, counted, and gated on a recorder: with ``wait_for`` set (a node
+    name, e.g. ``recorder``), :meth:`ready` is False until that node subscribes to every output
+    topic and every subscription the graph shows is matched — so a recorded run loses nothing.
+    Once ready it stays ready. Nodes publish nothing while not ready.
+    """
+
+    def __init__(self, node: Node, wait_for: str = "") -> None:
+        self._node = node
+        self._wait_for = wait_for
+        self._ready = not wait_for
+        self.pubs: list[CountingPublisher] = []
+        self._retired: dict[str, int] = {}  # counts of removed publishers, by topic
+
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> CountingPublisher:
+        """Create a counted publisher."""
+        pub = CountingPublisher(self._node.create_publisher(msg_type, topic, qos))
+        self.pubs.append(pub)
+        return pub
+
+    def ready(self) -> bool:
+        """True once every output topic is matched with the awaited subscriber node."""
+        if self._ready:
+            return True
+        for pub in self.pubs:
+            infos = self._node.get_subscriptions_info_by_topic(pub.topic_name)
+            if self._wait_for not in {i.node_name for i in infos}:
+                return False
+            if pub.get_subscription_count() < len(infos):
+                return False  # discovered but not matched yet
+        self._ready = True
+        self._node.get_logger().info(f"outputs matched with '{self._wait_for}'")
+        return True
+
+    def remove(self, *pubs: CountingPublisher) -> None:
+        """Destroy these publishers (their counts are kept in the totals)."""
+        for pub in pubs:
+            self._retired[pub.topic_name] = self._retired.get(pub.topic_name, 0) + pub.count
+            self._node.destroy_publisher(pub.pub)
+            self.pubs.remove(pub)
+
+    def counts(self) -> str:
+        """``topic=count`` of every publisher, for the final log line."""
+        totals = dict(self._retired)
+        for pub in self.pubs:
+            totals[pub.topic_name] = totals.get(pub.topic_name, 0) + pub.count
+        return " ".join(f"{t}={n}" for t, n in sorted(totals.items()))
 
 
 class Diagnostics:
@@ -44,9 +121,10 @@ class Diagnostics:
     :param period: Seconds between repeated publications.
     """
 
-    def __init__(self, node: Node, name: str, period: float = 1.0) -> None:
+    def __init__(self, node: Node, name: str, outputs: Outputs, period: float = 1.0) -> None:
         self._node = node
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", QOS_STREAM)
+        self._outputs = outputs
+        self._pub = outputs.publisher(DiagnosticArray, "/diagnostics", QOS_STREAM)
         self.name = name
         self.period = period
         self.level = OK
@@ -69,7 +147,9 @@ class Diagnostics:
             self.publish()
 
     def publish(self) -> None:
-        """Publish the current status."""
+        """Publish the current status (once the node's outputs are ready)."""
+        if not self._outputs.ready():
+            return
         msg = DiagnosticArray()
         msg.header.stamp = ns_to_time(self.stamp_ns)
         msg.status = [diag_status(self.name, self._node.get_fully_qualified_name(), self.level,
@@ -78,15 +158,17 @@ class Diagnostics:
         self._last_pub = time.monotonic()
 
 
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> None:
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """
     Jazzy ``main()`` body: init, build the node, spin until shutdown or ``node.done``.
 
     A node with a ``done`` attribute (an :class:`rclpy.task.Future`) ends the process when it
-    completes (e.g. the simulator at the end of its duration).
+    completes (e.g. the simulator at the end of its duration); a result of False gives exit
+    status 1. Returns the exit status.
     """
     rclpy.init(args=args)
     node = None
+    status = 0
     executor = SingleThreadedExecutor()
     try:
         node = make_node()
@@ -94,6 +176,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> No
         done: Future | None = getattr(node, "done", None)
         if done is not None:
             executor.spin_until_future_complete(done)
+            status = 0 if done.result() is not False else 1
         else:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -101,5 +184,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> No
     finally:
         executor.shutdown()
         if node is not None:
+            outputs = getattr(node, "out", None)
+            if outputs is not None:
+                node.get_logger().info(f"published: {outputs.counts()}")
             node.destroy_node()
         rclpy.try_shutdown()
+    return status

@@ -36,7 +36,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
 
-from .common import ERROR, OK, QOS_STREAM, WARN, Diagnostics, run_node
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+                     run_node)
 from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
                       parse_odom, parse_reference, pose_stamped, time_to_ns)
 from .params import Param, ParamTable, finite_list
@@ -68,7 +69,7 @@ PARAMS = [
           "200)", low=-1.0, high=1e9, read_only=True),
     Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
           "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
-    Param("dynamics", "", "Dynamics route: paper or fast (empty: the scenario's, else paper)",
+    Param("dynamics", "", "Dynamics route: fast or paper (empty: the scenario's, else fast)",
           choices=("", "paper", "fast"), read_only=True),
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
@@ -77,6 +78,7 @@ PARAMS = [
           choices=("exact", "latest"), read_only=True),
     Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
           "torque)", low=1e-3, high=3600.0),
+    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
     Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
 ]
 
@@ -87,7 +89,8 @@ class ControllerNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("controller")
         self.params = ParamTable(self, PARAMS)
-        self.diag = Diagnostics(self, "spacemanip_ros: controller")
+        self.out = Outputs(self, self.params["wait_for_recorder"])
+        self.diag = Diagnostics(self, "spacemanip_ros: controller", self.out)
         self.active = False
         self._subs: list = []
         self._timer = None
@@ -114,7 +117,7 @@ class ControllerNode(LifecycleNode):
             ki=pick("ki", None, 10.0), dt=pick("dt", 0.0, 0.01), w_t=pick("w_t", 0.0, 10 ** 0.5),
             lambda0=pick("lambda0", -1.0, 200.0), feedforward=pick("feedforward", "", "corrected"),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
-            dynamics=pick("dynamics", "", "paper"))
+            dynamics=pick("dynamics", "", "fast"))
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the model and gains; create publishers and subscriptions."""
@@ -128,10 +131,9 @@ class ControllerNode(LifecycleNode):
         self.zero = np.zeros(self.robot.n_arm)
         self.labels = ["t", *TELEMETRY_FIELDS]
         self._clear()
-        self.pub_cmd = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
-        self.pub_pose = self.create_publisher(PoseStamped, "/ee/pose", QOS_STREAM)
-        self.pub_tel = self.create_publisher(Float64MultiArray, "/controller/telemetry",
-                                             QOS_STREAM)
+        self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
+        self.pub_pose = self.out.publisher(PoseStamped, "/ee/pose", QOS_STREAM)
+        self.pub_tel = self.out.publisher(Float64MultiArray, "/controller/telemetry", QOS_STREAM)
         self._subs = [
             self.create_subscription(JointState, JS_TOPIC, self._on_js, QOS_STREAM),
             self.create_subscription(Odometry, ODOM_TOPIC, self._on_odom, QOS_STREAM),
@@ -162,8 +164,7 @@ class ControllerNode(LifecycleNode):
         """Destroy publishers and subscriptions."""
         for sub in self._subs:
             self.destroy_subscription(sub)
-        for pub in (self.pub_cmd, self.pub_pose, self.pub_tel):
-            self.destroy_publisher(pub)
+        self.out.remove(self.pub_cmd, self.pub_pose, self.pub_tel)
         self._subs = []
         return TransitionCallbackReturn.SUCCESS
 
@@ -272,6 +273,8 @@ class ControllerNode(LifecycleNode):
     def _try_compute(self, stamp: int) -> None:
         if self.bad or (self.answered is not None and stamp <= self.answered):
             return
+        if not self.out.ready():
+            return  # a re-sent state retries once the recorder is matched
         if self.params["sync"] == "exact":
             if stamp not in self.js or stamp not in self.odom or stamp not in self.ref:
                 return
@@ -338,10 +341,10 @@ class ControllerNode(LifecycleNode):
         self.diag.tick()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the controller node (``ros2 run spacemanip_ros controller``)."""
-    run_node(ControllerNode, args)
+    return run_node(ControllerNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

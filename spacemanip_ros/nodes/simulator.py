@@ -35,7 +35,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
 
-from .common import ERROR, OK, QOS_STREAM, WARN, Diagnostics, run_node
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+                     run_node)
 from .convert import (WORLD_FRAME, InputError, command_msg, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
 from .params import Param, ParamTable
@@ -64,6 +65,7 @@ PARAMS = [
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
           "subscribe to /clock, /joint_states or /base/odom and a command publisher is matched "
           "(0: start at once)", low=0, high=1000, read_only=True),
+    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
     Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
           low=0.0, high=1e6),
     Param("progress_period", 0.0, "Simulated seconds between progress log lines (0: none)",
@@ -82,7 +84,8 @@ class SimulatorNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.params = ParamTable(self, PARAMS)
-        self.diag = Diagnostics(self, "spacemanip_ros: simulator")
+        self.out = Outputs(self, self.params["wait_for_recorder"])
+        self.diag = Diagnostics(self, "spacemanip_ros: simulator", self.out)
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []
@@ -113,10 +116,10 @@ class SimulatorNode(LifecycleNode):
         self.box_links = [n for n, li in self.robot.links.items() if li.box_size is not None]
         self._g_desired: np.ndarray | None = None
         self._reset_counters()
-        self.pub_clock = self.create_publisher(Clock, "/clock", QOS_STREAM)
-        self.pub_js = self.create_publisher(JointState, "/joint_states", QOS_STREAM)
-        self.pub_odom = self.create_publisher(Odometry, "/base/odom", QOS_STREAM)
-        self.pub_markers = self.create_publisher(MarkerArray, "/robot/markers", QOS_STREAM)
+        self.pub_clock = self.out.publisher(Clock, "/clock", QOS_STREAM)
+        self.pub_js = self.out.publisher(JointState, "/joint_states", QOS_STREAM)
+        self.pub_odom = self.out.publisher(Odometry, "/base/odom", QOS_STREAM)
+        self.pub_markers = self.out.publisher(MarkerArray, "/robot/markers", QOS_STREAM)
         self.sub_cmd = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
                                                 self._on_command, QOS_STREAM)
         self.sub_desired = self.create_subscription(PoseStamped, "/ee/desired_pose",
@@ -145,8 +148,7 @@ class SimulatorNode(LifecycleNode):
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Destroy publishers, subscriptions and services."""
         self._stop_timers()
-        for pub in (self.pub_clock, self.pub_js, self.pub_odom, self.pub_markers):
-            self.destroy_publisher(pub)
+        self.out.remove(self.pub_clock, self.pub_js, self.pub_odom, self.pub_markers)
         self.destroy_subscription(self.sub_cmd)
         self.destroy_subscription(self.sub_desired)
         self.destroy_service(self.srv_reset)
@@ -182,6 +184,8 @@ class SimulatorNode(LifecycleNode):
         self.latencies: list[float] = []
 
     def _ready(self) -> bool:
+        if not self.out.ready():
+            return False
         want = self.params["wait_for_subscribers"]
         if want <= 0:
             return True
@@ -211,7 +215,10 @@ class SimulatorNode(LifecycleNode):
                 self._timers.append(self.create_timer(self.dt, self._realtime_tick))
             self._publish_state()
         elif self.params["mode"] == "lockstep" and self.awaiting:
-            if now - self.state_wall > self.params["command_timeout"]:
+            # Before the first command ever (controller still starting) only re-send: the
+            # timeout guards a controller lost mid-run, it must not change a run's first steps.
+            if (self.cmd_wall > -math.inf
+                    and now - self.state_wall > self.params["command_timeout"]):
                 self.command_timeouts += 1
                 self._report_timeout(now - self.state_wall)
                 self._advance(np.zeros(self.robot.n_arm))
@@ -275,6 +282,10 @@ class SimulatorNode(LifecycleNode):
             return
         self.tau_applied = np.array(tau, dtype=float)
         self.k += 1
+        stopped = self.plant.out_of_range()  # the offline closed loop's rule, same step
+        if stopped:
+            self._finish(stopped)
+            return
         period = self.params["progress_period"]
         if period > 0.0 and self.k % max(1, round(period / self.dt)) == 0:
             total = f" / {self.n_steps * self.dt:.2f}" if self.n_steps is not None else ""
@@ -313,14 +324,20 @@ class SimulatorNode(LifecycleNode):
                 self.pub_markers.publish(self._markers(phi, stamp_ns))
 
     def _fail(self, reason: str) -> None:
+        """Stop stepping on an error; a bounded run then ends its process with status 1."""
         self.get_logger().error(reason)
         self.diag.set(ERROR, reason)
         self._stop_timers()
         self.awaiting = False
+        if self.params["exit_at_end"] and self.n_steps is not None and not self.done.done():
+            self.done.set_result(False)
 
-    def _finish(self) -> None:
+    def _finish(self, stopped: str = "") -> None:
+        """End the run: at its duration, or early (``stopped``) when the plant left its range."""
         self.finished = True
         self._stop_timers()
+        if stopped:
+            self.get_logger().warn(f"stopped early: {stopped}")
         self.get_logger().info(f"finished: {self.k} steps, t={self.k * self.dt:.6f} s, "
                                f"command timeouts {self.command_timeouts}, missed deadlines "
                                f"{self.missed_deadlines}")
@@ -332,8 +349,12 @@ class SimulatorNode(LifecycleNode):
                          latency_p99_ms=f"{np.percentile(lat, 99):.3f}")
         self.get_logger().info("timing: " + ", ".join(f"{k} {v}" for k, v in stats.items()))
         self.diag.values.update(step=self.k, t=f"{self.k * self.dt:.6f}", **stats)
-        self.diag.set(OK, "finished")
-        if self.params["exit_at_end"]:
+        if stopped:
+            self.diag.set(WARN, f"stopped early: {stopped}")
+        else:
+            self.diag.set(OK, "finished")
+        self.diag.publish()
+        if self.params["exit_at_end"] and not self.done.done():
             self.done.set_result(True)
 
     # ---- viewers and services -------------------------------------------------------------
@@ -398,10 +419,10 @@ class SimulatorNode(LifecycleNode):
         return response
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the simulator node (``ros2 run spacemanip_ros simulator``)."""
-    run_node(SimulatorNode, args)
+def main(args: list[str] | None = None) -> int:
+    """Run the simulator node (``ros2 run spacemanip_ros simulator``); 1 if the run failed."""
+    return run_node(SimulatorNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -20,7 +20,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import ERROR, OK, QOS_STREAM, WARN, Diagnostics, run_node
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+                     run_node)
 from .convert import (WORLD_FRAME, InputError, ns_to_s, pose_from_msg, pose_stamped,
                       reference_msg, time_to_ns)
 from .params import Param, ParamTable
@@ -39,6 +40,7 @@ PARAMS = [
     Param("w_max", 0.2, "Goal moves: largest angular speed [rad/s]", low=1e-6, high=100.0),
     Param("alpha_max", 0.2, "Goal moves: largest angular acceleration [rad/s^2]", low=1e-6,
           high=1000.0),
+    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
 ]
 
 
@@ -48,7 +50,8 @@ class TrajectoryNode(Node):
     def __init__(self) -> None:
         super().__init__("trajectory")
         self.params = ParamTable(self, PARAMS)
-        self.diag = Diagnostics(self, "spacemanip_ros: trajectory")
+        self.out = Outputs(self, self.params["wait_for_recorder"])
+        self.diag = Diagnostics(self, "spacemanip_ros: trajectory", self.out)
         scen = load_scenario_param(self.params.values)
         robot = load_model(self.params.values, scen, "controller_masses", "controller")
         phi0, _ = initial_state(self.params.values, robot, scen)
@@ -56,9 +59,8 @@ class TrajectoryNode(Node):
         g_start = sm.forward_kinematics(robot, phi0)
         self.base_traj: Trajectory = scen.make_trajectory(g_start) if scen else Hold(g_start)
         self.traj, self.origin_ns, self.now_ns = self.base_traj, 0, 0
-        self.pub_ref = self.create_publisher(MultiDOFJointTrajectory, "/ee/reference",
-                                             QOS_STREAM)
-        self.pub_desired = self.create_publisher(PoseStamped, "/ee/desired_pose", QOS_STREAM)
+        self.pub_ref = self.out.publisher(MultiDOFJointTrajectory, "/ee/reference", QOS_STREAM)
+        self.pub_desired = self.out.publisher(PoseStamped, "/ee/desired_pose", QOS_STREAM)
         self.create_subscription(Clock, "/clock", self._on_clock, QOS_STREAM)
         self.create_subscription(PoseStamped, GOAL_TOPIC, self._on_goal, QOS_STREAM)
         self.create_timer(1.0, self.diag.tick)
@@ -70,6 +72,8 @@ class TrajectoryNode(Node):
         return self.traj.sample(ns_to_s(stamp_ns - self.origin_ns))
 
     def _on_clock(self, msg: Clock) -> None:
+        if not self.out.ready():
+            return  # the simulator re-sends an unanswered state (and its clock)
         stamp_ns = time_to_ns(msg.clock)
         if stamp_ns < self.origin_ns:
             self.get_logger().info("clock jumped back before the current move: scenario "
@@ -109,10 +113,10 @@ class TrajectoryNode(Node):
         self.diag.set(OK, "moving to goal", goal_time=f"{self.traj.duration:.3f}")
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the trajectory node (``ros2 run spacemanip_ros trajectory``)."""
-    run_node(TrajectoryNode, args)
+    return run_node(TrajectoryNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

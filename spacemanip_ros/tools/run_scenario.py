@@ -56,6 +56,8 @@ def write_params(args: argparse.Namespace, scenario_arg: str, out: str) -> str:
             doc = yaml.safe_load(f) or {}
     for node in NODES:
         doc.setdefault(node, {}).setdefault("ros__parameters", {})["scenario"] = scenario_arg
+    for node in NODES:  # a recorded run publishes nothing before the recorder is matched
+        doc[node]["ros__parameters"]["wait_for_recorder"] = "" if args.no_record else "recorder"
     sim = doc["simulator"]["ros__parameters"]
     sim["wait_for_subscribers"] = 2 if args.no_record else 3
     sim.setdefault("progress_period", 0.5)
