@@ -67,6 +67,20 @@ def controller_table() -> None:
     print(f"speed-up fast vs paper: {med['paper'] / med['fast']:.0f}x")
 
 
+def public_api_table(budget: float) -> None:
+    """Medians of the public functions (the paper's route) on the paper's robot."""
+    robot = sm.load_robot()
+    phi, dphi, _ = start_state(robot)
+    mu = sm.spatial_momentum(robot, phi, dphi)
+    print("\nPublic API on the paper's robot (paper route), median of one call")
+    for name, f in (("mass_matrix", lambda: sm.mass_matrix(robot, phi)),
+                    ("coriolis_matrix", lambda: sm.coriolis_matrix(robot, phi, dphi)),
+                    ("reduced_dynamics", lambda: sm.reduced_dynamics(robot, phi, dphi[6:], mu)),
+                    ("forward_dynamics", lambda: sm.forward_dynamics(robot, phi, dphi,
+                                                                      np.zeros(7)))):
+        print(f"{name:<18}{us(median_seconds(f, budget))} us")
+
+
 def closed_loop_table() -> None:
     """Real-time factor of the offline 10.2.1 and 10.2.2 runs (fast route, after warm-up)."""
     print("\nOffline closed loops (plant Table 3 masses, scenario RK4 sub-step, controller 100 Hz)")
@@ -116,6 +130,7 @@ def main() -> None:
     args = ap.parse_args()
     print(machine())
     controller_table()
+    public_api_table(args.budget)
     closed_loop_table()
     chain_table(args.budget)
 

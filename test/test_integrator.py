@@ -93,3 +93,27 @@ def test_plant_rejects_bad_input(robot):
     plant.step(np.ones(7), 0.01)
     plant.reset(np.zeros(13), np.zeros(13))
     assert plant.t == 0.0 and np.all(plant.phi == 0.0) and np.all(plant.mu == 0.0)
+
+
+@pytest.mark.parametrize("start", ["10.2.1", "random"])
+def test_free_drift_for_5_s_conserves_momentum_and_energy(robot, start):
+    """Zero torque for 5 s: momentum constant to 1e-9, kinetic energy to 1e-8 (relative)."""
+    if start == "10.2.1":
+        phi = np.zeros(13)
+        phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+        dphi = np.zeros(13)
+        dphi[3] = 0.2
+    else:
+        rng = np.random.default_rng(5)
+        phi, dphi = rng.uniform(-0.5, 0.5, 13), rng.normal(0.0, 0.2, 13)
+    plant = sm.Plant(robot, phi, dphi, substep=1e-3)
+    P0 = spatial_momentum_of_bodies(robot, phi, dphi)
+    K0 = kinetic_energy(robot, phi, dphi)
+    worst_P = worst_K = 0.0
+    for _ in range(500):
+        plant.step(np.zeros(7), 0.01)
+        P = spatial_momentum_of_bodies(robot, plant.phi, plant.dphi)
+        worst_P = max(worst_P, np.abs(P - P0).max() / np.abs(P0).max())
+        worst_K = max(worst_K, abs(kinetic_energy(robot, plant.phi, plant.dphi) - K0) / K0)
+    assert np.isclose(plant.t, 5.0)
+    assert worst_P < 1e-9 and worst_K < 1e-8, (worst_P, worst_K)

@@ -86,7 +86,8 @@ def test_generalized_jacobian_and_its_rates(robot, seed):
     Jo = central_difference(lambda p: Kinematics(robot, p).J_out[:, :6], phi, rd.dphi)
     assert_close_rel(rd.Jd_o, Jo, 1e-6, "𝕁_o")
     # Eq. (89): the output twist from the reduced map equals J_N^b dphi.
-    assert np.allclose(rd.V_out, Kinematics(robot, phi).J_out @ rd.dphi)
+    V = Kinematics(robot, phi).J_out @ rd.dphi
+    assert np.abs(rd.V_out - V).max() < 1e-9 * max(1.0, np.abs(V).max())
 
 
 @pytest.mark.parametrize("seed", SEEDS)
