@@ -248,6 +248,8 @@ class SimulatorNode(LifecycleNode):
             if self.k > 0 and self.cmd_wall > -math.inf:
                 self.command_timeouts += 1
                 self._report_timeout(now - self.cmd_wall)
+            elif self.cmd_wall == -math.inf and self.diag.level == OK:
+                self.diag.set(WARN, f"no command on {COMMAND_TOPIC} yet: zero torque")
             tau = np.zeros(self.robot.n_arm)
         self._advance(tau)
         if self.missed_deadlines and self.diag.level == OK:

@@ -1,0 +1,81 @@
+"""
+The simulator alone in realtime mode (no controller): it runs at its wall-clock rate with zero
+torque (reported: WARN "no command yet"), publishes the robot as markers (one CUBE
+per URDF box, the output-frame triad), and ``~/reset`` returns it to t = 0.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from test_nodes_support import PY, ROOT, dds_env, log_dir, node
+
+pytestmark = pytest.mark.dds
+
+CLIENT = textwrap.dedent("""
+    import json, time
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+    from std_srvs.srv import Trigger
+    from visualization_msgs.msg import MarkerArray
+    rclpy.init()
+    n = rclpy.create_node("realtime_client")
+    seen = {"clock": [], "cubes": 0, "arrows": 0, "errors": []}
+    def on_clock(m):
+        seen["clock"].append((time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9))
+    def on_markers(m):
+        seen["cubes"] = max(seen["cubes"], sum(k.type == k.CUBE for k in m.markers))
+        seen["arrows"] = max(seen["arrows"], sum(k.type == k.ARROW for k in m.markers))
+    def on_diag(m):
+        seen["errors"] += [s.message for s in m.status if s.level != s.OK]
+    n.create_subscription(Clock, "/clock", on_clock, 10)
+    n.create_subscription(MarkerArray, "/robot/markers", on_markers, 10)
+    n.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    cli = n.create_client(Trigger, "/simulator/reset")
+    end = time.monotonic() + 60
+    while time.monotonic() < end and (not seen["clock"] or seen["clock"][-1][1] < 1.0):
+        rclpy.spin_once(n, timeout_sec=0.05)
+    before = seen["clock"][-1][1] if seen["clock"] else None
+    run = list(seen["clock"])
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(Trigger.Request())
+    rclpy.spin_until_future_complete(n, fut, timeout_sec=10)
+    mark = len(seen["clock"])
+    t_end = time.monotonic() + 0.5
+    while time.monotonic() < t_end:
+        rclpy.spin_once(n, timeout_sec=0.05)
+    after = [t for _, t in seen["clock"][mark:]]
+    wall = [w for w, _ in run]
+    sim = [t for _, t in run]
+    print(json.dumps(dict(before=before, after_min=min(after) if after else None,
+                          reset_ok=bool(fut.result() and fut.result().success),
+                          cubes=seen["cubes"], arrows=seen["arrows"],
+                          errors=sorted(set(seen["errors"])),
+                          rate=(sim[-1] - sim[0]) / (wall[-1] - wall[0]))))
+    rclpy.shutdown()
+""")
+
+
+def test_realtime_zero_torque_markers_and_reset():
+    logs = log_dir("realtime")
+    sim = node("simulator", 108, logs, scenario="trapezoid", mode="realtime", duration=1000.0,
+               command_timeout=0.2, wait_for_subscribers=0, marker_period=0.1)
+    try:
+        out = subprocess.run([PY, "-c", CLIENT], cwd=ROOT, env=dds_env(108),
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stdout + out.stderr + sim.log()
+        res = json.loads(out.stdout.strip().splitlines()[-1])
+    finally:
+        sim.stop()
+    assert res["before"] >= 1.0 and res["reset_ok"]
+    assert res["after_min"] is not None and res["after_min"] < 0.2  # back to t = 0
+    assert res["cubes"] == 10 and res["arrows"] == 3  # Table 2 bodies; the actual triad
+    assert any("zero torque" in e and "command" in e for e in res["errors"]), res["errors"]
+    assert 0.5 < res["rate"] < 1.5  # simulated seconds per wall second (realtime)
