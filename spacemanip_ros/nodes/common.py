@@ -5,12 +5,13 @@ skeleton and the lifecycle autostart.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -158,6 +159,24 @@ class Diagnostics:
         self._last_pub = time.monotonic()
 
 
+def make_executor() -> Executor:
+    """
+    Return rclpy's C++ ``EventsExecutor`` (``rclpy.experimental`` in Jazzy), or the
+    ``SingleThreadedExecutor`` where it is missing or ``SPACEMANIP_EXECUTOR=single``.
+
+    The events executor dispatches each message without rebuilding a wait set of every entity
+    (a lifecycle node has ~15 services) for each callback.
+    """
+    if os.environ.get("SPACEMANIP_EXECUTOR", "events") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor  # noqa: PLC0415 - rclpy >= 7.1
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """
     Jazzy ``main()`` body: init, build the node, spin until shutdown or ``node.done``.
@@ -169,16 +188,16 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     rclpy.init(args=args)
     node = None
     status = 0
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     try:
         node = make_node()
         executor.add_node(node)
         done: Future | None = getattr(node, "done", None)
-        if done is not None:
-            executor.spin_until_future_complete(done)
+        # spin_once in a loop: the EventsExecutor's spin() of rclpy 7.1 never fires timers.
+        while rclpy.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
+        if done is not None and done.done():
             status = 0 if done.result() is not False else 1
-        else:
-            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
