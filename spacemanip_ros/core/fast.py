@@ -210,23 +210,6 @@ class NumpyData:
         out[:, :self._out_l] = self._Ad_out_inv() @ J[:self._out_l].T
         return out
 
-    def integrate(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
-                  n_sub: int, mu: np.ndarray, project: bool) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Return the state after ``n_sub`` RK4 steps of ``h`` of eq. (51), each projected onto
-        the momentum level set ``mu`` (eq. 68) when ``project``; one compiled call (numba
-        backend only: :class:`~spacemanip_ros.core.plant.Plant` loops in Python otherwise).
-
-        :raises SingularBaseError: Where the base Euler angles reach their singularity.
-        """
-        if self.backend != "numba":
-            raise NotImplementedError("integrate() needs the numba backend")
-        phi, dphi, ok = self._data.rk4(phi, dphi, tau_arm, float(h), int(n_sub), mu,
-                                       bool(project), self._rot, BASE_SINGULARITY_COS)
-        if not ok:
-            raise SingularBaseError(float(phi[self._rot]))
-        return phi, dphi
-
     def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
                          tau_arm: np.ndarray) -> np.ndarray:
         """Return ``ddphi`` of eq. (51): CRBA + RNEA + one solve."""
