@@ -83,7 +83,8 @@ def public_api_table(budget: float) -> None:
 
 def closed_loop_table() -> None:
     """Real-time factor of the offline 10.2.1 and 10.2.2 runs (fast route, after warm-up)."""
-    print("\nOffline closed loops (plant Table 3 masses, scenario RK4 sub-step, controller 100 Hz)")
+    print("\nOffline closed loops (plant: Table 3 masses, scenario RK4 sub-step; controller "
+          "100 Hz)")
     print(f"{'scenario':<13}{'simulated':>11}{'wall':>9}{'x real time':>13}  momentum drift")
     for name in ("trapezoid", "singularity"):
         scen = sm.load_scenario(name)

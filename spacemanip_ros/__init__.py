@@ -18,12 +18,11 @@ from .core.scenario import Scenario, load_scenario
 from .core.trajectory import Hold, PoseMove, Reference, Trajectory, Trapezoid, plan_pose_move
 
 __all__ = [
-    "ClosedLoopResult", "Hold", "PoseMove", "Reference", "Scenario", "TELEMETRY_FIELDS", "Trajectory",
-    "Trapezoid", "WorkspaceController", "load_scenario", "plan_pose_move", "run_closed_loop",
-    "run_scenario",
-    "GainError", "base_body_twist", "base_coordinates_from_pose", "base_pose",
-    "base_rates_from_body_twist", "link_poses", "Plant", "ScenarioError", "SingularBaseError", "SpacemanipError",
-    "TABLE3_TRUE_MASSES", "URDFError", "body_jacobian", "coriolis_matrix", "forward_dynamics",
-    "forward_kinematics", "load_robot", "mass_matrix", "reduced_dynamics", "spatial_jacobian",
-    "spatial_momentum",
+    "base_body_twist", "base_coordinates_from_pose", "base_pose", "base_rates_from_body_twist",
+    "body_jacobian", "ClosedLoopResult", "coriolis_matrix", "forward_dynamics",
+    "forward_kinematics", "GainError", "Hold", "link_poses", "load_robot", "load_scenario",
+    "mass_matrix", "plan_pose_move", "Plant", "PoseMove", "reduced_dynamics", "Reference",
+    "run_closed_loop", "run_scenario", "Scenario", "ScenarioError", "SingularBaseError",
+    "SpacemanipError", "spatial_jacobian", "spatial_momentum", "TABLE3_TRUE_MASSES",
+    "TELEMETRY_FIELDS", "Trajectory", "Trapezoid", "URDFError", "WorkspaceController",
 ]

@@ -22,7 +22,8 @@ def central_difference(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-6)
 
 def richardson(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-4) -> np.ndarray:
     """Central difference with one Richardson step: error O(h^4) instead of O(h^2)."""
-    return (4.0 * central_difference(f, x, direction, h / 2) - central_difference(f, x, direction, h)) / 3.0
+    half, full = (central_difference(f, x, direction, s) for s in (h / 2, h))
+    return (4.0 * half - full) / 3.0
 
 
 def assert_close_rel(actual: np.ndarray, expected: np.ndarray, rel: float, what: str,

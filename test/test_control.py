@@ -9,7 +9,6 @@ from spacemanip_ros.core import control as C
 from spacemanip_ros.core.dynamics import Dynamics
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6
-from spacemanip_ros.core.reduction import momentum_map
 
 from conftest import central_difference
 

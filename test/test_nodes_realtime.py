@@ -7,9 +7,7 @@ per URDF box, the output-frame triad), and ``~/reset`` returns it to t = 0.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 import textwrap
 
 import pytest

@@ -1,4 +1,4 @@
-"""Section 10 of the paper, offline: 10.2.1 (mu != 0, uncertain masses) and 10.2.2 (singularity)."""
+"""Section 10 of the paper, offline: 10.2.1 (mu != 0, uncertain masses), 10.2.2 (singularity)."""
 
 import subprocess
 import sys

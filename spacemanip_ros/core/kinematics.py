@@ -111,7 +111,8 @@ def body_jacobian_eq25(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: in
     """
     Return a body Jacobian column by column from eqs. (25)–(26) (independent of eq. 27).
 
-    ``eta_i = Ad_{g_sk(0)^-1} Ad_i^{l_k} xi_i`` with ``Ad_i^l = Ad(e^{-xi_l phi_l} ... e^{-xi_i phi_i})``.
+    ``eta_i = Ad_{g_sk(0)^-1} Ad_i^{l_k} xi_i`` with
+    ``Ad_i^l = Ad(e^{-xi_l phi_l} ... e^{-xi_i phi_i})``.
 
     :param g0: Zero-configuration pose of the frame, shape (4, 4).
     :param l: Number of coordinates preceding the frame.

@@ -96,7 +96,6 @@ def reduced_dynamics(robot: RobotModel, phi: np.ndarray, dq: np.ndarray, mu: np.
     dphi = np.concatenate([B - S @ dq, dq])  # eq. (68): restricted to the level set
     Md = dyn.M_dot(dphi)  # eq. (74) at the restricted velocity
     Hd_o, Hd_om = Md[:6, :6], Md[:6, 6:]
-    J0 = kin.base_spatial_jacobian()
     J0d = base_jacobian_dot(kin, dphi)
     Sd = np.linalg.solve(H_o, Hd_om - Hd_o @ S)  # eqs. (72), (79)
     Bd = np.linalg.solve(H_o, -Hd_o @ B + J0d.T @ mu)  # eqs. (73), (80)

@@ -190,7 +190,7 @@ def parse_odom(msg: Odometry, topic: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def reference_msg(ref: Reference, frame: str, stamp_ns: int) -> MultiDOFJointTrajectory:
-    """Return the one-point ``MultiDOFJointTrajectory`` of a reference (pose, body twist, accel)."""
+    """Return the one-point ``MultiDOFJointTrajectory`` of a reference (pose, twist, accel)."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = ns_to_time(stamp_ns)
     msg.header.frame_id = WORLD_FRAME

@@ -49,7 +49,9 @@ class Param:
 
     def ptype(self) -> Parameter.Type:
         """Return the declared parameter type."""
-        return self.type_ if self.type_ is not None else Parameter(self.name, value=self.default).type_
+        if self.type_ is not None:
+            return self.type_
+        return Parameter(self.name, value=self.default).type_
 
     def descriptor(self) -> ParameterDescriptor:
         """Return the ROS descriptor: description, type, range, read-only flag."""

@@ -37,7 +37,7 @@ import spacemanip_ros as sm
 
 from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
                      run_node)
-from .convert import (WORLD_FRAME, InputError, command_msg, joint_state_msg, ns_to_time,
+from .convert import (WORLD_FRAME, InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
 from .params import Param, ParamTable
 from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
@@ -234,7 +234,8 @@ class SimulatorNode(LifecycleNode):
         msg = (f"{COMMAND_TOPIC}: no command for t={self.k * self.dt:.3f} s for {age:.2f} s "
                f"(command_timeout {self.params['command_timeout']} s): zero torque")
         self.get_logger().error(msg, throttle_duration_sec=1.0)
-        self.diag.set(ERROR, "command timeout: zero torque", command_timeouts=self.command_timeouts)
+        self.diag.set(ERROR, "command timeout: zero torque",
+                      command_timeouts=self.command_timeouts)
 
     def _realtime_tick(self) -> None:
         now = time.monotonic()

@@ -97,6 +97,11 @@ def _fmt(x: float, unit: str = "", digits: int = 3) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
 
 
+def _joint_label(run: RunData, j: int) -> str:
+    """Joint ``j``'s URDF name, or the paper's torque index T7... when names are unknown."""
+    return run.joint_names[j] if run.joint_names else f"T{j + 7}"
+
+
 def trapezoid_rows(run: RunData) -> list[Row]:
     """Section 10.2.1's stated numbers beside this run's (Figs. 2–4)."""
     t, ve, pe, re = run.t, run.velocity_error, run.position_error, run.rotation_error
@@ -107,10 +112,10 @@ def trapezoid_rows(run: RunData) -> list[Row]:
         Row("max linear velocity error along x", "0.54 m/s (overshoot)",
             f"{_fmt(np.abs(ve[:, 0]).max(), 'm/s')} (initial); "
             f"{_fmt(peak_opposite, 'm/s')} (overshoot past zero)"),
-        Row("x velocity error within 2 cm/s after", "≈ 0.56 s", _fmt(settle_time(t, ve[:, 0], 0.02),
-                                                                     "s")),
-        Row("max x position error", "1.66 cm (undershoot)", _fmt(100 * np.abs(pe[:, 0]).max(),
-                                                                "cm")),
+        Row("x velocity error within 2 cm/s after", "≈ 0.56 s",
+            _fmt(settle_time(t, ve[:, 0], 0.02), "s")),
+        Row("max x position error", "1.66 cm (undershoot)",
+            _fmt(100 * np.abs(pe[:, 0]).max(), "cm")),
         Row("x position error within 0.5 cm after", "≈ 0.24 s",
             _fmt(settle_time(t, pe[:, 0], 0.005), "s")),
         Row("initial angular velocity error about y, z", "−0.1, 0.17 rad/s",
@@ -128,7 +133,7 @@ def trapezoid_rows(run: RunData) -> list[Row]:
         Row("angular error about z within 0.0005 rad after", "≈ 0.9 s",
             _fmt(settle_time(t, re[:, 2], 0.0005), "s")),
         Row("largest torque: joint", "T7 (shoulder z), initially",
-            f"{run.joint_names[int(np.abs(run.tau).max(axis=0).argmax())] if run.joint_names else int(np.abs(run.tau).max(axis=0).argmax()) + 7}"
+            f"{_joint_label(run, int(np.abs(run.tau).max(axis=0).argmax()))}"
             f" ({_fmt(np.abs(run.tau).max(), 'Nm')})"),
         Row("max elbow torque |T10|", "< 1.5 Nm", _fmt(np.abs(run.tau[:, 3]).max(), "Nm")),
         Row("final position / rotation error", "converged",
