@@ -95,6 +95,19 @@ def test_control_terms_agree(robot, backend, seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
+def test_control_terms_of_a_measured_state(robot, backend, seed):
+    """One pass: the momentum of the measured state (65) and the terms on its level set."""
+    phi, dphi, _, _ = _state(robot, seed)
+    mu_paper = spatial_momentum(robot, phi, dphi)
+    mu, fast = FastModel(robot, backend).control_terms_measured(phi, dphi)
+    assert _rel(mu, mu_paper) < TOL
+    paper = control_terms_paper(robot, phi, dphi[6:], mu_paper)
+    for name in ("M", "h", "J_star", "out_bias", "V_out", "g_out", "dphi"):
+        assert _rel(getattr(fast, name), getattr(paper, name)) < TOL, name
+    assert _rel(fast.dphi, dphi) < TOL  # the measured velocity is on its own level set
+
+
+@pytest.mark.parametrize("seed", SEEDS)
 def test_reduced_quantities_from_fast_terms(robot, backend, seed):
     """S, B, 𝕊, 𝔹, M, C dq + E, J*, 𝕁* dq and 𝕁_o B + J_o 𝔹 of eqs. (68)–(92)."""
     phi, dphi, mu, _ = _state(robot, seed)

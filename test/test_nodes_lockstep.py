@@ -29,6 +29,10 @@ def run_lockstep(domain_id: int, log_dir: str, n_steps: int, duration: float | N
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         procs.append(node("controller", domain_id, log_dir, scenario="trapezoid"))
         procs.append(node("trajectory", domain_id, log_dir, scenario="trapezoid"))
+        # The probe must hear the controller before the run starts (a short run can end
+        # before discovery completes); the simulator then waits for the probe itself.
+        probe.send({"op": "wait_subscribed", "topics": TOPICS[2:]})
+        probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears controller")
         extra = {"duration": duration} if duration else {}
         # A long command timeout: a loaded machine must not turn a slow answer into a
         # zero-torque step (that would be correct behaviour, but not the offline run).

@@ -210,10 +210,11 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
         "/rosout": (Log, lambda m: dict(name=m.name, level=int(m.level), msg=m.msg)),
     }
     pubs = {}
+    subs = {}
     for topic in topics:
         mtype, conv = handlers[topic]
         qos = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability)
-        nd.create_subscription(mtype, topic, lambda m, t=topic, c=conv: emit(
+        subs[topic] = nd.create_subscription(mtype, topic, lambda m, t=topic, c=conv: emit(
             dict(topic=t, **c(m))), qos)
     pubs["js"] = nd.create_publisher(JointState, "/joint_states", QOS_STREAM)
     pubs["odom"] = nd.create_publisher(Odometry, "/base/odom", QOS_STREAM)
@@ -235,6 +236,11 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                     cmds.put(c)  # not yet: retry at the next tick
                     return
             emit(dict(event="matched"))
+        elif op == "wait_subscribed":  # each listed subscription matched with a publisher
+            if any(subs[t].get_publisher_count() < 1 for t in c["topics"]):
+                cmds.put(c)
+                return
+            emit(dict(event="subscribed"))
         elif op == "js":
             m = joint_state_msg(c["name"], c["position"], c["velocity"], [], c["stamp"])
             m.position, m.velocity = list(c["position"]), list(c["velocity"])

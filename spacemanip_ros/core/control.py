@@ -186,8 +186,6 @@ def _numba_law() -> Callable | None:
 
 #: Order of the first twelve entries of the control law's output vector.
 _HEAD_FIELDS = TELEMETRY_FIELDS[:12]
-TermsFunction = Callable[[np.ndarray, np.ndarray, np.ndarray], ControlTerms]
-MomentumFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 class WorkspaceController:
@@ -244,22 +242,23 @@ class WorkspaceController:
         self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
             raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
-        self.terms, self.momentum = self._routes(robot, dynamics)
+        self.terms, self.momentum, self.terms_measured = self._routes(robot, dynamics)
         self.law = (_numba_law() if dynamics == "fast" else None) or control_law
         self.tau_max = np.asarray(robot.effort_limits, dtype=float)
         self._out = np.empty(24 + robot.n_arm)
         self.reset()
 
     @staticmethod
-    def _routes(robot: RobotModel, dynamics: str) -> tuple[TermsFunction, MomentumFunction]:
+    def _routes(robot: RobotModel, dynamics: str) -> tuple:
+        """Return (terms(phi, dq, mu), momentum(phi, dphi), measured(phi, dphi) or None)."""
         if dynamics == "paper":
             return (lambda phi, dq, mu: control_terms_paper(robot, phi, dq, mu),
-                    lambda phi, dphi: spatial_momentum(robot, phi, dphi))
+                    lambda phi, dphi: spatial_momentum(robot, phi, dphi), None)
         if dynamics == "fast":
             from .fast import FastModel  # noqa: PLC0415 - optional route
 
             fm = FastModel(robot)
-            return fm.control_terms, fm.momentum
+            return fm.control_terms, fm.momentum, fm.control_terms_measured
         raise GainError(f"dynamics must be 'paper' or 'fast', got '{dynamics}'")
 
     def reset(self) -> None:
@@ -293,8 +292,13 @@ class WorkspaceController:
                              + ref.accel.sum()):
             return self._safe("non-finite measurement or reference")
         try:
-            mu = self.fixed_mu if self.fixed_mu is not None else self.momentum(phi, dphi)
-            T = self.terms(phi, dphi[6:], mu)
+            if self.fixed_mu is not None:
+                mu, T = self.fixed_mu, self.terms(phi, dphi[6:], self.fixed_mu)
+            elif self.terms_measured is not None:  # one kinematics pass for both
+                mu, T = self.terms_measured(phi, dphi)
+            else:
+                mu = self.momentum(phi, dphi)
+                T = self.terms(phi, dphi[6:], mu)
         except (np.linalg.LinAlgError, SingularBaseError) as exc:
             return self._safe(f"model evaluation failed: {exc}")
         out = self._out

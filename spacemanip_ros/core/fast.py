@@ -218,16 +218,22 @@ class NumpyData:
         self._tau[6:] = tau_arm
         return np.linalg.solve(self.mass(J, F), self._tau - b)
 
-    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> tuple:
-        """Return ``(M, h, J_star, out_bias, V_out, g_out, dphi)``, see ``FastModel``."""
+    def control_terms(self, phi: np.ndarray, v: np.ndarray, mu: np.ndarray | None) -> tuple:
+        """
+        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)``, see ``FastModel``; ``v``
+        is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
+        """
         J, F, _ = self.crba(phi)
         Fm = F[6:]
         I0_inv = np.linalg.inv(self._I_comp[0])
         Y = np.empty((6, self.n_arm + 1))  # (I^c_0)^-1 [F_m^T, f_0] = [J_0 S, -J_0 ddtheta_0]
         Y[:, :-1] = I0_inv @ Fm.T
-        dphi = np.empty(self.n)
-        dphi[6:] = dq
-        dphi[:6] = np.linalg.solve(J[:6].T, I0_inv @ mu - Y[:, :-1] @ dq)
+        if mu is None:
+            dphi, mu = v.copy(), F.T @ v
+        else:
+            dphi = np.empty(self.n)
+            dphi[6:] = v
+            dphi[:6] = np.linalg.solve(J[:6].T, I0_inv @ mu - Y[:, :-1] @ v)
         b = self._rnea(J, dphi)
         Y[:, -1] = I0_inv @ self._f_comp[0]
         h = b[6:] - Fm @ Y[:, -1]
@@ -240,7 +246,7 @@ class NumpyData:
         X[:, -2:] = self._VA[l]
         X[:, -1] -= Y[:, -1]
         out = Ad_inv @ X
-        return M, h, out[:, :-2], out[:, -1], out[:, -2], self._g_out, dphi
+        return M, h, out[:, :-2], out[:, -1], out[:, -2], self._g_out, dphi, mu
 
     def _Ad_out_inv(self) -> np.ndarray:
         """Set ``g_out = P[l_N] g_N(0)`` (eq. 14) and return ``Ad_{g_out^-1}``, shape (6, 6)."""
@@ -386,7 +392,23 @@ class FastModel:
         """
         phi = self._vec(phi, self.n, "phi")
         self._check_base(phi)
-        M, h, J_star, out_bias, V_out, g_out, dphi = self._data.control_terms(
+        M, h, J_star, out_bias, V_out, g_out, dphi, _ = self._data.control_terms(
             phi, self._vec(dq, self.n - 6, "dq"), self._vec(mu, 6, "mu"))
         return ControlTerms(M=M, h=h, J_star=J_star, out_bias=out_bias, V_out=V_out,
                             g_out=g_out, dphi=dphi)
+
+    def control_terms_measured(self, phi: np.ndarray,
+                               dphi: np.ndarray) -> tuple[np.ndarray, ControlTerms]:
+        """
+        Return ``(mu, terms)`` for a measured state: the momentum of ``dphi`` with this model
+        (eq. 65, as :meth:`momentum`) and :meth:`control_terms` on its level set — on which
+        ``dphi`` lies by construction — from one kinematics pass.
+
+        :raises SingularBaseError: Where the base Euler angles are singular.
+        """
+        phi = self._vec(phi, self.n, "phi")
+        self._check_base(phi)
+        M, h, J_star, out_bias, V_out, g_out, dphi, mu = self._data.control_terms(
+            phi, self._vec(dphi, self.n, "dphi"), None)
+        return mu, ControlTerms(M=M, h=h, J_star=J_star, out_bias=out_bias, V_out=V_out,
+                                g_out=g_out, dphi=dphi)

@@ -197,16 +197,26 @@ def _output(P, out_l, out_g0):  # pragma: no cover - compiled
 
 
 @_jit
-def _control(phi, dq, mu, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P, J,
-             I_body, I_comp, F, VA, f_comp):  # pragma: no cover - compiled
-    """Level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``."""
-    n, na = phi.shape[0], dq.shape[0]
+def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P,
+             J, I_body, I_comp, F, VA, f_comp):  # pragma: no cover - compiled
+    """
+    Level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``. ``v`` is ``dq``
+    with ``mu`` given, or (``measured``) the measured ``dphi``, whose momentum ``sum F_i
+    dphi_i`` (eq. 65) is then ``mu`` and which is on that level set by construction.
+    """
+    n = phi.shape[0]
+    na = n - 6
     _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     I0_inv = np.linalg.inv(I_comp[0])
     Y = I0_inv @ np.ascontiguousarray(F[6:].T)  # J_0 S
     dphi = np.empty(n)
-    dphi[6:] = dq
-    dphi[:6] = np.linalg.solve(np.ascontiguousarray(J[:6].T), I0_inv @ mu - Y @ dq)
+    if measured:
+        dphi[:] = v
+        mu = np.ascontiguousarray(F.T) @ v
+    else:
+        dphi[6:] = v
+        dphi[:6] = np.linalg.solve(np.ascontiguousarray(J[:6].T), I0_inv @ mu - Y @ v)
+    dq = dphi[6:]
     b = np.empty(n)
     _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
     y0 = I0_inv @ f_comp[0]  # -J_0 ddtheta at ddq = 0
@@ -222,7 +232,7 @@ def _control(phi, dq, mu, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body
         X[a, na] = VA[out_l, a, 0]
         X[a, na + 1] = VA[out_l, a, 1] - y0[a]
     out = Ad_inv @ X
-    return M, h, out[:, :na].copy(), out[:, na + 1].copy(), out[:, na].copy(), g, dphi
+    return M, h, out[:, :na].copy(), out[:, na + 1].copy(), out[:, na].copy(), g, dphi, mu
 
 
 @_jit
@@ -286,6 +296,7 @@ class NumbaData:
         self.I_body = np.empty((nb, 6, 6))
         self.first_body = np.searchsorted(body_l, np.arange(n), side="right")
         self.P = np.empty((n + 1, 4, 4))
+        self._zero6 = np.zeros(6)
         self.args = (np.ascontiguousarray(robot.xi, dtype=float), body_l,
                      np.ascontiguousarray(robot.body_g0[:, :3, 3]),
                      np.ascontiguousarray(robot.body_D[:, 0, 0]),
@@ -303,6 +314,7 @@ class NumbaData:
         self.output_jacobian(zeros)
         self.forward_dynamics(zeros, zeros, zeros[6:])
         self.control_terms(zeros, zeros[6:], zeros[:6])
+        self.control_terms(zeros, zeros, None)
         self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6)
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -336,9 +348,14 @@ class NumbaData:
         """Return ``ddphi`` of eq. (51)."""
         return _forward(phi, dphi, tau_arm, *self.dyn_args)
 
-    def control_terms(self, phi: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> tuple:
-        """Return ``(M, h, J_star, out_bias, V_out, g_out, dphi)`` of eqs. (68)–(91)."""
-        return _control(phi, dq, mu, *self.out, *self.dyn_args)
+    def control_terms(self, phi: np.ndarray, v: np.ndarray, mu: np.ndarray | None) -> tuple:
+        """
+        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)`` of eqs. (68)–(91); ``v``
+        is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
+        """
+        measured = mu is None
+        return _control(phi, v, self._zero6 if measured else mu, measured, *self.out,
+                        *self.dyn_args)
 
     def rk4(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
             n_sub: int, mu: np.ndarray, project: bool, rot: int,

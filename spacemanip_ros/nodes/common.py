@@ -19,8 +19,10 @@ from rclpy.task import Future
 
 from .convert import diag_status, ns_to_time
 
-#: State, reference and command topics: reliable, keep the last few, volatile.
-QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+#: State, reference and command topics: reliable, volatile, and a deep writer history: a
+#: reliable writer drops samples a slow reader (a recorder, a logger) has not acknowledged once
+#: its history is full, so 1000 samples (10 s at 100 Hz) keep recordings whole.
+QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 #: Goals and viewers' latched topics: a late subscriber still gets the last one.
