@@ -216,7 +216,6 @@ def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, f
     else:
         dphi[6:] = v
         dphi[:6] = np.linalg.solve(np.ascontiguousarray(J[:6].T), I0_inv @ mu - Y @ v)
-    dq = dphi[6:]
     b = np.empty(n)
     _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
     y0 = I0_inv @ f_comp[0]  # -J_0 ddtheta at ddq = 0
