@@ -32,7 +32,7 @@ def _config_dir() -> str:
         from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
 
         candidates.append(os.path.join(get_package_share_directory("spacemanip_ros"), "config"))
-    except Exception:  # noqa: BLE001 - the ament index is optional outside a ROS install
+    except (ImportError, LookupError, OSError):  # no ament index outside ROS: source tree
         pass
     for c in candidates:
         if os.path.isdir(os.path.join(c, "robots")):

@@ -18,6 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 
 from .convert import diag_status, ns_to_time
+from .params import Param, ParamTable
 
 #: State, reference and command topics: reliable, volatile, and a deep writer history: a
 #: reliable writer drops samples a slow reader (a recorder, a logger) has not acknowledged once
@@ -33,8 +34,9 @@ QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 #: Parameter of every node: publish nothing until this subscriber node (the recorder) is matched.
-WAIT_FOR_RECORDER_DOC = ("Publish nothing until this node (e.g. the recorder) subscribes to "
-                         "every output topic and all subscriptions are matched ('': no wait)")
+WAIT_FOR_RECORDER = Param("wait_for_recorder", "", "Publish nothing until this node (e.g. the "
+                          "recorder) subscribes to every output topic and all subscriptions are "
+                          "matched ('': no wait)", read_only=True)
 
 #: The diagnostic level names used in logs.
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
@@ -159,6 +161,17 @@ class Diagnostics:
                                   self.message, self.values)]
         self._pub.publish(msg)
         self._last_pub = time.monotonic()
+
+
+def plumbing(node: Node, params: list[Param],
+             label: str) -> tuple[ParamTable, "Outputs", "Diagnostics"]:
+    """
+    Declare a node's parameters (``params`` must include :data:`WAIT_FOR_RECORDER`) and create
+    its counted, recorder-gated outputs and its diagnostics reporter.
+    """
+    table = ParamTable(node, params)
+    outputs = Outputs(node, table["wait_for_recorder"])
+    return table, outputs, Diagnostics(node, label, outputs)
 
 
 def make_executor() -> Executor:

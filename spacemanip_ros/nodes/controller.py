@@ -36,11 +36,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
                       parse_odom, parse_reference, pose_stamped, time_to_ns)
-from .params import Param, ParamTable, finite_list
+from .params import Param, finite_list
 from .setup_model import MODEL_PARAMS, load_model, load_scenario_param, masses_param
 
 JS_TOPIC, ODOM_TOPIC, REF_TOPIC = "/joint_states", "/base/odom", "/ee/reference"
@@ -78,7 +78,7 @@ PARAMS = [
           choices=("exact", "latest"), read_only=True),
     Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
           "torque)", low=1e-3, high=3600.0),
-    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
+    WAIT_FOR_RECORDER,
     Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
 ]
 
@@ -88,9 +88,7 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("controller")
-        self.params = ParamTable(self, PARAMS)
-        self.out = Outputs(self, self.params["wait_for_recorder"])
-        self.diag = Diagnostics(self, "spacemanip_ros: controller", self.out)
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: controller")
         self.active = False
         self._subs: list = []
         self._timer = None

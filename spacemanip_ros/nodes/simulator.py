@@ -35,11 +35,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (WORLD_FRAME, InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
-from .params import Param, ParamTable
+from .params import Param
 from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
                           load_scenario_param, load_model, masses_param)
 
@@ -65,7 +65,7 @@ PARAMS = [
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
           "subscribe to /clock, /joint_states or /base/odom and a command publisher is matched "
           "(0: start at once)", low=0, high=1000, read_only=True),
-    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
+    WAIT_FOR_RECORDER,
     Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
           low=0.0, high=1e6),
     Param("progress_period", 0.0, "Simulated seconds between progress log lines (0: none)",
@@ -83,9 +83,7 @@ class SimulatorNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("simulator")
-        self.params = ParamTable(self, PARAMS)
-        self.out = Outputs(self, self.params["wait_for_recorder"])
-        self.diag = Diagnostics(self, "spacemanip_ros: simulator", self.out)
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: simulator")
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []

@@ -20,11 +20,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER_DOC, WARN, Diagnostics, Outputs,
+from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (WORLD_FRAME, InputError, ns_to_s, pose_from_msg, pose_stamped,
                       reference_msg, time_to_ns)
-from .params import Param, ParamTable
+from .params import Param
 from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
                           load_scenario_param, load_model, masses_param)
 
@@ -40,7 +40,7 @@ PARAMS = [
     Param("w_max", 0.2, "Goal moves: largest angular speed [rad/s]", low=1e-6, high=100.0),
     Param("alpha_max", 0.2, "Goal moves: largest angular acceleration [rad/s^2]", low=1e-6,
           high=1000.0),
-    Param("wait_for_recorder", "", WAIT_FOR_RECORDER_DOC, read_only=True),
+    WAIT_FOR_RECORDER,
 ]
 
 
@@ -49,9 +49,7 @@ class TrajectoryNode(Node):
 
     def __init__(self) -> None:
         super().__init__("trajectory")
-        self.params = ParamTable(self, PARAMS)
-        self.out = Outputs(self, self.params["wait_for_recorder"])
-        self.diag = Diagnostics(self, "spacemanip_ros: trajectory", self.out)
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: trajectory")
         scen = load_scenario_param(self.params.values)
         robot = load_model(self.params.values, scen, "controller_masses", "controller")
         phi0, _ = initial_state(self.params.values, robot, scen)
