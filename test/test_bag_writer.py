@@ -26,6 +26,7 @@ from mcap_ros2._dynamic import serialize_dynamic  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 
 from spacemanip_ros.bag.errors import BagError  # noqa: E402
+from spacemanip_ros.bag.layout import mcap_files  # noqa: E402
 from spacemanip_ros.bag.msgdef import message_definition, type_hash  # noqa: E402
 from spacemanip_ros.bag.qos import make_profile, profiles_from_yaml  # noqa: E402
 from spacemanip_ros.bag.reader import read_bag  # noqa: E402
@@ -138,7 +139,7 @@ def read_rosbags(bag_dir: Path) -> list[tuple[str, int, dict]]:
 def read_mcap(bag_dir: Path) -> list[tuple[str, int, dict]]:
     """Route 2: the mcap package with mcap_ros2's decoder (dynamic, from the schemas)."""
     out = []
-    for path in sorted(bag_dir.glob("*.mcap")):
+    for path in mcap_files(bag_dir):  # split order (run_10 after run_9)
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for _, channel, message, decoded in reader.iter_decoded_messages(

@@ -119,11 +119,16 @@ def write_metadata_file(bag_dir: str | os.PathLike, mapping: dict[str, Any]) -> 
     :param bag_dir: Bag directory.
     :param mapping: Mapping from :func:`bag_metadata`.
     :returns: Path of the written file.
+    :raises OSError: If the file cannot be written (nothing is left behind then).
     """
     path = Path(bag_dir) / METADATA_FILE
     tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(dump_yaml({TOP_KEY: mapping}), encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(dump_yaml({TOP_KEY: mapping}), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # leave no empty or partial metadata.yaml.tmp behind
+        raise
     return path
 
 

@@ -15,6 +15,11 @@ Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into
 - SIGINT/SIGTERM stop spinning, drain the messages already received by DDS, then close the bag
   (summary, footer, metadata.yaml). The open chunk is flushed every ``--flush-period`` seconds, so
   a SIGKILL loses at most that much (recover with ``bag_recover``).
+- ``--max-bag-size`` (bytes) / ``--max-bag-duration`` (s) split the bag as rosbag2 does
+  (``<run>_0.mcap``, ``<run>_1.mcap``, ...; see :mod:`.writer`).
+- When the storage refuses a write (disk full, file-size limit), the recorder logs one ERROR
+  naming the file and how much was written, stops recording, closes the file and exits with
+  code 1 (:data:`EXIT_WRITE_FAILED`); the finished chunks stay readable after ``bag_recover``.
 """
 
 from __future__ import annotations
@@ -23,7 +28,8 @@ import argparse
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import rclpy
@@ -36,9 +42,11 @@ from rclpy.signals import SignalHandlerOptions
 from .msgdef import message_class
 from .qos import profile_from_rclpy
 from .topics import CONTRACT_TOPICS, parse_topic_arg
-from .writer import DEFAULT_CHUNK_SIZE, BagWriter
+from .writer import DEFAULT_CHUNK_SIZE, BagWriter, BagWriteError
 
 READY_LINE = "recorder ready"
+#: Exit code of a recording that the storage cut short.
+EXIT_WRITE_FAILED = 1
 
 
 def subscription_qos(best_effort: bool = False) -> QoSProfile:
@@ -74,6 +82,7 @@ class Recorder(Node):
         self._types: dict[str, str] = {}
         self._best_effort: set[str] = set()
         self.received = 0
+        self.failure: BagWriteError | None = None
         self._unflushed = 0
         for topic, type_name in self._wanted.items():
             if type_name:
@@ -106,15 +115,28 @@ class Recorder(Node):
         return callback
 
     def _record(self, topic: str, type_name: str, data: bytes, info: Any) -> None:
-        if not self._bag.has_topic(topic):
-            offers = [profile_from_rclpy(e.qos_profile)
-                      for e in self.get_publishers_info_by_topic(topic)]
-            self._bag.add_topic(topic, type_name, offers)
-        log_time = int(info.get("received_timestamp") or 0) or time.time_ns()
-        publish_time = int(info.get("source_timestamp") or 0) or log_time
-        self._bag.write(topic, data, log_time, publish_time)
-        self.received += 1
-        self._unflushed += 1
+        if self.failure is not None:
+            return
+        with self._storage():
+            if not self._bag.has_topic(topic):
+                offers = [profile_from_rclpy(e.qos_profile)
+                          for e in self.get_publishers_info_by_topic(topic)]
+                self._bag.add_topic(topic, type_name, offers)
+            log_time = int(info.get("received_timestamp") or 0) or time.time_ns()
+            publish_time = int(info.get("source_timestamp") or 0) or log_time
+            self._bag.write(topic, data, log_time, publish_time)
+            self.received += 1
+            self._unflushed += 1
+
+    @contextmanager
+    def _storage(self) -> Iterator[None]:
+        """Turn the first write failure into one ERROR and the end of the recording."""
+        try:
+            yield
+        except BagWriteError as err:
+            if self.failure is None:
+                self.failure = err
+                self.get_logger().error(write_failure_text(self._bag, err))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -131,9 +153,10 @@ class Recorder(Node):
                 self._subscribe(topic, self._types[topic], best_effort=True)
 
     def _flush(self) -> None:
-        if self._unflushed:
-            self._bag.flush()
-            self._unflushed = 0
+        if self._unflushed and self.failure is None:
+            with self._storage():
+                self._bag.flush()
+                self._unflushed = 0
 
     # ------------------------------------------------------------------------- shutdown
     def drain(self, executor: Any, quiet_s: float = 0.2, limit_s: float = 3.0) -> None:
@@ -151,6 +174,12 @@ class Recorder(Node):
                 last, quiet_since = self.received, time.monotonic()
 
 
+def write_failure_text(bag: BagWriter, err: BagWriteError) -> str:
+    """:returns: The one ERROR line of a recording the storage cut short."""
+    return (f"recording stopped, bag incomplete: {err}; {bag.message_count} messages written "
+            f"into {len(bag.files)} file(s) ({bag.bytes_on_disk} bytes on disk)")
+
+
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """:returns: Parsed command line (ROS arguments removed)."""
     parser = argparse.ArgumentParser(
@@ -161,6 +190,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--all", action="store_true", help="record every topic that appears")
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="bytes")
     parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    parser.add_argument("--max-bag-size", type=int, default=0,
+                        help="split the bag when a file reaches this many bytes (0: never)")
+    parser.add_argument("--max-bag-duration", type=float, default=0.0,
+                        help="split the bag when a file spans this many seconds (0: never)")
     parser.add_argument("--flush-period", type=float, default=1.0,
                         help="seconds between chunk flushes (bounds loss on a crash; 0: never)")
     return parser.parse_args(rclpy.utilities.remove_ros_args(list(argv or sys.argv[1:])))
@@ -183,25 +216,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     rclpy.init(args=list(argv or sys.argv), signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    bag = BagWriter(args.output, chunk_size=args.chunk_size, compression=args.compression)
+    bag = BagWriter(args.output, chunk_size=args.chunk_size, compression=args.compression,
+                    max_bag_size=args.max_bag_size, max_bag_duration=args.max_bag_duration)
     node = None
+    failure: BagWriteError | None = None
     try:
         bag.open()
         node = Recorder(bag, topics, record_all=args.all, flush_period=args.flush_period)
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         print(READY_LINE, flush=True)
-        while not stop and rclpy.ok():
+        while not stop and rclpy.ok() and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
-        node.drain(executor)
+        if node.failure is None:
+            node.drain(executor)
+        failure = node.failure
+    except BagWriteError as err:  # the header did not fit: nothing was recorded
+        failure = err
     finally:
-        bag.close()
+        try:
+            bag.close()
+        except BagWriteError as err:  # finishing the last file hit the limit
+            failure = failure or err
+        if failure is not None and (node is None or node.failure is None):
+            print(f"[ERROR] [recorder]: {write_failure_text(bag, failure)}", file=sys.stderr,
+                  flush=True)
         if node is not None:
+            state = "INCOMPLETE (run bag_recover)" if failure else "finished"
             print(f"recorded {bag.message_count} messages on {len(bag.topics)} topics into "
-                  f"{bag.mcap_path}", flush=True)
+                  f"{len(bag.files)} file(s) in {bag.bag_dir}: {state}", flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return EXIT_WRITE_FAILED if failure is not None else 0
 
 
 if __name__ == "__main__":

@@ -5,8 +5,10 @@ in log-time order, straight from the MCAP files (``mcap`` package, no rclpy).
 
 from __future__ import annotations
 
+import heapq
 import os
 from collections.abc import Iterable, Iterator
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,7 +75,7 @@ def bag_topics(bag: str | os.PathLike) -> list[TopicInfo]:
 def iter_raw(bag: str | os.PathLike, topics: Iterable[str] | None = None,
              start_time: int | None = None, end_time: int | None = None) -> Iterator[RawMessage]:
     """
-    Iterate the stored messages of a bag in log-time order.
+    Iterate the stored messages of a bag (every split file) in log-time order.
 
     :param bag: Bag directory or one of its ``.mcap`` files.
     :param topics: Topics to keep (all when None).
@@ -83,14 +85,19 @@ def iter_raw(bag: str | os.PathLike, topics: Iterable[str] | None = None,
     :raises BagError: If a file is not a finished MCAP.
     """
     wanted = list(topics) if topics is not None else None
-    for path in _files(bag):
-        stream, reader = _open(path)
-        with stream:
-            for schema, channel, message in reader.iter_messages(
-                    topics=wanted, start_time=start_time, end_time=end_time,
-                    log_time_order=True):
-                yield RawMessage(channel.topic, schema.name if schema else "",
-                                 message.log_time, message.publish_time, message.data)
+    with ExitStack() as stack:
+        streams = []
+        for path in _files(bag):
+            stream, reader = _open(path)
+            stack.enter_context(stream)
+            streams.append(RawMessage(channel.topic, schema.name if schema else "",
+                                      message.log_time, message.publish_time, message.data)
+                           for schema, channel, message in reader.iter_messages(
+                               topics=wanted, start_time=start_time, end_time=end_time,
+                               log_time_order=True))
+        # Split files follow each other in time, but receive times of different topics may
+        # interleave across a split: merging keeps the whole bag in log-time order.
+        yield from heapq.merge(*streams, key=lambda m: m.log_time)
 
 
 def _files(bag: str | os.PathLike) -> list[Path]:

@@ -1,0 +1,141 @@
+"""
+Split bags (rosbag2 ``--max-bag-size`` / ``--max-bag-duration``): file layout, metadata.yaml of
+a split bag, no message lost or duplicated at a split, readers (rosbags too), recovery of a split
+bag whose last file was cut.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
+os.environ.setdefault("ROS_DOMAIN_ID", "150")
+
+import pytest  # noqa: E402
+import yaml  # noqa: E402
+from mcap.reader import make_reader  # noqa: E402
+
+from spacemanip_ros.bag.errors import BagError  # noqa: E402
+from spacemanip_ros.bag.qos import make_profile  # noqa: E402
+from spacemanip_ros.bag.recover import is_finished, recover_bag  # noqa: E402
+from spacemanip_ros.bag.source import iter_raw  # noqa: E402
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS  # noqa: E402
+from spacemanip_ros.bag.writer import BagWriter  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ROUND_NS = 10_000_000  # one message per topic every 10 ms
+T0 = 1_700_000_000_000_000_000
+
+
+def load_support():  # noqa: ANN201 - a module
+    """The shared helpers of test_bag_writer.py, loaded by path."""
+    spec = importlib.util.spec_from_file_location("_bag_test_support", HERE / "test_bag_writer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+SUP = load_support()
+
+
+def write_bag(bag_dir: Path, n: int, close: bool = True, **options: object) -> BagWriter:
+    """n rounds of every test topic through a BagWriter with ``options``."""
+    bag = BagWriter(bag_dir, chunk_size=2048, **options)
+    bag.open()
+    for topic in SUP.TEST_TOPICS:
+        bag.add_topic(topic, CONTRACT_TOPICS[topic], [make_profile()])
+    for i in range(n):
+        for k, topic in enumerate(SUP.TEST_TOPICS):
+            bag.write(topic, SUP.encode(topic, SUP.contract_message(topic, i)),
+                      T0 + i * ROUND_NS + k)
+    if close:
+        bag.close()
+    return bag
+
+
+def file_stats(path: Path) -> tuple[int, int, int, list[str]]:
+    """(messages, first log time, last log time, channel topics) from a file's own summary."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    s = summary.statistics
+    return (s.message_count, s.message_start_time, s.message_end_time,
+            sorted(c.topic for c in summary.channels.values()))
+
+
+N = 200
+
+
+@pytest.mark.parametrize("options", [{"max_bag_size": 30000}, {"max_bag_duration": 0.45}],
+                         ids=["size", "duration"])
+def test_split_bag_layout_metadata_and_no_loss_at_splits(tmp_path: Path, options: dict) -> None:
+    bag_dir = tmp_path / "run"
+    bag = write_bag(bag_dir, N, **options)
+    names = sorted(p.name for p in bag_dir.glob("*.mcap"))
+    assert len(names) >= 3, names
+    assert names == sorted(f"run_{k}.mcap" for k in range(len(names)))
+    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [f"run_{k}.mcap" for k in range(len(names))]
+    total = N * len(SUP.TEST_TOPICS)
+    assert meta["message_count"] == total == bag.message_count
+    assert sum(f["message_count"] for f in meta["files"]) == total
+    starts = []
+    for entry in meta["files"]:  # per-file figures equal each file's own statistics
+        count, first, last, topics = file_stats(bag_dir / entry["path"])
+        assert is_finished(bag_dir / entry["path"])
+        assert entry["message_count"] == count > 0
+        assert entry["starting_time"]["nanoseconds_since_epoch"] == first
+        assert entry["duration"]["nanoseconds"] == last - first
+        assert topics == sorted(SUP.TEST_TOPICS)  # every topic registered again in each file
+        starts.append((first, last))
+        if "max_bag_duration" in options:
+            assert last - first <= options["max_bag_duration"] * 1e9
+    assert all(a[1] < b[0] for a, b in zip(starts, starts[1:]))  # files follow each other
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == starts[0][0]
+    assert meta["duration"]["nanoseconds"] == starts[-1][1] - starts[0][0]
+    # No message lost or duplicated at a split: each topic holds 0..N-1 exactly once, in order,
+    # read by rosbags (the independent reader), mcap + mcap_ros2 and this package's reader.
+    rows = SUP.three_routes(bag_dir)
+    for topic in SUP.TEST_TOPICS:
+        assert [SUP.index_of(topic, p) for _, p in rows[topic]] == list(range(N)), topic
+    assert SUP.anyreader_count(bag_dir) == total
+    times = [m.log_time for m in iter_raw(bag_dir)]
+    assert times == sorted(times) and len(times) == total
+
+
+def test_split_bag_reads_like_the_unsplit_one(tmp_path: Path) -> None:
+    write_bag(tmp_path / "whole", 60)
+    write_bag(tmp_path / "parts", 60, max_bag_duration=0.1)
+    assert len(list((tmp_path / "parts").glob("*.mcap"))) >= 4
+
+    def rows(name: str) -> list[tuple]:
+        return [(m.topic, m.log_time, m.data) for m in iter_raw(tmp_path / name)]
+
+    assert rows("parts") == rows("whole")
+
+
+def test_recover_split_bag_with_cut_last_file(tmp_path: Path) -> None:
+    bag_dir = tmp_path / "cut"
+    bag = write_bag(bag_dir, N, close=False, max_bag_size=30000)  # as after SIGKILL
+    files = sorted(bag_dir.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    last = files[-1]
+    assert len(files) >= 3 and not is_finished(last)
+    done = sum(file_stats(p)[0] for p in files[:-1])
+    survivors = done + sum(c for _, c in SUP.chunk_message_counts(last))
+    report = recover_bag(bag_dir)
+    assert [r.was_finished for r in report] == [True] * (len(files) - 1) + [False]
+    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [p.name for p in files]
+    assert meta["message_count"] == survivors
+    rows = SUP.three_routes(bag_dir)
+    assert sum(len(v) for v in rows.values()) == survivors
+    for topic, items in rows.items():  # what survives is a prefix of each topic, no duplicate
+        assert [SUP.index_of(topic, p) for _, p in items] == list(range(len(items))), topic
+    assert survivors >= bag.message_count - 2 * max(c for _, c in SUP.chunk_message_counts(
+        files[0]))
+
+
+def test_bad_split_option_names_field(tmp_path: Path) -> None:
+    with pytest.raises(BagError, match="max_bag_duration"):
+        BagWriter(tmp_path / "bad", max_bag_duration=-1.0)
