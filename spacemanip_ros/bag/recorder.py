@@ -176,7 +176,7 @@ class Recorder(Node):
 
 def write_failure_text(bag: BagWriter, err: BagWriteError) -> str:
     """:returns: The one ERROR line of a recording the storage cut short."""
-    return (f"recording stopped, bag incomplete: {err}; {bag.message_count} messages written "
+    return (f"bag incomplete: {err}; {bag.message_count} messages written "
             f"into {len(bag.files)} file(s) ({bag.bytes_on_disk} bytes on disk)")
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
@@ -42,7 +43,11 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict = {}
     for name in SCENARIOS:
         print(f"\n=== {name}: three nodes over DDS, lockstep, recorded ===", flush=True)
-        run_dir = launcher.run([name, "--output", os.path.join(out, name)])
+        try:
+            run_dir = launcher.run([name, "--output", os.path.join(out, name)])
+        except RuntimeError as err:  # e.g. a bag the disk could not hold: no report from it
+            print(f"main: {name}: {err}", file=sys.stderr, flush=True)
+            return 1
         bag = os.path.join(run_dir, "bag")
         scen = load_scenario(name)
         recorded = run_from_bag(bag, name, scen.controller_robot())

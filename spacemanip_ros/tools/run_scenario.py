@@ -11,6 +11,11 @@ the options). The simulator waits until controller, trajectory and recorder are 
 (``wait_for_subscribers``), steps to the scenario's end and exits; the others are then stopped
 (SIGINT to their process groups; the recorder finishes its bag). Ctrl-C/SIGTERM stop every
 child. Prints and returns the run's output directory.
+
+A recording is the point of a recorded run: when the recorder exits with an error (disk full,
+file-size limit: it logs one ERROR naming the file and the bytes written), the run is stopped
+and ``run_scenario`` fails saying the bag is incomplete, also when the recorder fails while
+finishing the bag after the simulator ended. Never exit 0 on a lost recording.
 """
 
 from __future__ import annotations
@@ -41,6 +46,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default=None)
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds")
     ap.add_argument("--no-record", action="store_true", help="run without the recorder")
+    ap.add_argument("--max-bag-size", type=int, default=0,
+                    help="split the bag at this many bytes per file (0: never)")
+    ap.add_argument("--max-bag-duration", type=float, default=0.0,
+                    help="split the bag at this many seconds per file (0: never)")
     ap.add_argument("--timeout", type=float, default=60.0,
                     help="wall seconds to wait for the recorder and the nodes to start")
     return ap.parse_args(argv)
@@ -133,6 +142,24 @@ def _follow(path: str, stop: threading.Event) -> None:
                 print("  " + line.split("]: ", 1)[-1].rstrip(), flush=True)
 
 
+def _wait_simulator(kids: Children) -> int | None:
+    """Wait for the simulator's exit code; None if the recorder failed first."""
+    sim, rec = kids.procs["simulator"], kids.procs.get("recorder")
+    while sim.poll() is None:
+        if rec is not None and rec.poll() not in (None, 0):
+            return None
+        time.sleep(0.1)
+    return sim.returncode
+
+
+def _check_recording(rc: int | None, out: str) -> None:
+    """:raises RuntimeError: If the recorder's exit code says the bag is incomplete."""
+    if rc != 0:
+        raise RuntimeError(
+            f"recorder exited with {rc}: the bag {out}/bag is INCOMPLETE (see {out}/recorder.log;"
+            f" free space, then bag_recover {out}/bag salvages its finished chunks)")
+
+
 def run(argv: Sequence[str] | None = None) -> str:
     """
     Run a scenario; return its output directory.
@@ -157,8 +184,10 @@ def run(argv: Sequence[str] | None = None) -> str:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         if not args.no_record:
-            rec = kids.start("recorder", [sys.executable, "-m", "spacemanip_ros.bag.recorder",
-                                          "--output", os.path.join(out, "bag")], pipe=True)
+            rec = kids.start("recorder", [
+                sys.executable, "-m", "spacemanip_ros.bag.recorder", "--output",
+                os.path.join(out, "bag"), "--max-bag-size", str(args.max_bag_size),
+                "--max-bag-duration", str(args.max_bag_duration)], pipe=True)
             if not _wait_line(rec, READY_LINE, args.timeout):
                 raise RuntimeError(f"recorder not ready within {args.timeout} s "
                                    f"(see {out}/recorder.log)")
@@ -170,11 +199,12 @@ def run(argv: Sequence[str] | None = None) -> str:
         stop = threading.Event()
         threading.Thread(target=_follow, args=(os.path.join(out, "simulator.log"), stop),
                          daemon=True).start()
-        rc = kids.procs["simulator"].wait()
+        rc = _wait_simulator(kids)
         stop.set()
         kids.stop([n for n in kids.procs if n != "recorder"])
         if "recorder" in kids.procs:
             kids.stop(["recorder"])
+            _check_recording(kids.procs["recorder"].returncode, out)
         if rc != 0:
             raise RuntimeError(f"simulator exited with {rc} (see {out}/simulator.log)")
     finally:
