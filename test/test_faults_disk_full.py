@@ -196,8 +196,12 @@ def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path) -> None:
         assert len(errors) == 1 and str(out / "bag" / "bag_0.mcap") in errors[0], log
         assert "bytes" in errors[0]
         shutil.copytree(out / "bag", tmp_path / "copy")
-    kept, rows = salvage(tmp_path / "copy")
-    assert kept > 0 and "/joint_states" in rows
+        chunks = SUP.chunk_message_counts(out / "bag" / "bag_0.mcap")
+    from spacemanip_ros.bag.reader import read_bag
+    kept = sum(r.messages for r in recover_bag(tmp_path / "copy"))
+    data = read_bag(tmp_path / "copy", keep_messages=False)
+    assert kept == sum(c for _, c in chunks) == sum(len(t) for t in data.values()) > 0
+    assert len(data["/joint_states"]) > 0
     print(f"run_scenario on a 150 KiB disk: exit {proc.returncode}; {kept} messages salvaged")
 
 
