@@ -243,8 +243,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                   flush=True)
         if node is not None:
             state = "INCOMPLETE (run bag_recover)" if failure else "finished"
+            counts = " ".join(f"{t.name}={t.message_count}" for t in bag.topics)
             print(f"recorded {bag.message_count} messages on {len(bag.topics)} topics into "
-                  f"{len(bag.files)} file(s) in {bag.bag_dir}: {state}", flush=True)
+                  f"{len(bag.files)} file(s) in {bag.bag_dir}: {state}; {counts}", flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return EXIT_WRITE_FAILED if failure is not None else 0

@@ -27,7 +27,7 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 import yaml
 
@@ -35,6 +35,8 @@ from spacemanip_ros.core.robot import config_path
 from spacemanip_ros.core.scenario import load_scenario
 
 NODES = ("controller", "trajectory", "simulator")
+#: Process name -> (command prefix, environment additions).
+Placement = Callable[[str], tuple[list[str], dict[str, str]]]
 READY_LINE = "recorder ready"
 
 
@@ -50,6 +52,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                     help="split the bag at this many bytes per file (0: never)")
     ap.add_argument("--max-bag-duration", type=float, default=0.0,
                     help="split the bag at this many seconds per file (0: never)")
+    ap.add_argument("--param", "-p", action="append", default=[], metavar="NODE:NAME=VALUE",
+                    help="set a node parameter (YAML value), e.g. simulator:command_timeout=0.3")
     ap.add_argument("--timeout", type=float, default=60.0,
                     help="wall seconds to wait for the recorder and the nodes to start")
     return ap.parse_args(argv)
@@ -77,6 +81,13 @@ def write_params(args: argparse.Namespace, scenario_arg: str, out: str) -> str:
         sim["duration"] = float(args.duration)
     if sim.get("mode", "lockstep") == "realtime":
         doc["controller"]["ros__parameters"]["sync"] = "latest"
+    for item in args.param:
+        node, sep, rest = item.partition(":")
+        name, eq, value = rest.partition("=")
+        if node not in NODES or not sep or not eq or not name:
+            raise RuntimeError(f"--param {item!r}: expected NODE:NAME=VALUE, NODE one of "
+                               f"{', '.join(NODES)}")
+        doc[node]["ros__parameters"][name] = yaml.safe_load(value)
     path = os.path.join(out, "params.yaml")
     with open(path, "w", encoding="utf-8") as f:
         yaml.safe_dump(doc, f, sort_keys=False)
@@ -90,10 +101,18 @@ class Children:
         self.env, self.log_dir = env, log_dir
         self.procs: dict[str, subprocess.Popen] = {}
 
-    def start(self, name: str, args: list[str], pipe: bool = False) -> subprocess.Popen:
-        """Start ``args``; stderr (and stdout unless ``pipe``) go to ``<log_dir>/<name>.log``."""
+    def start(self, name: str, args: list[str], pipe: bool = False,
+              placement: Placement | None = None) -> subprocess.Popen:
+        """
+        Start ``args``; stderr (and stdout unless ``pipe``) go to ``<log_dir>/<name>.log``.
+
+        :param placement: Gives the command prefix and environment additions of process
+            ``name`` (e.g. ``ip netns exec HOST`` and that host's DDS settings).
+        """
+        prefix, extra = placement(name) if placement is not None else ([], {})
         log = open(os.path.join(self.log_dir, f"{name}.log"), "w", encoding="utf-8")  # noqa: SIM115
-        proc = subprocess.Popen(args, env=self.env, stdin=subprocess.DEVNULL,
+        proc = subprocess.Popen([*prefix, *args], env={**self.env, **extra},
+                                stdin=subprocess.DEVNULL,
                                 stdout=subprocess.PIPE if pipe else log, stderr=log, text=True,
                                 start_new_session=True)
         self.procs[name] = proc
@@ -114,14 +133,17 @@ class Children:
                 self.procs[name].wait()
 
 
-def _wait_line(proc: subprocess.Popen, line: str, timeout: float) -> bool:
+def _wait_line(proc: subprocess.Popen, line: str, timeout: float, copy_to: str) -> bool:
+    """Wait for ``line`` on the process's stdout; every stdout line is copied to ``copy_to``."""
     found = threading.Event()
 
     def read() -> None:
-        for text in proc.stdout:
-            if line in text:
-                found.set()
-                break
+        with open(copy_to, "w", encoding="utf-8") as out:
+            for text in proc.stdout:
+                out.write(text)
+                out.flush()
+                if line in text:
+                    found.set()
 
     threading.Thread(target=read, daemon=True).start()
     end = time.monotonic() + timeout
@@ -160,9 +182,14 @@ def _check_recording(rc: int | None, out: str) -> None:
             f" free space, then bag_recover {out}/bag salvages its finished chunks)")
 
 
-def run(argv: Sequence[str] | None = None) -> str:
+def run(argv: Sequence[str] | None = None, placement: Placement | None = None,
+        during: Callable[[str], None] | None = None) -> str:
     """
     Run a scenario; return its output directory.
+
+    :param placement: Where each process runs (see :meth:`Children.start`); here by default.
+    :param during: Called with the output directory in a thread once every node is started
+        (fault injection, e.g. a network partition).
 
     :raises RuntimeError: If a process fails to start or the simulator fails.
     """
@@ -187,13 +214,16 @@ def run(argv: Sequence[str] | None = None) -> str:
             rec = kids.start("recorder", [
                 sys.executable, "-m", "spacemanip_ros.bag.recorder", "--output",
                 os.path.join(out, "bag"), "--max-bag-size", str(args.max_bag_size),
-                "--max-bag-duration", str(args.max_bag_duration)], pipe=True)
-            if not _wait_line(rec, READY_LINE, args.timeout):
+                "--max-bag-duration", str(args.max_bag_duration)], pipe=True,
+                placement=placement)
+            if not _wait_line(rec, READY_LINE, args.timeout, os.path.join(out, "recorder.out")):
                 raise RuntimeError(f"recorder not ready within {args.timeout} s "
                                    f"(see {out}/recorder.log)")
         for name in NODES:
             kids.start(name, [sys.executable, "-m", f"spacemanip_ros.nodes.{name}",
-                              "--ros-args", "--params-file", params])
+                              "--ros-args", "--params-file", params], placement=placement)
+        if during is not None:
+            threading.Thread(target=during, args=(out,), daemon=True).start()
         print(f"run_scenario: {scen.name} ({scen.duration if not args.duration else args.duration}"
               f" s simulated) -> {out}", flush=True)
         stop = threading.Event()

@@ -1,0 +1,138 @@
+"""
+Run a scenario on two emulated hosts: two network namespaces joined by a veth pair.
+
+``sudo python -m spacemanip_ros.tools.two_hosts trapezoid [--mode realtime] [--duration S]
+[--partition AT:LEN] [-p NODE:NAME=VALUE ...] [--output DIR]`` (or ``scripts/two_hosts.sh``).
+
+- Host ``a`` (10.212.0.1/24) runs the simulator and the recorder, host ``b`` (10.212.0.2/24)
+  the trajectory and controller nodes; the namespaces get unique names (``sm<pid>a``/``b``)
+  and are deleted at the end, also after an error or Ctrl-C.
+- Inside the namespaces only: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (multicast discovery on
+  the veth link; the namespaces have no other interface than their loopback, so no traffic
+  leaves them) and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: Fast DDS's shared-memory transport
+  would otherwise carry the data between the namespaces (it goes through /dev/shm, which
+  network namespaces do not separate) and the link would not be in the data path at all.
+- ``--partition AT:LEN`` takes the link down ``AT`` wall seconds after the simulator's first
+  progress line, for ``LEN`` seconds, then up again.
+
+Needs root (``ip netns``); everything else is :func:`.run_scenario.run`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+
+from . import run_scenario as launcher
+
+HOST_OF = {"simulator": "a", "recorder": "a", "controller": "b", "trajectory": "b"}
+ADDRESSES = {"a": "10.212.0.1/24", "b": "10.212.0.2/24"}
+
+
+def _ip(*args: str) -> None:
+    subprocess.run(["ip", *args], check=True, capture_output=True, text=True)
+
+
+class Link:
+    """
+    Two network namespaces joined by a veth pair (context manager: created, then deleted).
+
+    :param tag: Unique part of the namespace and interface names (default: the process id).
+    """
+
+    def __init__(self, tag: str | None = None) -> None:
+        tag = tag or str(os.getpid())
+        self.ns = {h: f"sm{tag}{h}" for h in ADDRESSES}
+        self.dev = {h: f"sm{tag}{h}"[:15] for h in ADDRESSES}
+
+    def __enter__(self) -> Link:
+        try:
+            for host, ns in self.ns.items():
+                _ip("netns", "add", ns)
+            _ip("link", "add", self.dev["a"], "type", "veth", "peer", "name", self.dev["b"])
+            for host, ns in self.ns.items():
+                _ip("link", "set", self.dev[host], "netns", ns)
+                _ip("-n", ns, "addr", "add", ADDRESSES[host], "dev", self.dev[host])
+                _ip("-n", ns, "link", "set", "lo", "up")
+                _ip("-n", ns, "link", "set", self.dev[host], "up")
+                _ip("-n", ns, "route", "add", "224.0.0.0/4", "dev", self.dev[host])
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Delete both namespaces (the veth pair goes with them)."""
+        for ns in self.ns.values():
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
+
+    def set_up(self, up: bool) -> None:
+        """Take the link down (a partition) or up again."""
+        _ip("-n", self.ns["a"], "link", "set", self.dev["a"], "up" if up else "down")
+        if up:  # the multicast route went with the link
+            subprocess.run(["ip", "-n", self.ns["a"], "route", "replace", "224.0.0.0/4",
+                            "dev", self.dev["a"]], capture_output=True, check=False)
+            subprocess.run(["ip", "-n", self.ns["b"], "route", "replace", "224.0.0.0/4",
+                            "dev", self.dev["b"]], capture_output=True, check=False)
+
+    def placement(self, name: str) -> tuple[list[str], dict[str, str]]:
+        """:returns: Command prefix and DDS environment of process ``name`` on its host."""
+        return (["ip", "netns", "exec", self.ns[HOST_OF[name]]],
+                {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+                 "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"})
+
+
+def partition_after_start(link: Link, at: float, length: float, log: list[str]):  # noqa: ANN201
+    """:returns: A ``during`` hook of :func:`.run_scenario.run` that cuts the link once."""
+
+    def during(out: str) -> None:
+        path = os.path.join(out, "simulator.log")
+        end = time.monotonic() + 300.0
+        while time.monotonic() < end:  # wait for the simulator's first progress line
+            if os.path.isfile(path) and "t=" in open(path, encoding="utf-8").read():
+                break
+            time.sleep(0.1)
+        time.sleep(at)
+        link.set_up(False)
+        log.append(f"link down at {time.time():.3f}")
+        time.sleep(length)
+        link.set_up(True)
+        log.append(f"link up at {time.time():.3f}")
+        print(f"two_hosts: link was down for {length} s", flush=True)
+
+    return during
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script: set up the link, run the scenario across it, tear down."""
+    ap = argparse.ArgumentParser(prog="two_hosts", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--partition", default="", metavar="AT:LEN",
+                    help="link down AT s after the run starts, for LEN s")
+    args, rest = ap.parse_known_args(argv)
+    if os.geteuid() != 0:
+        print("two_hosts: needs root (ip netns)", file=sys.stderr)
+        return 2
+    log: list[str] = []
+    with Link() as link:
+        during = None
+        if args.partition:
+            at, length = (float(v) for v in args.partition.split(":"))
+            during = partition_after_start(link, at, length, log)
+        try:
+            out = launcher.run(rest, placement=link.placement, during=during)
+        except RuntimeError as exc:
+            print(f"two_hosts: {exc}", file=sys.stderr)
+            return 1
+    print(out, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""
+Two emulated hosts (network namespaces joined by a veth pair, :mod:`spacemanip_ros.tools.two_hosts`):
+simulator + recorder on host a, trajectory + controller on host b, DDS over UDP on the link only.
+
+Cases: a clean realtime run; a 1 s partition in realtime (the simulator applies zero torque
+after ``command_timeout`` and reports it, the controller reports stale input, both recover by
+themselves); a partition in lockstep (the run finishes); delay and loss (skipped: see
+``test_two_hosts_delay_and_loss``). In every case the recorder's own counts equal the bag's.
+Needs root (``ip netns``); skips without it.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from test_nodes_goal_and_restart import hold_scenario
+from test_nodes_support import ROOT, dds_env, log_dir
+
+pytestmark = [
+    pytest.mark.dds, pytest.mark.slow,
+    pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
+                       reason="two hosts need root and iproute2 (ip netns) to make namespaces"),
+]
+
+
+def two_hosts(domain: int, *args: str) -> tuple[subprocess.CompletedProcess, str]:
+    """Run the two_hosts tool; return the process and the run directory."""
+    out = os.path.join(log_dir("two_hosts"), "run")
+    proc = subprocess.run([sys.executable, "-m", "spacemanip_ros.tools.two_hosts", *args,
+                           "--output", out], cwd=ROOT, env=dds_env(domain),
+                          capture_output=True, text=True, timeout=600)
+    return proc, out
+
+
+def assert_recorder_counts_equal_bag(out: str) -> dict[str, int]:
+    """The recorder's final line (its counts per topic) equals the bag's metadata."""
+    with open(os.path.join(out, "recorder.out"), encoding="utf-8") as f:
+        line = [ln for ln in f if ln.startswith("recorded ")][-1]
+    logged = {t: int(n) for t, n in re.findall(r"(/\S+)=(\d+)", line.split(";", 1)[1])}
+    with open(os.path.join(out, "bag", "metadata.yaml"), encoding="utf-8") as f:
+        meta = yaml.safe_load(f)["rosbag2_bagfile_information"]
+    in_bag = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    assert logged == in_bag and sum(in_bag.values()) == meta["message_count"] > 0
+    return in_bag
+
+
+def final_tracking_error(out: str) -> float:
+    """Position error [m] between the last output pose and the desired pose of the same stamp."""
+    from spacemanip_ros.bag.reader import read_bag
+
+    data = read_bag(os.path.join(out, "bag"), ["/ee/pose", "/ee/desired_pose"],
+                    keep_messages=False)
+    pose, want = data["/ee/pose"], data["/ee/desired_pose"]
+    common = np.intersect1d(pose.stamp, want.stamp)
+    t = common[-1]
+    return float(np.linalg.norm(pose["position"][pose.stamp == t][-1]
+                                - want["position"][want.stamp == t][-1]))
+
+
+def levels(out: str, node: str) -> list[int]:
+    """The diagnostic levels a node reported, in the recorded order."""
+    from spacemanip_ros.bag.reader import read_bag
+
+    msgs = read_bag(os.path.join(out, "bag"), ["/diagnostics"])["/diagnostics"].messages
+    return [int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
+            for m in msgs for s in m.status if s.name.endswith(node)]
+
+
+def test_two_hosts_clean_realtime() -> None:
+    scen = hold_scenario(log_dir("two_hosts_clean"), 3.0, spin=False)
+    proc, out = two_hosts(110, scen, "--mode", "realtime")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "finished: 300 steps" in proc.stdout, proc.stdout
+    counts = assert_recorder_counts_equal_bag(out)
+    assert counts["/effort_controller/commands"] > 0
+    error = final_tracking_error(out)
+    assert error < 1e-3
+    print(f"two hosts, realtime: final tracking error {error * 1e3:.3g} mm; "
+          f"{sum(counts.values())} messages recorded")
+
+
+def partition_realtime(domain: int, scenario: str, duration: float) -> tuple[str, str, int]:
+    """A realtime run with the link down for 1 s, 2 s after the start; (stdout, dir, timeouts)."""
+    proc, out = two_hosts(domain, "--partition", "2:1", scenario, "--mode", "realtime",
+                          "--duration", str(duration), "-p", "simulator:command_timeout=0.3",
+                          "-p", "controller:input_timeout=0.3")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "link was down for 1.0 s" in proc.stdout, proc.stdout
+    with open(os.path.join(out, "simulator.log"), encoding="utf-8") as f:
+        sim_log = f.read()
+    with open(os.path.join(out, "controller.log"), encoding="utf-8") as f:
+        ctrl_log = f.read()
+    assert "(command_timeout 0.3 s): zero torque" in sim_log  # the link was in the data path
+    assert "stale input: /joint_states" in ctrl_log
+    timeouts = int(re.search(r"command timeouts (\d+)", sim_log).group(1))
+    assert timeouts > 0
+    for node in ("simulator", "controller"):  # an error, then back to OK by itself
+        seq = levels(out, node)
+        assert 0 in seq[seq.index(2):], (node, seq)
+    assert_recorder_counts_equal_bag(out)
+    return proc.stdout, out, timeouts
+
+
+def test_two_hosts_partition_realtime_recovers() -> None:
+    """At rest (no drift while the torque is zero): the reporting and the recovery."""
+    scen = hold_scenario(log_dir("two_hosts_hold"), 6.0, spin=False)
+    stdout, out, timeouts = partition_realtime(111, scen, 6.0)
+    assert "finished: 600 steps" in stdout, stdout
+    print(f"two hosts, 1 s partition in realtime (at rest): {timeouts} zero-torque steps "
+          f"(command timeouts), simulator and controller back to OK by themselves")
+
+
+@pytest.mark.xfail(strict=False, reason=(
+    "found (issue 12): the trapezoid in realtime leaves the wrist joint velocity limit within "
+    "0.3-3 s when the 2 cores are loaded (load average 5.7: every tick late), on two hosts and "
+    "on one host alike (run_scenario --mode realtime), with or without a partition"))
+def test_two_hosts_partition_realtime_during_motion() -> None:
+    stdout, out, timeouts = partition_realtime(113, "trapezoid", 6.0)
+    print(f"two hosts, 1 s partition in realtime during the trapezoid: {timeouts} zero-torque "
+          f"steps; final tracking error {final_tracking_error(out) * 1e3:.3f} mm")
+    assert "finished: 600 steps" in stdout, stdout
+
+
+def test_two_hosts_partition_lockstep_finishes() -> None:
+    proc, out = two_hosts(112, "--partition", "1:1", "trapezoid", "--duration", "2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "finished: 200 steps" in proc.stdout and "link was down for 1.0 s" in proc.stdout
+    counts = assert_recorder_counts_equal_bag(out)
+    assert counts["/effort_controller/commands"] >= 200
+    print(f"two hosts, 1 s partition in lockstep: finished; final tracking error "
+          f"{final_tracking_error(out) * 1e3:.3f} mm")
