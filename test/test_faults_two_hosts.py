@@ -4,8 +4,9 @@ simulator + recorder on host a, trajectory + controller on host b, DDS over UDP 
 
 Cases: a clean realtime run; a 1 s partition in realtime (the simulator applies zero torque
 after ``command_timeout`` and reports it, the controller reports stale input, both recover by
-themselves); a partition in lockstep (the run finishes); delay and loss (skipped: see
-``test_two_hosts_delay_and_loss``). In every case the recorder's own counts equal the bag's.
+themselves); a partition in lockstep (the run finishes); 20 +- 5 ms delay and 2 % loss through
+a user-space relay (no netem/iptables on this kernel), lockstep and realtime. In every case the
+recorder's own counts equal the bag's.
 Needs root (``ip netns``); skips without it.
 """
 
@@ -138,3 +139,31 @@ def test_two_hosts_partition_lockstep_finishes() -> None:
     assert counts["/effort_controller/commands"] >= 200
     print(f"two hosts, 1 s partition in lockstep: finished; final tracking error "
           f"{final_tracking_error(out) * 1e3:.3f} mm")
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_two_hosts_delay_and_loss(mode: str) -> None:
+    """20 +- 5 ms and 2 % loss on every datagram (lossy_relay in a routing namespace)."""
+    from spacemanip_ros.bag.reader import read_bag
+
+    scen = ("trapezoid" if mode == "lockstep"
+            else hold_scenario(log_dir("two_hosts_relay"), 4.0, spin=False))
+    duration = "1" if mode == "lockstep" else "4"
+    proc, out = two_hosts(114 if mode == "lockstep" else 115, "--relay", "20:5:0.02", scen,
+                          "--mode", mode, "--duration", duration,
+                          "-p", "simulator:command_timeout=0.5")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    steps = int(float(duration) * 100)
+    assert f"finished: {steps} steps" in proc.stdout, proc.stdout
+    forwarded, dropped = map(int, re.search(r"relay: forwarded (\d+) dropped (\d+)",
+                                            proc.stdout).groups())
+    assert dropped > 0 and forwarded > 10 * dropped
+    data = read_bag(os.path.join(out, "bag"), ["/effort_controller/commands", "/joint_states"],
+                    keep_messages=False)
+    assert np.isfinite(data["/effort_controller/commands"]["data"]).all()
+    assert np.isfinite(data["/joint_states"]["effort"]).all()
+    assert_recorder_counts_equal_bag(out)
+    timing = re.search(r"timing: (.*)", proc.stdout).group(1)
+    print(f"two hosts via relay 20+-5 ms, 2 % loss, {mode}: {dropped} of "
+          f"{forwarded + dropped} datagrams dropped; final tracking error "
+          f"{final_tracking_error(out) * 1e3:.3g} mm; {timing}")

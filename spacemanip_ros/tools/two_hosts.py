@@ -31,6 +31,8 @@ from . import run_scenario as launcher
 
 HOST_OF = {"simulator": "a", "recorder": "a", "controller": "b", "trajectory": "b"}
 ADDRESSES = {"a": "10.212.0.1/24", "b": "10.212.0.2/24"}
+#: With a relay: each host on its own subnet, the relay namespace ``r`` routing between them.
+RELAYED = {"a": ("10.212.1.1/24", "10.212.1.254/24"), "b": ("10.212.2.1/24", "10.212.2.254/24")}
 
 
 def _ip(*args: str) -> None:
@@ -42,34 +44,76 @@ class Link:
     Two network namespaces joined by a veth pair (context manager: created, then deleted).
 
     :param tag: Unique part of the namespace and interface names (default: the process id).
+    :param relay: (delay ms, jitter ms, loss fraction): route a <-> b through a third namespace
+        whose :mod:`.lossy_relay` delays and drops every datagram; discovery then goes by
+        unicast to the other host (``ROS_STATIC_PEERS``), as multicast is not routed.
     """
 
-    def __init__(self, tag: str | None = None) -> None:
+    def __init__(self, tag: str | None = None,
+                 relay: tuple[float, float, float] | None = None) -> None:
         tag = tag or str(os.getpid())
-        self.ns = {h: f"sm{tag}{h}" for h in ADDRESSES}
+        self.relay = relay
+        self.ns = {h: f"sm{tag}{h}" for h in ("a", "b", "r")[:3 if relay else 2]}
         self.dev = {h: f"sm{tag}{h}"[:15] for h in ADDRESSES}
+        self.relay_proc: subprocess.Popen | None = None
+        self.relay_counts = ""
 
     def __enter__(self) -> Link:
         try:
-            for host, ns in self.ns.items():
+            for ns in self.ns.values():
                 _ip("netns", "add", ns)
-            _ip("link", "add", self.dev["a"], "type", "veth", "peer", "name", self.dev["b"])
-            for host, ns in self.ns.items():
-                _ip("link", "set", self.dev[host], "netns", ns)
-                _ip("-n", ns, "addr", "add", ADDRESSES[host], "dev", self.dev[host])
                 _ip("-n", ns, "link", "set", "lo", "up")
-                _ip("-n", ns, "link", "set", self.dev[host], "up")
-                _ip("-n", ns, "route", "add", "224.0.0.0/4", "dev", self.dev[host])
+            if self.relay:
+                self._relayed()
+            else:
+                _ip("link", "add", self.dev["a"], "type", "veth", "peer", "name", self.dev["b"])
+                for host in ADDRESSES:
+                    self._host_end(host, ADDRESSES[host])
         except BaseException:
             self.close()
             raise
         return self
 
+    def _host_end(self, host: str, address: str) -> None:
+        ns = self.ns[host]
+        _ip("link", "set", self.dev[host], "netns", ns)
+        _ip("-n", ns, "addr", "add", address, "dev", self.dev[host])
+        _ip("-n", ns, "link", "set", self.dev[host], "up")
+        _ip("-n", ns, "route", "add", "224.0.0.0/4", "dev", self.dev[host])
+
+    def _relayed(self) -> None:
+        r, tun = self.ns["r"], self.dev["a"][:-1] + "t"
+        for host, (address, gateway) in RELAYED.items():
+            peer = self.dev[host][:-1] + "r" + host
+            _ip("link", "add", self.dev[host], "type", "veth", "peer", "name", peer)
+            self._host_end(host, address)
+            _ip("-n", self.ns[host], "route", "add", "default", "via", gateway.split("/")[0])
+            _ip("link", "set", peer, "netns", r)
+            _ip("-n", r, "addr", "add", gateway, "dev", peer)
+            _ip("-n", r, "link", "set", peer, "up")
+            _ip("-n", r, "rule", "add", "iif", peer, "table", "100")  # forwarded: into the TUN
+        _ip("-n", r, "tuntap", "add", "dev", tun, "mode", "tun")
+        _ip("-n", r, "link", "set", tun, "up")
+        _ip("-n", r, "route", "add", "default", "dev", tun, "table", "100")
+        for key in ("net.ipv4.ip_forward=1", "net.ipv4.conf.all.rp_filter=0",
+                    f"net.ipv4.conf.{tun}.rp_filter=0"):
+            subprocess.run(["ip", "netns", "exec", r, "sysctl", "-qw", key], check=True)
+        delay, jitter, loss = self.relay
+        self.relay_proc = subprocess.Popen(
+            ["ip", "netns", "exec", r, sys.executable, "-m", "spacemanip_ros.tools.lossy_relay",
+             "--tun", tun, "--delay-ms", str(delay), "--jitter-ms", str(jitter),
+             "--loss", str(loss)], stdout=subprocess.PIPE, text=True)
+        if self.relay_proc.stdout.readline().strip() != "relay ready":
+            raise RuntimeError("the lossy relay did not start")
+
     def __exit__(self, *exc: object) -> None:
         self.close()
 
     def close(self) -> None:
-        """Delete both namespaces (the veth pair goes with them)."""
+        """Stop the relay, delete the namespaces (the veth pairs go with them)."""
+        if self.relay_proc is not None and self.relay_proc.poll() is None:
+            self.relay_proc.terminate()
+            self.relay_counts = self.relay_proc.communicate(timeout=10)[0].strip()
         for ns in self.ns.values():
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
 
@@ -84,9 +128,12 @@ class Link:
 
     def placement(self, name: str) -> tuple[list[str], dict[str, str]]:
         """:returns: Command prefix and DDS environment of process ``name`` on its host."""
-        return (["ip", "netns", "exec", self.ns[HOST_OF[name]]],
-                {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
-                 "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"})
+        host = HOST_OF[name]
+        env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+        if self.relay:
+            other = "b" if host == "a" else "a"
+            env["ROS_STATIC_PEERS"] = RELAYED[other][0].split("/")[0]
+        return ["ip", "netns", "exec", self.ns[host]], env
 
 
 def partition_after_start(link: Link, at: float, length: float, log: list[str]):  # noqa: ANN201
@@ -115,12 +162,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="two_hosts", description=__doc__.split("\n\n")[0])
     ap.add_argument("--partition", default="", metavar="AT:LEN",
                     help="link down AT s after the run starts, for LEN s")
+    ap.add_argument("--relay", default="", metavar="DELAY_MS:JITTER_MS:LOSS",
+                    help="route through a relay that delays and drops datagrams, e.g. 20:5:0.02")
     args, rest = ap.parse_known_args(argv)
     if os.geteuid() != 0:
         print("two_hosts: needs root (ip netns)", file=sys.stderr)
         return 2
     log: list[str] = []
-    with Link() as link:
+    relay = tuple(float(v) for v in args.relay.split(":")) if args.relay else None
+    with Link(relay=relay) as link:
         during = None
         if args.partition:
             at, length = (float(v) for v in args.partition.split(":"))
@@ -130,6 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except RuntimeError as exc:
             print(f"two_hosts: {exc}", file=sys.stderr)
             return 1
+    if link.relay_counts:
+        print(link.relay_counts, flush=True)
     print(out, flush=True)
     return 0
 
