@@ -283,7 +283,14 @@ class ControllerNode(LifecycleNode):
             js, odom, ref = self.js[stamp], self.odom[max(self.odom)], self.ref[max(self.ref)]
         phi = np.concatenate([odom[0], js[0]])
         dphi = np.concatenate([odom[1], js[1]])
-        tau, info = self.ctrl.step(phi, dphi, ref)
+        try:
+            tau, info = self.ctrl.step(phi, dphi, ref)
+        except (np.linalg.LinAlgError, FloatingPointError) as exc:  # e.g. |dq| = 1e200 (fuzz)
+            self.get_logger().error(f"control law failed on the inputs of t={ns_to_s(stamp):.3f}"
+                                    f" s: {exc}: zero torque", throttle_duration_sec=1.0)
+            self.diag.set(ERROR, f"controller fault: {exc}: zero torque")
+            self._answer(stamp, self.zero)
+            return
         self.steps += 1
         self._answer(stamp, tau)
         if info["fault"]:
