@@ -215,4 +215,5 @@ def test_main_job_fails_when_a_recording_is_lost(monkeypatch: pytest.MonkeyPatch
 
     monkeypatch.setattr(main_job.launcher, "run", lost)
     assert main_job.main(["--out", str(tmp_path)]) == 1
-    assert "trapezoid: recorder exited with 1: the bag x/bag is INCOMPLETE" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "trapezoid: recorder exited with 1: the bag x/bag is INCOMPLETE" in err

@@ -1,5 +1,5 @@
 """
-Two emulated hosts (network namespaces joined by a veth pair, :mod:`spacemanip_ros.tools.two_hosts`):
+Two emulated hosts (network namespaces joined by a veth pair, ``tools/two_hosts.py``):
 simulator + recorder on host a, trajectory + controller on host b, DDS over UDP on the link only.
 
 Cases: a clean realtime run; a 1 s partition in realtime (the simulator applies zero torque

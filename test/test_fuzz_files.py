@@ -21,7 +21,6 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import spacemanip_ros as sm
 from spacemanip_ros.core.errors import SpacemanipError
 from spacemanip_ros.core.robot import config_path, load_robot
 from spacemanip_ros.core.scenario import load_scenario

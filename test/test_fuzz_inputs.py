@@ -195,7 +195,8 @@ def test_fuzzed_inputs_to_the_law(js: JointState, odom: Odometry,
         assert all(np.isfinite(b).all() for b in base)
     reference = convert(parse_reference, ref, "/ee/reference")
     if reference is not None:
-        assert all(np.isfinite(a).all() for a in (reference.pose, reference.twist, reference.accel))
+        assert all(np.isfinite(a).all()
+                   for a in (reference.pose, reference.twist, reference.accel))
     if arm is None or base is None or reference is None:
         return
     CASES["law"] += 1

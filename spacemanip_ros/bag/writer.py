@@ -169,7 +169,8 @@ class BagWriter:
                            f"{compression!r} is not one of {sorted(COMPRESSION)}")
         if not int(chunk_size) >= 1:
             raise BagError(str(path), "chunk_size", f"{chunk_size} must be positive")
-        for name, value in (("max_bag_size", max_bag_size), ("max_bag_duration", max_bag_duration)):
+        for name, value in (("max_bag_size", max_bag_size),
+                            ("max_bag_duration", max_bag_duration)):
             if not float(value) >= 0:
                 raise BagError(str(path), name, f"{value} must be >= 0 (0: no splitting)")
         self._chunk_size = int(chunk_size)
