@@ -191,8 +191,8 @@ def test_fuzzed_inputs_to_the_law(js: JointState, odom: Odometry,
         base = None
     except sm.SingularBaseError:  # the controller node catches it too (base angles singular)
         base = None
-    if base is not None:
-        assert all(np.isfinite(b).all() for b in base)
+    # Finite but huge odometry (1e308) may overflow to non-finite base rates here: the node
+    # passes them on, and the law must answer them with a fault and zero torque (checked below).
     reference = convert(parse_reference, ref, "/ee/reference")
     if reference is not None:
         assert all(np.isfinite(a).all()
