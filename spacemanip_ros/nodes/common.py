@@ -5,16 +5,26 @@ skeleton and the lifecycle autostart.
 
 from __future__ import annotations
 
+import _thread
 import os
+import signal
+import sys
+import threading
 import time
-from typing import Callable
+from types import FrameType
+from typing import Callable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              NameValidationException)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .convert import diag_status, ns_to_time
@@ -37,6 +47,10 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 WAIT_FOR_RECORDER = Param("wait_for_recorder", "", "Publish nothing until this node (e.g. the "
                           "recorder) subscribes to every output topic and all subscriptions are "
                           "matched ('': no wait)", read_only=True)
+
+#: Parameter of the lifecycle nodes: configure and activate at start-up (done by :func:`run_node`).
+AUTOSTART = Param("autostart", True, "Configure and activate by itself at start-up; a failed "
+                  "configure then ends the process with status 1", read_only=True)
 
 #: The diagnostic level names used in logs.
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
@@ -192,35 +206,185 @@ def make_executor() -> Executor:
     return SingleThreadedExecutor()
 
 
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """
-    Jazzy ``main()`` body: init, build the node, spin until shutdown or ``node.done``.
+#: Errors of a user's input at start-up (parameters, URDF, scenario, names): one log line, exit 1.
+START_ERRORS = (ValueError, OSError, InvalidParameterTypeException,
+                InvalidParameterValueException, NameValidationException, _rclpy.RCLError)
 
-    A node with a ``done`` attribute (an :class:`rclpy.task.Future`) ends the process when it
-    completes (e.g. the simulator at the end of its duration); a result of False gives exit
-    status 1. Returns the exit status.
+#: Path part of llvmlite's ctypes bindings (see :func:`_in_ctypes_callback`).
+LLVMLITE_BINDING = os.path.join("llvmlite", "binding", "")
+
+#: Seconds a stop request waits for a running callback before interrupting it.
+STOP_GRACE = 2.0
+
+
+def _later(delay: float) -> None:
+    """Deliver SIGINT to the main thread again after ``delay`` seconds."""
+    timer = threading.Timer(delay, _thread.interrupt_main)
+    timer.daemon = True
+    timer.start()
+
+
+def _in_ctypes_callback(frame: FrameType | None) -> bool:
+    """True inside llvmlite's ctypes callbacks (numba compiling), which swallow exceptions."""
+    while frame is not None:
+        if LLVMLITE_BINDING in frame.f_code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
+
+
+class StopSignals:
     """
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    executor = make_executor()
+    SIGINT and SIGTERM of a node process, replacing rclpy's handlers (which shut the context
+    down under running callbacks: their publishes then fail with "publisher's context is
+    invalid" and every later log line with "Failed to publish log message to rosout").
+
+    While ``phase`` is ``"starting"`` (init, node construction, autostart: a first run may
+    compile kernels for seconds) a signal raises :class:`KeyboardInterrupt` at once. While
+    ``"spinning"`` it sets :attr:`requested` so the loop ends between callbacks; a callback
+    still running after :data:`STOP_GRACE` seconds is interrupted. While ``"closing"`` (the
+    clean shutdown) further signals are ignored. A signal the process was started with
+    ignored (``nohup``, a background job of a script) stays ignored.
+    """
+
+    def __init__(self) -> None:
+        self.phase = "starting"
+        self.requested = False
+        self._previous = {sig: signal.signal(sig, self._on_signal)
+                          for sig in (signal.SIGINT, signal.SIGTERM)
+                          if signal.getsignal(sig) is not signal.SIG_IGN}  # as Python does
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        if self.phase == "closing":
+            return
+        if self.phase == "spinning" and not self.requested:
+            self.requested = True
+            _later(STOP_GRACE)  # interrupts a callback that is still running then
+            return
+        self.requested = True
+        if _in_ctypes_callback(frame):
+            _later(0.05)  # an exception raised there would be printed and dropped
+            return
+        self.phase = "closing"
+        raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        """Put the previous handlers back."""
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def usage(name: str, doc: str | None, params: Sequence[Param]) -> str:
+    """Return the ``--help`` text of node executable ``name``: what it does, its parameters."""
+    lines = [f"usage: ros2 run spacemanip_ros {name} [--ros-args [-p NAME:=VALUE]... "
+             "[--params-file FILE] [-r FROM:=TO]...]", ""]
+    if doc:
+        lines += [doc.strip().split("\n\n")[0], ""]
+    lines.append("parameters (ros2 param describe for ranges):")
+    for p in params:
+        default = "unset" if p.default is None else repr(p.default)
+        flags = ", read-only" if p.read_only else ""
+        lines.append(f"  {p.name} ({p.ptype().name.lower()}, default {default}{flags}): "
+                     f"{p.descriptor().description}")
+    return "\n".join(lines)
+
+
+def _user_args(argv: Sequence[str]) -> list[str]:
+    """Return the arguments of ``argv[1:]`` outside ``--ros-args ... [--]`` sections."""
+    user, in_ros = [], False
+    for arg in argv[1:]:
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--" and in_ros:
+            in_ros = False
+        elif not in_ros:
+            user.append(arg)
+    return user
+
+
+def autostart(node: Node) -> bool:
+    """
+    Configure and activate a lifecycle node whose ``autostart`` parameter is true.
+
+    A node that is not a lifecycle node, or has autostart off, is left as it is. Returns False
+    when a transition did not succeed: the node is then back in ``unconfigured`` (a failed
+    configure) or ``inactive``, and its callback has logged why.
+    """
+    if not (isinstance(node, LifecycleNode) and node.has_parameter("autostart")
+            and node.get_parameter("autostart").value):
+        return True
+    for name, trigger in (("configure", node.trigger_configure),
+                          ("activate", node.trigger_activate)):
+        result = trigger()
+        if result == TransitionCallbackReturn.ERROR:  # rclpy swallows the exception
+            node.get_logger().error(f"{name} raised an exception (ended in error processing)")
+        if result != TransitionCallbackReturn.SUCCESS:
+            return False
+    return True
+
+
+def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
+    """Shut a node down in order while the context is still valid, then the context."""
+    if executor is not None:
+        executor.shutdown()
+    if node is not None:
+        if isinstance(node, LifecycleNode):
+            try:  # on_shutdown: e.g. the controller's last zero torque
+                node.trigger_shutdown()
+            except _rclpy.RCLError:
+                pass  # interrupted mid-transition (e.g. while configuring): nothing to undo
+        outputs = getattr(node, "out", None)
+        if ran and outputs is not None:
+            node.get_logger().info(f"published: {outputs.counts()}")
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
+             params: Sequence[Param] = (), name: str = "node") -> int:
+    """
+    Jazzy ``main()`` body of a node executable; returns the exit status.
+
+    ``--help`` prints :func:`usage` (``params``, and the docstring of ``make_node``'s module)
+    and returns 0. Otherwise: init, build the node, :func:`autostart` it, spin until SIGINT or
+    SIGTERM (status 0, see :class:`StopSignals`) or ``node.done``, then shut down cleanly.
+    A node with a ``done`` attribute (an :class:`rclpy.task.Future`) ends the process when it
+    completes (e.g. the simulator at the end of its duration); a result of False gives status
+    1. A bad parameter, URDF or scenario at start-up, or a failed autostart, gives one ERROR
+    line and status 1.
+    """
+    stop = StopSignals()
+    argv = sys.argv if args is None else args
+    if {"-h", "--help"} & set(_user_args(argv)):
+        stop.restore()
+        print(usage(name, sys.modules[make_node.__module__].__doc__, params))
+        return 0
+    node: Node | None = None
+    executor: Executor | None = None
+    status, ran = 0, False
     try:
-        node = make_node()
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            executor = make_executor()
+            node = make_node()
+        except START_ERRORS as exc:
+            rclpy.logging.get_logger(name).error(f"start-up failed: {exc}")
+            return 1
+        if not autostart(node):
+            return 1
         executor.add_node(node)
         done: Future | None = getattr(node, "done", None)
+        ran, stop.phase = True, "spinning"
         # spin_once in a loop: the EventsExecutor's spin() of rclpy 7.1 never fires timers.
-        while rclpy.ok() and not (done is not None and done.done()):
+        while not stop.requested and rclpy.ok() and not (done is not None and done.done()):
             executor.spin_once(timeout_sec=0.1)
+        stop.phase = "closing"
         if done is not None and done.done():
             status = 0 if done.result() is not False else 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
-        if node is not None:
-            outputs = getattr(node, "out", None)
-            if outputs is not None:
-                node.get_logger().info(f"published: {outputs.counts()}")
-            node.destroy_node()
-        rclpy.try_shutdown()
+        stop.phase = "closing"
+        _close(node, executor, ran)
+        stop.restore()
     return status

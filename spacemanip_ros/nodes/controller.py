@@ -36,7 +36,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
+from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
                       parse_odom, parse_reference, pose_stamped, time_to_ns)
@@ -79,7 +79,7 @@ PARAMS = [
     Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
           "torque)", low=1e-3, high=3600.0),
     WAIT_FOR_RECORDER,
-    Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
+    AUTOSTART,
 ]
 
 
@@ -92,9 +92,6 @@ class ControllerNode(LifecycleNode):
         self.active = False
         self._subs: list = []
         self._timer = None
-        if self.params["autostart"]:
-            self.trigger_configure()
-            self.trigger_activate()
 
     # ---- lifecycle ------------------------------------------------------------------------
 
@@ -348,7 +345,7 @@ class ControllerNode(LifecycleNode):
 
 def main(args: list[str] | None = None) -> int:
     """Run the controller node (``ros2 run spacemanip_ros controller``)."""
-    return run_node(ControllerNode, args)
+    return run_node(ControllerNode, args, PARAMS, "controller")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
+from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (WORLD_FRAME, InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
@@ -70,7 +70,7 @@ PARAMS = [
           low=0.0, high=1e6),
     Param("progress_period", 0.0, "Simulated seconds between progress log lines (0: none)",
           low=0.0, high=1e6),
-    Param("autostart", True, "Configure and activate by itself at start-up", read_only=True),
+    AUTOSTART,
     Param("exit_at_end", True, "End the process when the duration is reached", read_only=True),
 ]
 
@@ -87,9 +87,6 @@ class SimulatorNode(LifecycleNode):
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []
-        if self.params["autostart"]:
-            self.trigger_configure()
-            self.trigger_activate()
 
     # ---- lifecycle ------------------------------------------------------------------------
 
@@ -422,7 +419,7 @@ class SimulatorNode(LifecycleNode):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator node (``ros2 run spacemanip_ros simulator``); 1 if the run failed."""
-    return run_node(SimulatorNode, args)
+    return run_node(SimulatorNode, args, PARAMS, "simulator")
 
 
 if __name__ == "__main__":

@@ -113,7 +113,7 @@ class TrajectoryNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the trajectory node (``ros2 run spacemanip_ros trajectory``)."""
-    return run_node(TrajectoryNode, args)
+    return run_node(TrajectoryNode, args, PARAMS, "trajectory")
 
 
 if __name__ == "__main__":
