@@ -11,7 +11,10 @@
   <maintainer email="maintainers@spacemanip-ros.invalid">spacemanip_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every package imported at run time (nodes, bag tools, launch file). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -22,13 +25,19 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- The compiled fast path (core/fast_numba.py, core/control_numba.py); without it the
+       nodes run the numpy backend (several times slower). -->
+  <exec_depend>python3-numba</exec_depend>
+  <!-- rosdep's pip key; it installs the mcap library too. -->
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -2,8 +2,11 @@
 
 import glob
 import os
+import subprocess
+import sys
 
 from setuptools import find_packages, setup
+from setuptools.command.install import install
 
 PACKAGE = "spacemanip_ros"
 
@@ -17,6 +20,33 @@ def tree(folder: str) -> list:
     return sorted(out.items())
 
 
+def _prepend(path: str, variable: str) -> str:
+    """Return the search-path variable ``variable`` with ``path`` first."""
+    return os.pathsep.join([path, *filter(None, [os.environ.get(variable)])])
+
+
+class InstallPrecompiled(install):
+    """
+    ``setup.py install`` (what ``colcon build`` runs), then compile the numba kernels of the
+    installed copy into its ``__pycache__`` (``spacemanip_ros.tools.precompile``), so the first
+    ``ros2 run`` loads them instead of compiling for 20-60 s. Skipped for staged installs (a
+    wheel build: the files are not at their final place) and with SPACEMANIP_NO_PRECOMPILE=1.
+    A failed precompile only warns: the kernels are then compiled on first use.
+    """
+
+    def run(self) -> None:
+        super().run()
+        if self.root or os.environ.get("SPACEMANIP_NO_PRECOMPILE") == "1":
+            return
+        env = dict(os.environ, PYTHONPATH=_prepend(self.install_lib, "PYTHONPATH"),
+                   AMENT_PREFIX_PATH=_prepend(self.install_data, "AMENT_PREFIX_PATH"))
+        proc = subprocess.run([sys.executable, "-m", f"{PACKAGE}.tools.precompile"], env=env,
+                              cwd=self.install_lib, check=False)
+        if proc.returncode != 0:
+            print(f"warning: precompile failed (status {proc.returncode}): the numba kernels "
+                  "will be compiled on first use", file=sys.stderr)
+
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -27,7 +57,9 @@ setup(
         *tree("config"),
         *tree("launch"),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "mcap", "mcap-ros2-support"],
+    # numba: the compiled fast path (without it core/fast.py falls back to numpy, slower).
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "numba", "mcap",
+                      "mcap-ros2-support"],
     extras_require={"plots": ["matplotlib"]},
     zip_safe=True,
     maintainer="spacemanip_ros maintainers",
@@ -35,6 +67,7 @@ setup(
     description="Full-pose SE(3) workspace control of free-floating space manipulators.",
     license="Apache-2.0",
     tests_require=["pytest"],
+    cmdclass={"install": InstallPrecompiled},
     entry_points={
         "console_scripts": [
             "simulator = spacemanip_ros.nodes.simulator:main",
@@ -42,7 +75,6 @@ setup(
             "controller = spacemanip_ros.nodes.controller:main",
             "recorder = spacemanip_ros.bag.recorder:main",
             "run_scenario = spacemanip_ros.tools.run_scenario:main",
-            "offline = spacemanip_ros.tools.offline:main",
             "report = spacemanip_ros.tools.report:main",
             "replay = spacemanip_ros.bag.replay:main",
             "bag_recover = spacemanip_ros.bag.recover:main",

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import time
+import warnings
 
 from ..core.closed_loop import run_closed_loop
 from ..core.kinematics import forward_kinematics
@@ -43,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     if importlib.util.find_spec("numba") is None:
         print("precompile: numba is not installed: the numpy backend needs no compilation")
         return 0
+    from numba.core.errors import NumbaPerformanceWarning  # noqa: PLC0415 - optional
+
+    warnings.simplefilter("ignore", NumbaPerformanceWarning)  # advice for kernel authors
     print(f"precompile: numba kernels compiled (or loaded from the cache) in "
           f"{precompile(args.scenario):.1f} s", flush=True)
     return 0
