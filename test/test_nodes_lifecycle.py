@@ -1,0 +1,200 @@
+"""
+Lifecycle and exit of the node processes over real DDS (issue 10, items 3 and 5).
+
+* A failed configure (a missing URDF, an output frame the URDF lacks) with autostart ends the
+  process with status 1 and exactly one log line, no traceback; without autostart the node stays
+  ``unconfigured``, the configure service answers "not successful" and an ERROR diagnostic says
+  why.
+* SIGINT and SIGTERM end every node with status 0 and a clean stderr (no traceback, no
+  "Failed to publish"): ten start/stop cycles of the three nodes, and one Ctrl-C while the
+  controller is still compiling its kernels during configure.
+
+Run as ``python test_nodes_lifecycle.py client <node>`` this file is the lifecycle client
+process (it imports rclpy; the test process never does).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from test_nodes_support import PY, ROOT, Proc, dds_env, log_dir, node
+
+#: What must never appear on a node's stderr.
+NOISE = ("Traceback", "Failed to publish", "[FATAL]", "RCLError", "Exception")
+#: Log lines that say a node is up: (node, text).
+READY = {"controller": "configured:", "trajectory": "ready:", "simulator": "configured:"}
+
+
+def assert_clean(name: str, log: str) -> None:
+    """Fail naming the first noise line of a node's stderr."""
+    for line in log.splitlines():
+        assert not any(n in line for n in NOISE), f"{name}: noise on stderr: {line}\n{log}"
+
+
+def read_log(proc: Proc) -> str:
+    """Return a stopped process's stderr log."""
+    with open(proc.log_path, encoding="utf-8") as f:
+        return f.read()
+
+
+def run_to_exit(name: str, domain_id: int, *params: str) -> subprocess.CompletedProcess:
+    """Run node ``name`` with ``-p`` parameters until it exits by itself."""
+    args = [PY, "-m", f"spacemanip_ros.nodes.{name}", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.run(args, cwd=ROOT, env=dds_env(domain_id), capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize("name, param, what", [
+    ("controller", "urdf_path:=/nonexistent.urdf", "/nonexistent.urdf"),
+    ("controller", "output_frame:=tool0", "tool0"),
+    ("simulator", "urdf_path:=/nonexistent.urdf", "/nonexistent.urdf"),
+    ("simulator", "output_frame:=tool0", "tool0"),
+    ("trajectory", "urdf_path:=/nonexistent.urdf", "/nonexistent.urdf"),
+])
+def test_failed_configure_exits_1_with_one_line(name: str, param: str, what: str) -> None:
+    proc = run_to_exit(name, 130, param)
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 1, proc.stderr
+    assert len(lines) == 1, f"expected one line, got:\n{proc.stderr}"
+    assert "[ERROR]" in lines[0] and what in lines[0], lines[0]
+    assert f"[{name}]" in lines[0], lines[0]
+
+
+@pytest.mark.dds
+def test_failed_configure_without_autostart_stays_unconfigured() -> None:
+    logs = log_dir("lifecycle_unconfigured")
+    ctrl = node("controller", 131, logs, autostart=False, urdf_path="/nonexistent.urdf")
+    client = Proc([PY, os.path.abspath(__file__), "client", "controller"], 131,
+                  os.path.join(logs, "client.log"))
+    try:
+        line = client.lines.get(timeout=60)
+        assert line, "client exited:\n" + client.log()
+        report = json.loads(line)
+        assert report["configure_success"] is False, report
+        assert report["state"] == "unconfigured", report
+        assert report["diagnostic_level"] == 2, report  # DiagnosticStatus.ERROR
+        assert "configure failed" in report["diagnostic_message"], report
+        assert "/nonexistent.urdf" in report["diagnostic_message"], report
+        assert ctrl.popen.poll() is None, "the node must keep running, unconfigured"
+        assert ctrl.wait_log("configure failed", 5.0), ctrl.log()
+    finally:
+        client.stop()
+        code = ctrl.stop()
+    assert code == 0, read_log(ctrl)
+    assert_clean("controller", read_log(ctrl))
+
+
+def _start_three(domain_id: int, logs: str, cycle: int) -> dict[str, Proc]:
+    extra = {"mode": "realtime"} if cycle % 2 else {"exit_at_end": False}
+    return {
+        "controller": node("controller", domain_id, logs, scenario="trapezoid"),
+        "trajectory": node("trajectory", domain_id, logs, scenario="trapezoid"),
+        "simulator": node("simulator", domain_id, logs, scenario="trapezoid", **extra),
+    }
+
+
+@pytest.mark.dds
+@pytest.mark.slow
+def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
+    logs = log_dir("lifecycle_cycles")
+    for cycle in range(10):
+        sig = signal.SIGINT if cycle % 2 == 0 else signal.SIGTERM
+        procs = _start_three(132, logs, cycle)
+        try:
+            for name, proc in procs.items():
+                assert proc.wait_log(READY[name], 120.0), f"cycle {cycle}: {name} not up:\n" \
+                    + proc.log()
+            time.sleep(0.3 * (cycle % 4))  # stop at different points of the run
+        finally:
+            codes = {name: proc.stop(sig, timeout=20.0) for name, proc in procs.items()}
+        for name, proc in procs.items():
+            log = read_log(proc)
+            assert codes[name] == 0, f"cycle {cycle} ({sig.name}): {name} exit {codes[name]}" \
+                f"\n{log}"
+            assert_clean(f"cycle {cycle} {name}", log)
+            assert "published:" in log, f"cycle {cycle}: {name} did not shut down in order\n{log}"
+
+
+@pytest.mark.dds
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="needs numba")
+def test_ctrl_c_while_compiling_during_configure(tmp_path, monkeypatch) -> None:
+    # An empty numba cache: configure compiles the kernels (tens of seconds); the first saved
+    # kernel (NUMBA_DEBUG_CACHE on stdout) says the compile is under way.
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    monkeypatch.setenv("NUMBA_DEBUG_CACHE", "1")
+    ctrl = node("controller", 133, log_dir("lifecycle_compile"), scenario="trapezoid")
+    end = time.monotonic() + 120.0
+    while time.monotonic() < end:
+        line = ctrl.lines.get(timeout=120.0)
+        assert line, "controller exited:\n" + ctrl.log()
+        if line.startswith("[cache] data saved"):
+            break
+    assert "configured:" not in ctrl.log(), "configure finished before the signal"
+    t0 = time.monotonic()
+    code = ctrl.stop(signal.SIGINT, timeout=30.0)
+    waited = time.monotonic() - t0
+    log = read_log(ctrl)
+    assert code == 0, log
+    assert "configured:" not in log, f"the signal waited for configure to finish ({waited:.1f} s)"
+    assert_clean("controller", log)
+
+
+# ---- the lifecycle client process (imports rclpy: only ever run as a child with dds_env) ----
+
+def _client_main(target: str) -> None:  # pragma: no cover - runs in a child process
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    from spacemanip_ros.nodes.common import QOS_STREAM
+
+    rclpy.init()
+    nd = rclpy.create_node("lifecycle_client")
+    diags: list = []
+    sub = nd.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.extend(s for s in m.status if target in s.name), QOS_STREAM)
+    change = nd.create_client(ChangeState, f"/{target}/change_state")
+    get = nd.create_client(GetState, f"/{target}/get_state")
+    assert change.wait_for_service(timeout_sec=60.0) and get.wait_for_service(timeout_sec=10.0)
+    end = time.monotonic() + 10.0
+    while sub.get_publisher_count() == 0 and time.monotonic() < end:
+        rclpy.spin_once(nd, timeout_sec=0.1)
+
+    def call(client, request):
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(nd, future, timeout_sec=30.0)
+        return future.result()
+
+    done = call(change, ChangeState.Request(transition=Transition(
+        id=Transition.TRANSITION_CONFIGURE)))
+    state = call(get, GetState.Request())
+    end = time.monotonic() + 10.0
+    while not any(d.level == DiagnosticStatus.ERROR for d in diags) and time.monotonic() < end:
+        rclpy.spin_once(nd, timeout_sec=0.1)
+    errors = [d for d in diags if d.level == DiagnosticStatus.ERROR] or diags or [None]
+    last = errors[-1]
+    print(json.dumps(dict(
+        configure_success=bool(done.success), state=state.current_state.label,
+        diagnostic_level=None if last is None else ord(last.level),
+        diagnostic_message=None if last is None else last.message)), flush=True)
+    sys.stdin.readline()  # wait for the test to stop us
+    nd.destroy_node()
+    rclpy.try_shutdown()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    if sys.argv[1:2] == ["client"]:
+        _client_main(sys.argv[2])
