@@ -13,3 +13,6 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install --quiet -r requirements.txt
   echo "$want" > "$stamp"
 fi
+# Compile the numba kernels into numba's cache now (about 20-60 s once; ~1 s when cached), so the
+# first node or tool started after the set-up does not compile them (README: cold start).
+.venv/bin/python -m spacemanip_ros.tools.precompile
