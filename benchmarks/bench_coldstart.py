@@ -110,7 +110,7 @@ def run_once(ws: str) -> tuple[dict[str, float | None], dict[str, float | None]]
             continue
         first[topic] = float(stamp)
     for proc in (*procs.values(), probe):
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGTERM)  # SIGINT may be ignored (a background job)
     for proc in (*procs.values(), probe):
         proc.wait(30)
     seen = {name: (first[FIRST[name]] - started[name]) if FIRST[name] in first else None
@@ -140,7 +140,7 @@ def probe_main() -> None:  # pragma: no cover - child process
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = []
-    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     nd = rclpy.create_node("coldstart_probe")
     seen: set[str] = set()
 

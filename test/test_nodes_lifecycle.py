@@ -128,7 +128,8 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
 
 @pytest.mark.dds
 @pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="needs numba")
-def test_ctrl_c_while_compiling_during_configure(tmp_path, monkeypatch) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_while_compiling_during_configure(sig, tmp_path, monkeypatch) -> None:
     # An empty numba cache: configure compiles the kernels (tens of seconds); the first saved
     # kernel (NUMBA_DEBUG_CACHE on stdout) says the compile is under way.
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
@@ -142,7 +143,7 @@ def test_ctrl_c_while_compiling_during_configure(tmp_path, monkeypatch) -> None:
             break
     assert "configured:" not in ctrl.log(), "configure finished before the signal"
     t0 = time.monotonic()
-    code = ctrl.stop(signal.SIGINT, timeout=30.0)
+    code = ctrl.stop(sig, timeout=30.0)
     waited = time.monotonic() - t0
     log = read_log(ctrl)
     assert code == 0, log

@@ -217,9 +217,9 @@ LLVMLITE_BINDING = os.path.join("llvmlite", "binding", "")
 STOP_GRACE = 2.0
 
 
-def _later(delay: float) -> None:
-    """Deliver SIGINT to the main thread again after ``delay`` seconds."""
-    timer = threading.Timer(delay, _thread.interrupt_main)
+def _later(delay: float, signum: int) -> None:
+    """Deliver signal ``signum`` to the main thread's handler again after ``delay`` seconds."""
+    timer = threading.Timer(delay, _thread.interrupt_main, (signum,))
     timer.daemon = True
     timer.start()
 
@@ -259,11 +259,11 @@ class StopSignals:
             return
         if self.phase == "spinning" and not self.requested:
             self.requested = True
-            _later(STOP_GRACE)  # interrupts a callback that is still running then
+            _later(STOP_GRACE, signum)  # interrupts a callback that is still running then
             return
         self.requested = True
         if _in_ctypes_callback(frame):
-            _later(0.05)  # an exception raised there would be printed and dropped
+            _later(0.05, signum)  # an exception raised there would be printed and dropped
             return
         self.phase = "closing"
         raise KeyboardInterrupt
