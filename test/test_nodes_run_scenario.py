@@ -33,9 +33,14 @@ def test_run_scenario_records_a_lockstep_run() -> None:
     published: dict = {}
     for node in ("simulator", "controller", "trajectory"):
         with open(os.path.join(out, f"{node}.log"), encoding="utf-8") as f:
-            lines = [ln for ln in f if "published: " in ln]
+            log = f.read()
+        lines = [ln for ln in log.splitlines() if "published: " in ln]
         assert len(lines) == 1, (node, lines)
         for topic, n in re.findall(r"(\S+)=(\d+)", lines[0].split("published: ", 1)[1]):
             published[topic] = published.get(topic, 0) + int(n)
-    assert published["/effort_controller/commands"] == 30
+        if node == "controller":  # zero torques of stale input while the run was being stopped
+            stale = log.count("stale input")
+    # 30 answers, a zero torque per stale-input line, and the one of the controller's shutdown
+    # transition (Ctrl-C of an active controller).
+    assert published["/effort_controller/commands"] == 30 + stale + 1
     assert len(published) == 10 and published == counts, (published, counts)
