@@ -21,7 +21,8 @@ NODES = ("controller", "trajectory", "simulator")
 
 
 def readme_node_commands() -> list[list[str]]:
-    """Return the README's ``ros2 run spacemanip_ros <node> ...`` code-block lines, split."""
+    """Return the README's ``ros2 run spacemanip_ros <node> ...`` code-block lines that run a
+    node (not ``--help``), split."""
     with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
         text = f.read()
     commands, in_code = [], False
@@ -30,7 +31,8 @@ def readme_node_commands() -> list[list[str]]:
             in_code = not in_code
         elif in_code and line.startswith("ros2 run "):
             words = shlex.split(line, comments=True)
-            if words[:3] == ["ros2", "run", "spacemanip_ros"] and words[3] in NODES:
+            if (words[:3] == ["ros2", "run", "spacemanip_ros"] and words[3] in NODES
+                    and "--help" not in words):  # --help: test_console_scripts.py
                 commands.append(words[3:])
     return commands
 
