@@ -15,4 +15,5 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
 fi
 # Compile the numba kernels into numba's cache now (about 20-60 s once; ~1 s when cached), so the
 # first node or tool started after the set-up does not compile them (README: cold start).
-.venv/bin/python -m spacemanip_ros.tools.precompile
+.venv/bin/python -m spacemanip_ros.tools.precompile \
+  || echo "warning: precompile failed: the numba kernels will be compiled on first use" >&2
