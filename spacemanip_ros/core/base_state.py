@@ -12,7 +12,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import SingularBaseError, SpacemanipError
 from .kinematics import BASE_SINGULARITY_COS
@@ -50,6 +49,10 @@ def base_coordinates_from_pose(robot: RobotModel, g_s0: np.ndarray,
     for i, tok in enumerate(robot.base_order[:3]):
         theta[i] = p["xyz".index(tok[1])]
     seq = "".join(tok[1].upper() for tok in robot.base_order[3:])
+    # Imported here: scipy.spatial costs ~0.5 s at import, paid only by the processes that
+    # need it (the controller), not by every node's start-up (README: cold start).
+    from scipy.spatial.transform import Rotation  # noqa: PLC0415
+
     with warnings.catch_warnings():  # gimbal lock is reported below as SingularBaseError
         warnings.simplefilter("ignore", UserWarning)
         angles = Rotation.from_matrix(g_s0[:3, :3]).as_euler(seq)

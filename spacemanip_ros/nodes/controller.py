@@ -122,6 +122,8 @@ class ControllerNode(LifecycleNode):
             self.get_logger().error(f"configure failed: {exc}")
             self.diag.set(ERROR, f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
+        # The odometry conversion imports scipy on first use: now, not in the first callback.
+        sm.base_coordinates_from_pose(self.robot, sm.base_pose(self.robot, np.zeros(6)))
         self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
         self.zero = np.zeros(self.robot.n_arm)
         self.labels = ["t", *TELEMETRY_FIELDS]
