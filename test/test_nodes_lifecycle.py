@@ -117,7 +117,15 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
                     + proc.log()
             time.sleep(0.3 * (cycle % 4))  # stop at different points of the run
         finally:
-            codes = {name: proc.stop(sig, timeout=20.0) for name, proc in procs.items()}
+            for proc in procs.values():  # one signal each, all at once (a launch's Ctrl-C)
+                if proc.popen.poll() is None:
+                    os.killpg(proc.popen.pid, sig)
+            for proc in procs.values():
+                try:
+                    proc.popen.wait(20.0)
+                except subprocess.TimeoutExpired:
+                    pass  # stop() below kills it; its exit code then fails the test
+            codes = {name: proc.stop(signal.SIGKILL) for name, proc in procs.items()}
         for name, proc in procs.items():
             log = read_log(proc)
             assert codes[name] == 0, f"cycle {cycle} ({sig.name}): {name} exit {codes[name]}" \

@@ -217,13 +217,6 @@ LLVMLITE_BINDING = os.path.join("llvmlite", "binding", "")
 STOP_GRACE = 2.0
 
 
-def _later(delay: float, signum: int) -> None:
-    """Deliver signal ``signum`` to the main thread's handler again after ``delay`` seconds."""
-    timer = threading.Timer(delay, _thread.interrupt_main, (signum,))
-    timer.daemon = True
-    timer.start()
-
-
 def _in_ctypes_callback(frame: FrameType | None) -> bool:
     """True inside llvmlite's ctypes callbacks (numba compiling), which swallow exceptions."""
     while frame is not None:
@@ -243,35 +236,51 @@ class StopSignals:
     compile kernels for seconds) a signal raises :class:`KeyboardInterrupt` at once. While
     ``"spinning"`` it sets :attr:`requested` so the loop ends between callbacks; a callback
     still running after :data:`STOP_GRACE` seconds is interrupted. While ``"closing"`` (the
-    clean shutdown) further signals are ignored. A signal the process was started with
-    ignored (``nohup``, a background job of a script) stays ignored.
+    clean shutdown) further signals are ignored, and after it (:meth:`exiting`) too, so a late
+    signal cannot change the exit status. A signal the process was started with ignored
+    (``nohup``, a background job of a script) stays ignored.
     """
 
     def __init__(self) -> None:
         self.phase = "starting"
         self.requested = False
-        self._previous = {sig: signal.signal(sig, self._on_signal)
-                          for sig in (signal.SIGINT, signal.SIGTERM)
-                          if signal.getsignal(sig) is not signal.SIG_IGN}  # as Python does
+        self._force = False  # set when STOP_GRACE passed with the loop still in a callback
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:  # as Python does
+                signal.signal(sig, self._on_signal)
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self.phase == "closing":
             return
-        if self.phase == "spinning" and not self.requested:
-            self.requested = True
-            _later(STOP_GRACE, signum)  # interrupts a callback that is still running then
+        if self.phase == "spinning" and not self._force:
+            if not self.requested:  # a repeated signal changes nothing
+                self.requested = True
+                self._later(STOP_GRACE, signum, force=True)
             return
         self.requested = True
         if _in_ctypes_callback(frame):
-            _later(0.05, signum)  # an exception raised there would be printed and dropped
+            self._later(0.05, signum)  # an exception raised there would be printed and dropped
             return
         self.phase = "closing"
         raise KeyboardInterrupt
 
-    def restore(self) -> None:
-        """Put the previous handlers back."""
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
+    def exiting(self) -> None:
+        """Ignore both signals from now on: the process is exiting (Python's finalization would
+        otherwise restore the default handlers, and a signal then kills it, status -15)."""
+        self.phase = "closing"
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
+    def _later(self, delay: float, signum: int, force: bool = False) -> None:
+        """Call the handler again for ``signum`` (in the main thread) after ``delay`` s."""
+
+        def again() -> None:
+            self._force = self._force or force
+            _thread.interrupt_main(signum)
+
+        timer = threading.Timer(delay, again)
+        timer.daemon = True
+        timer.start()
 
 
 def usage(name: str, doc: str | None, params: Sequence[Param]) -> str:
@@ -353,12 +362,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     1. A bad parameter, URDF or scenario at start-up, or a failed autostart, gives one ERROR
     line and status 1.
     """
-    stop = StopSignals()
     argv = sys.argv if args is None else args
     if {"-h", "--help"} & set(_user_args(argv)):
-        stop.restore()
         print(usage(name, sys.modules[make_node.__module__].__doc__, params))
         return 0
+    stop = StopSignals()
     node: Node | None = None
     executor: Executor | None = None
     status, ran = 0, False
@@ -386,5 +394,5 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     finally:
         stop.phase = "closing"
         _close(node, executor, ran)
-        stop.restore()
+        stop.exiting()
     return status
