@@ -78,7 +78,7 @@ setup(
             "report = spacemanip_ros.tools.report:main",
             "replay = spacemanip_ros.bag.replay:main",
             "bag_recover = spacemanip_ros.bag.recover:main",
-            "resimulate = spacemanip_ros.bag.resimulate:main",
+            "resimulate = spacemanip_ros.tools.resimulate:main",
         ],
     },
 )

@@ -15,7 +15,7 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 import spacemanip_ros as sm
-from spacemanip_ros.bag.resimulate import resimulate
+from spacemanip_ros.tools.resimulate import resimulate
 from spacemanip_ros.tools.bag_run import run_from_bag
 
 from test_nodes_support import PY, ROOT, dds_env, log_dir

@@ -1,13 +1,12 @@
 """Section 10 of the paper, offline: 10.2.1 (mu != 0, uncertain masses), 10.2.2 (singularity)."""
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import spacemanip_ros as sm
-from spacemanip_ros.tools.report import RunData, singularity_rows, trapezoid_rows
+from spacemanip_ros.tools.report import singularity_rows, trapezoid_rows
+from spacemanip_ros.tools.run_data import RunData
 
 pytestmark = pytest.mark.slow
 
@@ -64,9 +63,3 @@ def test_10_2_2_plain_pseudo_inverse_demands_far_larger_torques(singularity):
     assert np.all(pinv.telemetry["damping"] == 0.0)
     assert np.abs(pinv.tau_demand).max() > 5.0 * sr_peak
     assert pinv.stopped  # the undamped arm trips its joint-speed limit
-
-
-def test_core_never_imports_rclpy():
-    code = ("import sys, spacemanip_ros as sm; sm.run_scenario; import spacemanip_ros.core.fast;"
-            "import spacemanip_ros.tools.report; sys.exit('rclpy' in sys.modules)")
-    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -21,7 +21,7 @@ from ..core.kinematics import Kinematics
 from ..core.lie import rot_from_quat
 from ..core.robot import RobotModel, load_robot
 from ..nodes.convert import parse_command
-from .report import RunData
+from .run_data import RunData
 
 TOPICS = ("/joint_states", "/base/odom", "/ee/reference", "/effort_controller/commands",
           "/controller/telemetry")

@@ -23,12 +23,13 @@ import time
 
 import numpy as np
 
-from ..bag.resimulate import resimulate
 from ..core.closed_loop import run_scenario
 from ..core.scenario import load_scenario
 from . import run_scenario as launcher
 from .bag_run import run_from_bag
-from .report import RunData, write_report
+from .report import write_report
+from .resimulate import resimulate
+from .run_data import RunData
 
 SCENARIOS = ("trapezoid", "singularity")
 

@@ -5,7 +5,7 @@ A regression check for controller changes: the joint states, odometry and refere
 are fed, stamp by stamp in time order, through the same message parsing as the controller node
 (:mod:`spacemanip_ros.nodes.convert`) into a new :class:`~spacemanip_ros.WorkspaceController`
 built from a scenario; each torque is compared with the command the bag recorded for that
-stamp. ``python -m spacemanip_ros.bag.resimulate BAGDIR --scenario trapezoid`` prints the
+stamp. ``python -m spacemanip_ros.tools.resimulate BAGDIR --scenario trapezoid`` prints the
 largest difference and exits non-zero above ``--tolerance``.
 """
 
@@ -22,8 +22,8 @@ from ..core.control import WorkspaceController
 from ..core.scenario import load_scenario
 from ..nodes.convert import (parse_command, parse_joint_state, parse_odom, parse_reference,
                              time_to_ns)
-from .errors import BagError
-from .reader import read_bag
+from ..bag.errors import BagError
+from ..bag.reader import read_bag
 
 INPUTS = ("/joint_states", "/base/odom", "/ee/reference")
 COMMANDS = "/effort_controller/commands"

@@ -1,0 +1,93 @@
+"""
+The package's layers import only downwards: core <- nodes <- bag <- tools, and core never
+imports rclpy (it must run on a machine without ROS). Fast: parses the sources, imports nothing
+of ROS.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PKG = os.path.join(ROOT, "spacemanip_ros")
+LAYERS = ("core", "nodes", "bag", "tools")  # each may import only the ones before it
+#: ROS client modules core must not need (ament_index_python, a pure file lookup, is allowed).
+ROS_MODULES = ("rclpy", "rosidl_runtime_py", "launch", "launch_ros")
+
+
+def _modules() -> list[tuple[str, str]]:
+    """Return ``(dotted name, path)`` of every module of the package."""
+    out = []
+    for dirpath, _, files in os.walk(PKG):
+        for f in sorted(files):
+            if f.endswith(".py"):
+                path = os.path.join(dirpath, f)
+                rel = os.path.relpath(path, ROOT)[:-3].replace(os.sep, ".")
+                out.append((rel.removesuffix(".__init__"), path))
+    return out
+
+
+def imports_of(module: str, path: str) -> set[str]:
+    """Return every absolute module name ``module`` imports (any depth, relative resolved)."""
+    with open(path, encoding="utf-8") as f:
+        tree = ast.parse(f.read(), path)
+    package = module if path.endswith("__init__.py") else module.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module
+            out.add(name)
+            out.update(f"{name}.{a.name}" for a in node.names)  # "from . import x"
+    return out
+
+
+def _layer(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in LAYERS else None
+
+
+def test_imports_resolve_to_real_modules():
+    """Guard for the checker itself: relative imports resolve to modules that exist."""
+    known = {m for m, _ in _modules()}
+    for module, path in _modules():
+        for name in imports_of(module, path):
+            if name.startswith("spacemanip_ros.") and _layer(name):
+                head = ".".join(name.split(".")[:3])
+                assert head in known, f"{module}: import {name} resolves to nothing"
+
+
+@pytest.mark.parametrize("module,path", _modules(), ids=[m for m, _ in _modules()])
+def test_layers_import_only_downwards(module, path):
+    layer = _layer(module)
+    if layer is None:
+        return
+    allowed = LAYERS[:LAYERS.index(layer) + 1]
+    for name in imports_of(module, path):
+        target = _layer(name) if name.startswith("spacemanip_ros.") else None
+        assert target is None or target in allowed, \
+            f"{module} ({layer}) imports {name} ({target}): layers are {' <- '.join(LAYERS)}"
+        if layer == "core":
+            assert name.split(".")[0] not in ROS_MODULES, f"{module} imports {name}"
+
+
+def test_core_and_report_run_without_rclpy():
+    """Importing every core module and the offline report loads no ROS module at run time."""
+    core = [m for m, _ in _modules() if _layer(m) == "core"] + ["spacemanip_ros.tools.report"]
+    code = ("import sys, importlib\n"
+            f"for m in {core!r}: importlib.import_module(m)\n"
+            f"bad = [m for m in sys.modules if m.split('.')[0] in {ROS_MODULES!r}]\n"
+            "print(', '.join(bad)); sys.exit(1 if bad else 0)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr + proc.stdout
