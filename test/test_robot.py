@@ -99,10 +99,10 @@ def _link(name, mass="1", inertia='ixx="0.1" iyy="0.1" izz="0.1"'):
             f'<inertia {inertia} ixy="0" ixz="0" iyz="0"/></inertial></link>')
 
 
-def _joint(name, parent, child, jtype="revolute", axis="0 0 1", xyz="0 1 0"):
+def _joint(name, parent, child, jtype="revolute", axis="0 0 1", xyz="0 1 0", extra=""):
     return (f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/>'
             f'<child link="{child}"/><origin xyz="{xyz}"/><axis xyz="{axis}"/>'
-            f'<limit effort="10" velocity="1" lower="-1" upper="1"/></joint>')
+            f'<limit effort="10" velocity="1" lower="-1" upper="1"/>{extra}</joint>')
 
 
 def _urdf(*parts, tip="a"):
@@ -125,6 +125,10 @@ def _urdf(*parts, tip="a"):
            _joint("f", "base", "b", "fixed"), _joint("j3", "b", "c")), r"not a serial chain"),
     (_urdf(_link("a"), _joint("j1", "base", "nope")), r"unknown link 'nope'"),
     ("<robot><link name='x'>", r"xml"),
+    (_urdf(_link("a"), _joint("j1", "base", "a", extra='<dynamics damping="-1"/>')),
+     r"joint 'j1' dynamics.*negative damping"),
+    (_urdf(_link("a"), _joint("j1", "base", "a", extra='<dynamics friction="x"/>')),
+     r"joint 'j1' dynamics friction.*cannot read"),
 ])
 def test_invalid_urdf_names_the_problem(tmp_path, xml, pattern):
     path = tmp_path / "bad.urdf"
@@ -180,3 +184,15 @@ def test_base_order_is_configurable():
     assert np.allclose(r.xi[0], [1, 0, 0, 0, 0, 0]) and np.allclose(r.xi[5], [0, 0, 0, 0, 0, 1])
     with pytest.raises(sm.URDFError, match="base_order"):
         sm.load_robot(base_order=("tx", "tx", "tz", "rx", "ry", "rz"))
+
+
+def test_joint_dynamics_are_read_per_coordinate(robot):
+    """URDF ``<dynamics damping friction>``: per joint, copied to each of its coordinates."""
+    assert np.all(robot.joint_damping == 0.0) and np.all(robot.joint_friction == 0.0)
+    xml = _urdf(_link("a"), _link("b"), _link("c"),
+                _joint("j1", "base", "a", extra='<dynamics damping="0.5" friction="0.25"/>'),
+                _joint("pl", "a", "b", "planar", extra='<dynamics damping="2"/>'),
+                _joint("j3", "b", "c"), tip="c")
+    r = sm.load_robot(urdf_xml=xml, output_frame="tool")
+    assert r.joint_damping.tolist() == [0.5, 2.0, 2.0, 2.0, 0.0]
+    assert r.joint_friction.tolist() == [0.25, 0.0, 0.0, 0.0, 0.0]

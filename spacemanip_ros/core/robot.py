@@ -104,6 +104,8 @@ class RobotModel:
     out_g0: np.ndarray  # (4, 4) g_sN(0)
     effort_limits: np.ndarray  # (n_arm,) |tau| bounds from <limit effort>
     velocity_limits: np.ndarray  # (n_arm,) |dq| bounds from <limit velocity>
+    joint_damping: np.ndarray  # (n_arm,) viscous damping from <dynamics damping>
+    joint_friction: np.ndarray  # (n_arm,) Coulomb friction from <dynamics friction>
     links: dict = field(repr=False)  # name -> LinkInfo
     base_rot_index: int = 4  # coordinate whose ±pi/2 makes the Euler base singular
 
@@ -209,11 +211,41 @@ def _validate_order(order: tuple[str, ...], path: str) -> None:
                         f"{order} is not a permutation of {PAPER_BASE_ORDER}")
 
 
+@dataclass
+class _Tree:
+    """The parsed URDF: links and joints by name, parent/child relations, the root link."""
+
+    links: dict[str, ET.Element]
+    children_of: dict[str, list[ET.Element]]
+    parent_of: dict[str, ET.Element]
+    root_link: str
+
+
+@dataclass
+class _Chain:
+    """Link poses at the zero configuration (base-link frame), coordinates and screws."""
+
+    link_pose: dict[str, np.ndarray]
+    link_l: dict[str, int]  # number of coordinates preceding each link
+    group_of: dict[str, str]  # link -> head link of its rigid group
+    visit_order: list[str]
+    screws: list[np.ndarray] = field(default_factory=list)  # base-link frame
+    names: list[str] = field(default_factory=list)
+    effort: list[float] = field(default_factory=list)
+    speed: list[float] = field(default_factory=list)
+    damping: list[float] = field(default_factory=list)
+    friction: list[float] = field(default_factory=list)
+
+
 def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
                masses: dict | str | None = None, base_order: tuple[str, ...] | None = None,
                urdf_xml: str | None = None) -> RobotModel:
     """
     Build the robot model from a URDF file (or string), paper §3 and §10.1.
+
+    Steps: read the XML, parse the link/joint tree, find the base, walk the serial chain
+    (screws, limits, ``<dynamics>``), check it is serial, merge fixed-joint links into rigid
+    bodies, express everything in the world frame at the base's centre of mass (eq. 130).
 
     :param urdf_path: URDF file; None → the paper's robot ``config/robots/paper_arm.urdf``.
     :param output_frame: Link name of the controlled output frame; None → ``ee_output``.
@@ -237,18 +269,44 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
     output_frame = output_frame or DEFAULT_OUTPUT_FRAME
     order = tuple(base_order) if base_order is not None else PAPER_BASE_ORDER
     _validate_order(order, path)
+    masses = _mass_overrides(masses, path)
+    tree = _parse_tree(urdf_xml, path)
+    unknown_masses = set(masses or {}) - set(tree.links)
+    if unknown_masses:
+        raise URDFError(path, "masses", f"unknown link(s) {sorted(unknown_masses)}")
+    base_link = _base_link(tree)
+    chain = _walk_chain(tree, base_link, order, path)
+    heads = _rigid_groups(tree, chain, path)
+    if output_frame not in tree.links or output_frame not in chain.link_pose:
+        raise URDFError(path, f"output frame '{output_frame}'", "unknown link "
+                        f"(known: {sorted(chain.link_pose)})")
+    robot = _assemble(tree, chain, heads, base_link, masses, order, output_frame, urdf_path,
+                      path)
+    for arr in (robot.xi, robot.body_l, robot.body_g0, robot.body_D, robot.out_g0,
+                robot.effort_limits, robot.velocity_limits, robot.joint_damping,
+                robot.joint_friction):
+        arr.setflags(write=False)
+    return robot
+
+
+def _mass_overrides(masses: dict | str | None, path: str) -> dict | None:
+    """Resolve a mass variant name to its ``{link: kg}`` table."""
     if isinstance(masses, str):
         if masses not in MASS_VARIANTS:
             raise URDFError(path, "masses", f"unknown mass variant '{masses}' "
                             f"(known: {sorted(MASS_VARIANTS)})")
-        masses = MASS_VARIANTS[masses]
+        return MASS_VARIANTS[masses]
+    return masses
+
+
+def _parse_tree(urdf_xml: str, path: str) -> _Tree:
+    """Parse the XML into links and joints; check names, references and the single root."""
     try:
         root = ET.fromstring(urdf_xml)
     except ET.ParseError as exc:
         raise URDFError(path, "xml", str(exc)) from exc
     if root.tag != "robot":
         raise URDFError(path, "xml", f"root element is <{root.tag}>, expected <robot>")
-
     links = {}
     for el in root.findall("link"):
         name = el.get("name")
@@ -257,12 +315,10 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
         if name in links:
             raise URDFError(path, f"link '{name}'", "defined twice")
         links[name] = el
-    joints = []
     children_of: dict[str, list[ET.Element]] = {n: [] for n in links}
     parent_of: dict[str, ET.Element] = {}
     for el in root.findall("joint"):
-        jname = el.get("name")
-        what = f"joint '{jname}'"
+        what = f"joint '{el.get('name')}'"
         p_el, c_el = el.find("parent"), el.find("child")
         if p_el is None or c_el is None:
             raise URDFError(path, what, "needs <parent link=...> and <child link=...>")
@@ -274,165 +330,196 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
             raise URDFError(path, f"link '{child}'", "has two parent joints: not a tree")
         parent_of[child] = el
         children_of[parent].append(el)
-        joints.append(el)
     roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
         raise URDFError(path, "tree", f"expected one root link, found {roots}")
-    root_link = roots[0]
+    return _Tree(links, children_of, parent_of, roots[0])
 
-    unknown_masses = set(masses or {}) - set(links)
-    if unknown_masses:
-        raise URDFError(path, "masses", f"unknown link(s) {sorted(unknown_masses)}")
 
-    # An inertia-less root joined by one floating joint is a 'world' frame: the base is its child.
-    base_link = root_link
-    root_children = children_of[root_link]
-    if (links[root_link].find("inertial") is None and len(root_children) == 1
+def _base_link(tree: _Tree) -> str:
+    """An inertia-less root joined by one floating joint is a 'world' frame: use its child."""
+    root_children = tree.children_of[tree.root_link]
+    if (tree.links[tree.root_link].find("inertial") is None and len(root_children) == 1
             and root_children[0].get("type") == "floating"):
-        base_link = root_children[0].find("child").get("link")
+        return root_children[0].find("child").get("link")
+    return tree.root_link
 
-    # Walk the tree from the base: world pose of each link at the zero configuration (relative
-    # to the base link frame for now), the coordinates preceding it, and the screws.
-    link_pose = {base_link: np.eye(4)}
-    link_l = {base_link: 6}
-    screws: list[np.ndarray] = []  # arm screws, base-link frame (shifted to the CoM below)
-    arm_names: list[str] = []
-    effort: list[float] = []
-    speed: list[float] = []
-    group_of = {base_link: base_link}  # link -> rigid group head
+
+def _joint_screws(j: ET.Element, g: np.ndarray, order: tuple[str, ...],
+                  path: str) -> list[tuple[str, np.ndarray]]:
+    """Return ``(coordinate name, screw)`` of joint ``j`` at pose ``g`` (none if fixed)."""
+    jname, jtype = j.get("name"), j.get("type")
+    R, r = g[:3, :3], g[:3, 3]
+    if jtype in ("revolute", "continuous"):
+        return [(jname, _screws("r", R @ _unit_axis(j, path), r))]
+    if jtype == "prismatic":
+        return [(jname, _screws("p", R @ _unit_axis(j, path), r))]
+    if jtype == "planar":
+        n = R @ _unit_axis(j, path)
+        e1 = np.cross(n, [1.0, 0, 0])
+        if np.linalg.norm(e1) < 1e-6:
+            e1 = np.cross(n, [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        # As eq. (12) for SE(2): rotation first, then translations along y and x.
+        return [(jname + "_rot", _screws("r", n, r)), (jname + "_y", _screws("p", e2, r)),
+                (jname + "_x", _screws("p", e1, r))]
+    if jtype == "floating":
+        return [(f"{jname}_{tok}", s) for tok, s in zip(order, _order_screws(order, R, r))]
+    if jtype != "fixed":
+        raise URDFError(path, f"joint '{jname}'", f"unsupported joint type '{jtype}'")
+    return []
+
+
+def _walk_chain(tree: _Tree, base_link: str, order: tuple[str, ...], path: str) -> _Chain:
+    """
+    Walk the tree from the base: each link's pose at the zero configuration (relative to the
+    base link frame), the coordinates preceding it, the screws, limits and ``<dynamics>``.
+    """
+    chain = _Chain({base_link: np.eye(4)}, {base_link: 6}, {base_link: base_link}, [])
     stack = [base_link]
-    visit_order = []
     while stack:
         name = stack.pop()
-        visit_order.append(name)
-        moving = [j for j in children_of[name] if j.get("type") != "fixed"]
+        chain.visit_order.append(name)
+        moving = [j for j in tree.children_of[name] if j.get("type") != "fixed"]
         if len(moving) > 1:
             raise URDFError(path, f"link '{name}'",
                             "has more than one moving child joint: not a serial chain "
                             f"({[j.get('name') for j in moving]})")
-        for j in children_of[name]:
+        for j in tree.children_of[name]:
             child = j.find("child").get("link")
-            jname = j.get("name")
-            jtype = j.get("type")
-            g = link_pose[name] @ _origin(j.find("origin"), path, f"joint '{jname}'")
-            link_pose[child] = g
-            R, r = g[:3, :3], g[:3, 3]
-            new = []
-            if jtype in ("revolute", "continuous"):
-                new = [(jname, _screws("r", R @ _unit_axis(j, path), r))]
-            elif jtype == "prismatic":
-                new = [(jname, _screws("p", R @ _unit_axis(j, path), r))]
-            elif jtype == "planar":
-                n = R @ _unit_axis(j, path)
-                e1 = np.cross(n, [1.0, 0, 0])
-                if np.linalg.norm(e1) < 1e-6:
-                    e1 = np.cross(n, [0, 1.0, 0])
-                e1 /= np.linalg.norm(e1)
-                e2 = np.cross(n, e1)
-                # As eq. (12) for SE(2): rotation first, then translations along y and x.
-                new = [(jname + "_rot", _screws("r", n, r)), (jname + "_y", _screws("p", e2, r)),
-                       (jname + "_x", _screws("p", e1, r))]
-            elif jtype == "floating":
-                new = [(f"{jname}_{tok}", s) for tok, s in zip(order, _order_screws(order, R, r))]
-            elif jtype != "fixed":
-                raise URDFError(path, f"joint '{jname}'", f"unsupported joint type '{jtype}'")
-            if new:
-                for sub_name, s in new:
-                    arm_names.append(sub_name)
-                    screws.append(s)
-                    effort.append(_limit(j, "effort", path))
-                    speed.append(_limit(j, "velocity", path))
-                group_of[child] = child
-            else:
-                group_of[child] = group_of[name]
-            link_l[child] = 6 + len(screws) if new else link_l[name]
+            g = chain.link_pose[name] @ _origin(j.find("origin"), path,
+                                                f"joint '{j.get('name')}'")
+            chain.link_pose[child] = g
+            new = _joint_screws(j, g, order, path)
+            damping, friction = _dynamics(j, path) if new else (0.0, 0.0)
+            for sub_name, s in new:
+                chain.names.append(sub_name)
+                chain.screws.append(s)
+                chain.effort.append(_limit(j, "effort", path))
+                chain.speed.append(_limit(j, "velocity", path))
+                chain.damping.append(damping)
+                chain.friction.append(friction)
+            chain.group_of[child] = child if new else chain.group_of[name]
+            chain.link_l[child] = 6 + len(chain.screws) if new else chain.link_l[name]
             stack.append(child)
-    # Serial-chain check: each rigid group carries at most one moving child group.
-    heads = [n for n in visit_order if group_of[n] == n]
+    return chain
+
+
+def _rigid_groups(tree: _Tree, chain: _Chain, path: str) -> list[str]:
+    """
+    Return the head links of the rigid groups in visit order, checking the chain is serial:
+    each rigid group carries at most one moving child group.
+    """
+    heads = [n for n in chain.visit_order if chain.group_of[n] == n]
     child_groups: dict[str, list[str]] = {}
     for h in heads[1:]:
-        parent = parent_of[h].find("parent").get("link")
-        child_groups.setdefault(group_of[parent], []).append(h)
+        parent = tree.parent_of[h].find("parent").get("link")
+        child_groups.setdefault(chain.group_of[parent], []).append(h)
     for g, kids in child_groups.items():
         if len(kids) > 1:
             raise URDFError(path, f"link '{g}'", "moving joints branch from this body "
                             f"(towards {kids}): not a serial chain")
-    if output_frame not in links or output_frame not in link_pose:
-        raise URDFError(path, f"output frame '{output_frame}'", "unknown link "
-                        f"(known: {sorted(link_pose)})")
+    return heads
 
-    # Rigid bodies: merge the links of each group (mass, CoM, inertia about the CoM).
-    heads.sort(key=lambda h: link_l[h])
-    group_links = {h: [n for n in visit_order if group_of[n] == h] for h in heads}
-    body_names, link_infos, com_world, bodies = [], {}, {}, []
-    link_mass = {}
-    for h in heads:
-        m_tot, first_moment, parts = 0.0, np.zeros(3), []
-        for ln in group_links[h]:
-            inert = _read_inertial(links[ln], path)
-            if inert is None:
-                link_mass[ln] = 0.0
-                continue
-            m, g_com, I_c = inert
-            if masses and ln in masses:
-                m_new = float(masses[ln])
-                if not m_new > 0.0:
-                    raise URDFError(path, f"masses['{ln}']", f"non-positive mass {m_new}")
-                I_c = I_c * (m_new / m)
-                m = m_new
-            link_mass[ln] = m
-            body_names.append(ln)
-            g_w = link_pose[ln] @ g_com
-            parts.append((m, g_w[:3, 3], g_w[:3, :3] @ I_c @ g_w[:3, :3].T))
-            m_tot += m
-            first_moment += m * g_w[:3, 3]
-        if m_tot <= 0.0:
-            raise URDFError(path, f"link '{h}'", "missing inertial: a moving body needs mass")
-        c = first_moment / m_tot
-        I_tot = np.zeros((3, 3))
-        for m, p, I_w in parts:
-            d = p - c
-            I_tot += I_w + m * (d @ d * np.eye(3) - np.outer(d, d))
-        com_world[h] = c
-        bodies.append((h, m_tot, c, I_tot))
 
+def _merge_group(tree: _Tree, chain: _Chain, links: list[str], masses: dict | None,
+                 link_mass: dict, body_names: list, path: str,
+                 ) -> tuple[float, np.ndarray, np.ndarray]:
+    """
+    Merge the links of one rigid group: return its mass, centre of mass and inertia about it
+    (base-link frame), recording each link's mass in ``link_mass`` and massive links in
+    ``body_names``.
+    """
+    m_tot, first_moment, parts = 0.0, np.zeros(3), []
+    for ln in links:
+        inert = _read_inertial(tree.links[ln], path)
+        if inert is None:
+            link_mass[ln] = 0.0
+            continue
+        m, g_com, I_c = inert
+        if masses and ln in masses:
+            m_new = float(masses[ln])
+            if not m_new > 0.0:
+                raise URDFError(path, f"masses['{ln}']", f"non-positive mass {m_new}")
+            I_c = I_c * (m_new / m)
+            m = m_new
+        link_mass[ln] = m
+        body_names.append(ln)
+        g_w = chain.link_pose[ln] @ g_com
+        parts.append((m, g_w[:3, 3], g_w[:3, :3] @ I_c @ g_w[:3, :3].T))
+        m_tot += m
+        first_moment += m * g_w[:3, 3]
+    if m_tot <= 0.0:
+        raise URDFError(path, f"link '{links[0]}'", "missing inertial: a moving body needs mass")
+    c = first_moment / m_tot
+    I_tot = np.zeros((3, 3))
+    for m, p, I_w in parts:
+        d = p - c
+        I_tot += I_w + m * (d @ d * np.eye(3) - np.outer(d, d))
+    return m_tot, c, I_tot
+
+
+def _assemble(tree: _Tree, chain: _Chain, heads: list[str], base_link: str,
+              masses: dict | None, order: tuple[str, ...], output_frame: str,
+              urdf_path: str | None, path: str) -> RobotModel:
+    """Merge the rigid bodies and express the model in the world frame (eq. 130)."""
+    heads.sort(key=lambda h: chain.link_l[h])
+    group_links = {h: [n for n in chain.visit_order if chain.group_of[n] == h] for h in heads}
+    body_names: list[str] = []
+    link_mass: dict[str, float] = {}
+    bodies = [(h, *_merge_group(tree, chain, group_links[h], masses, link_mass, body_names,
+                                path)) for h in heads]
     # World frame = base centre of mass at the zero configuration (eq. 130).
-    c0 = com_world[base_link]
+    c0 = next(c for h, _, c, _ in bodies if h == base_link)
     shift = np.eye(4)
     shift[:3, 3] = -c0
     xi_base = _order_screws(order, np.eye(3), np.zeros(3))
-    xi = np.array(xi_base + [_shift_twist(s, c0) for s in screws])
-    body_l, body_g0, body_D = [], [], []
+    xi = np.array(xi_base + [_shift_twist(s, c0) for s in chain.screws])
+    body_l, body_g0, body_D, link_infos = [], [], [], {}
     for k, (h, m, c, I_w) in enumerate(bodies):
         g0 = np.eye(4)
         g0[:3, 3] = c - c0
         D = np.zeros((6, 6))
         D[:3, :3] = m * np.eye(3)
         D[3:, 3:] = I_w
-        body_l.append(link_l[h])
+        body_l.append(chain.link_l[h])
         body_g0.append(g0)
         body_D.append(D)
         for ln in group_links[h]:
-            box, g_vis = _read_box(links[ln], path)
+            box, g_vis = _read_box(tree.links[ln], path)
             g_bl = np.eye(4)
-            g_bl[:3, :3] = link_pose[ln][:3, :3]
-            g_bl[:3, 3] = link_pose[ln][:3, 3] - c
+            g_bl[:3, :3] = chain.link_pose[ln][:3, :3]
+            g_bl[:3, 3] = chain.link_pose[ln][:3, 3] - c
             link_infos[ln] = LinkInfo(ln, k, g_bl, link_mass[ln], box, g_vis)
-    out_g0 = shift @ link_pose[output_frame]
-    out_l = link_l[output_frame]
-    robot = RobotModel(
+    return RobotModel(
         urdf_path=os.path.abspath(urdf_path) if urdf_path else path,
-        output_frame=output_frame, base_order=order, n_dof=len(xi), n_arm=len(screws),
-        arm_joint_names=tuple(arm_names), body_names=tuple(body_names), xi=xi,
+        output_frame=output_frame, base_order=order, n_dof=len(xi), n_arm=len(chain.screws),
+        arm_joint_names=tuple(chain.names), body_names=tuple(body_names), xi=xi,
         body_groups=tuple(tuple(group_links[h]) for h in heads),
         body_l=np.array(body_l), body_g0=np.array(body_g0), body_D=np.array(body_D),
-        out_l=out_l, out_g0=out_g0, effort_limits=np.array(effort),
-        velocity_limits=np.array(speed), links=link_infos,
-        base_rot_index=_second_rotation_index(order))
-    for arr in (robot.xi, robot.body_l, robot.body_g0, robot.body_D, robot.out_g0,
-                robot.effort_limits, robot.velocity_limits):
-        arr.setflags(write=False)
-    return robot
+        out_l=chain.link_l[output_frame], out_g0=shift @ chain.link_pose[output_frame],
+        effort_limits=np.array(chain.effort), velocity_limits=np.array(chain.speed),
+        joint_damping=np.array(chain.damping), joint_friction=np.array(chain.friction),
+        links=link_infos, base_rot_index=_second_rotation_index(order))
+
+
+def _dynamics(joint: ET.Element, path: str) -> tuple[float, float]:
+    """
+    Return ``(damping, friction)`` of the joint's ``<dynamics>`` (URDF: viscous damping in
+    N·m·s/rad or N·s/m, Coulomb friction in N·m or N); both 0 if absent.
+    """
+    el = joint.find("dynamics")
+    if el is None:
+        return 0.0, 0.0
+    what = f"joint '{joint.get('name')}' dynamics"
+    vals = []
+    for key in ("damping", "friction"):
+        val = float(_floats(el.get(key), 1, path, f"{what} {key}", "0")[0])
+        if val < 0.0:
+            raise URDFError(path, what, f"negative {key} {val}")
+        vals.append(val)
+    return vals[0], vals[1]
 
 
 def _limit(joint: ET.Element, key: str, path: str) -> float:
