@@ -114,7 +114,7 @@ def chain_table(budget: float) -> None:
                     ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=route)
                     f = lambda c=ctrl: c.step(phi, dphi, ref)  # noqa: E731
                 else:
-                    plant = sm.Plant(robot, phi, dphi, substep=1e-3, route=route)
+                    plant = sm.Plant(robot, phi, dphi, substep=1e-3, dynamics=route)
                     tau = np.zeros(robot.n_arm)
                     f = lambda p=plant: p.step(tau, 1e-3)  # noqa: E731
                 row.append(median_seconds(f, budget if route == "fast" else budget / 2,

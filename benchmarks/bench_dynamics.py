@@ -138,14 +138,21 @@ def paper_robot_table(budget: float) -> None:
         t = [median_seconds(lambda f=table[n][term]: f(*args), budget) for n in names]
         print(f"{term:18s}" + "".join(f"{us(x):>14s}" for x in t)
               + "".join(f"{t[0] / x:12.0f}" for x in t[1:]))
-    print("\nPlant step (dt = 0.01 s, 1 ms RK4 sub-steps + momentum projection): median ms")
+    print("\nPlant step (dt = 0.01 s, 1 ms RK4 sub-steps + momentum projection), from the same "
+          "state every call: median ms")
     phi, dphi, _, tau = args
     plant_robot = load_robot(masses="table3")
-    for route in ("paper", "fast"):
-        plant = Plant(plant_robot, phi, 0.1 * dphi, route=route)
-        t = median_seconds(lambda p=plant: p.step(tau, 0.01), budget, batches=5)
-        label = route if route == "paper" else f"fast/{plant.fast.backend}"
-        print(f"  {label:12s} {t * 1e3:9.3f}")
+    for dynamics in ("paper",) + tuple(available_backends()):
+        plant = Plant(plant_robot, phi, 0.1 * dphi, dynamics=dynamics)
+
+        def step(p: Plant = plant) -> None:
+            p.reset(phi, 0.1 * dphi)  # the same step every call: no drift into divergence
+            p.step(tau, 0.01)
+            if p.stopped:
+                raise SystemExit(f"plant step diverged: {p.stopped}")
+
+        t = median_seconds(step, budget, batches=5)
+        print(f"  {dynamics:12s} {t * 1e3:9.3f}")
 
 
 def chain_table(budget: float) -> None:

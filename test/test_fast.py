@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import importlib.util
-import os
 
 import numpy as np
 import pytest
 
+from benchmarks.chain_urdf import load_chain
 from spacemanip_ros.core.dynamics import Dynamics
 from spacemanip_ros.core.errors import SingularBaseError
 from spacemanip_ros.core.fast import BACKENDS, FastModel
@@ -16,19 +16,10 @@ from spacemanip_ros.core.momentum import spatial_momentum, spatial_momentum_of_b
 from spacemanip_ros.core.reduction import control_terms_paper, reduced_dynamics
 from spacemanip_ros.core.robot import load_robot
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TOL = 1e-10  # relative, direct terms
 TOL_STENCIL = 1e-8  # relative, time derivatives by a 6th-order difference (error ~ 1e-12)
 SEEDS = (0, 1, 2, 3)
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
-
-
-def _load_chain_module():
-    spec = importlib.util.spec_from_file_location(
-        "chain_urdf", os.path.join(REPO, "benchmarks", "chain_urdf.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module", params=["paper", "chain9", "chain14"])
@@ -36,7 +27,7 @@ def robot(request, tmp_path_factory):
     if request.param == "paper":
         return load_robot()
     n_arm = int(request.param[len("chain"):])
-    return _load_chain_module().load_chain(str(tmp_path_factory.mktemp("urdf")), n_arm)
+    return load_chain(str(tmp_path_factory.mktemp("urdf")), n_arm)
 
 
 @pytest.fixture(scope="module", params=[b for b in BACKENDS])
@@ -175,7 +166,7 @@ def test_singular_base_raises(backend):
 
 def test_bad_inputs_raise():
     robot = load_robot()
-    with pytest.raises(ValueError, match="backend"):
+    with pytest.raises(ValueError, match="dynamics 'fortran'"):
         FastModel(robot, "fortran")
     fm = FastModel(robot, "numpy")
     with pytest.raises(ValueError, match="phi"):

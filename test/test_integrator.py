@@ -26,7 +26,7 @@ def _torque(t):
 @pytest.mark.parametrize("route", ["fast", "paper"])
 def test_projected_rk4_conserves_momentum_to_rounding(robot_true, route):
     phi, dphi = _start(robot_true)
-    plant = sm.Plant(robot_true, phi, dphi, substep=2e-3, route=route)
+    plant = sm.Plant(robot_true, phi, dphi, substep=2e-3, dynamics=route)
     mu0 = plant.mu.copy()
     steps = 0
     for k in range(50 if route == "fast" else 10):

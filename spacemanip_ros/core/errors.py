@@ -38,3 +38,7 @@ class ScenarioError(SpacemanipError):
         self.path = path
         self.field = field
         super().__init__(f"{path}: {field}: {message}")
+
+
+class PlantDivergedError(SpacemanipError):
+    """The plant's integration diverged (singular matrix, base singularity, non-finite state)."""

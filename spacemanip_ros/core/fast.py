@@ -33,15 +33,13 @@ compiled loops, one call per term, ~7x faster on the paper's robot: see
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 
 from .errors import SingularBaseError
 from .kinematics import BASE_SINGULARITY_COS
 from .lie import ad, hat3
-from .reduction import ControlTerms
 from .robot import RobotModel
+from .terms import ControlTerms, resolve_dynamics
 
 
 def _hat_basis() -> np.ndarray:
@@ -260,6 +258,7 @@ class NumpyData:
         return A
 
 
+#: The two backends of the fast route (values of ``dynamics`` that name one).
 BACKENDS = ("numba", "numpy")
 
 
@@ -274,18 +273,16 @@ class FastModel:
     instance per thread.
 
     :param robot: The robot model (serial chain on a free-floating base).
-    :param backend: ``"numba"``, ``"numpy"`` or ``"auto"`` (numba where it imports).
+    :param dynamics: ``"fast"`` (numba where it imports, else numpy), ``"numba"`` or
+        ``"numpy"`` (see :data:`~spacemanip_ros.core.terms.DYNAMICS`); the resolved backend
+        is the attribute ``dynamics``.
     """
 
-    def __init__(self, robot: RobotModel, backend: str = "auto") -> None:
-        if backend == "auto":
-            backend = "numba" if importlib.util.find_spec("numba") is not None else "numpy"
-        if backend not in BACKENDS:
-            raise ValueError(f"unknown backend '{backend}' (use one of {BACKENDS} or 'auto')")
+    def __init__(self, robot: RobotModel, dynamics: str = "fast") -> None:
+        self.dynamics = resolve_dynamics(dynamics, ("fast",) + BACKENDS)
         self.robot = robot
-        self.backend = backend
         self.n = robot.n_dof
-        if backend == "numba":
+        if self.dynamics == "numba":
             from .fast_numba import NumbaData  # noqa: PLC0415 - optional dependency
 
             self._data = NumbaData(robot)
@@ -346,18 +343,22 @@ class FastModel:
         return X[:, 1:], X[:, 0]
 
     def integrate(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
-                  n_sub: int, mu: np.ndarray, project: bool) -> tuple[np.ndarray, np.ndarray]:
+                  n_sub: int, mu: np.ndarray, project: bool,
+                  dissipation: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
         """
         Return the state after ``n_sub`` RK4 steps of ``h`` of eq. (51), each projected onto
         the momentum level set ``mu`` (eq. 68) when ``project``; one compiled call (numba
         backend only: :class:`~spacemanip_ros.core.plant.Plant` loops in Python otherwise).
+        ``dissipation`` is ``()`` or the arm joints' ``(damping, friction, v_friction)``
+        (see :meth:`~spacemanip_ros.core.plant.Plant.dissipation`).
 
         :raises SingularBaseError: Where the base Euler angles reach their singularity.
         """
-        if self.backend != "numba":
+        if self.dynamics != "numba":
             raise NotImplementedError("integrate() needs the numba backend")
         phi, dphi, ok = self._data.rk4(phi, dphi, tau_arm, float(h), int(n_sub), mu,
-                                       bool(project), self._rot, BASE_SINGULARITY_COS)
+                                       bool(project), self._rot, BASE_SINGULARITY_COS,
+                                       dissipation)
         if not ok:
             raise SingularBaseError(float(phi[self._rot]))
         return phi, dphi
@@ -367,7 +368,7 @@ class FastModel:
         """
         Return ``ddphi`` of eq. (51) with ``tau = [0; tau_m]``: CRBA + RNEA, one solve.
 
-        Drop-in for ``Plant(dynamics=...)``.
+        Drop-in for ``Plant(forward=...)``.
         """
         return self._data.forward_dynamics(self._vec(phi, self.n, "phi"),
                                            self._vec(dphi, self.n, "dphi"),

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .integrator import rk4_step
 from .robot import RobotModel
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -250,26 +251,36 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
 
 
 @_jit
-def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, xi, body_l, c0, mass,
-               I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp):  # pragma: no cover
+def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, body_l, c0,
+                         mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
+                         f_comp):  # pragma: no cover - compiled
+    """:func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation
+    (``Plant.dissipation``: viscous ``damping dq`` + Coulomb ``friction tanh(dq / v)``)."""
+    dq = dphi[6:]
+    tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
+    return _forward(phi, dphi, tau, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
+                    I_comp, F, VA, f_comp)
+
+
+_rk4_step = _jit(rk4_step)
+
+
+@_jit
+def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, fd, fd_args, xi,
+               body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
+               f_comp):  # pragma: no cover - compiled
     """
-    ``n_sub`` classical RK4 steps of eq. (51), each followed (``project``) by the momentum
-    projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)`` (eq. 68, as
-    ``FastModel.momentum_map``). Returns ``(phi, dphi, ok)``; ``ok`` is False where the base
-    Euler angles reach their singularity (nothing is projected then).
+    ``n_sub`` RK4 steps (:func:`~spacemanip_ros.core.integrator.rk4_step`) of eq. (51), each
+    followed (``project``) by the momentum projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T
+    dq)`` (eq. 68, as ``FastModel.momentum_map``). ``fd`` is :func:`_forward` (``fd_args``
+    ``()``) or :func:`_forward_dissipative` (``(damping, friction, v_friction)``). Returns ``(phi, dphi, ok)``; ``ok`` is False where
+    the base Euler angles reach their singularity (nothing is projected then).
     """
-    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp)
+    a = fd_args + (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
+                   f_comp)
     n = phi.shape[0]
     for _ in range(n_sub):
-        a1 = _forward(phi, dphi, tau_arm, *a)
-        v2 = dphi + 0.5 * h * a1
-        a2 = _forward(phi + 0.5 * h * dphi, v2, tau_arm, *a)
-        v3 = dphi + 0.5 * h * a2
-        a3 = _forward(phi + 0.5 * h * v2, v3, tau_arm, *a)
-        v4 = dphi + h * a3
-        a4 = _forward(phi + h * v3, v4, tau_arm, *a)
-        phi = phi + h / 6.0 * (dphi + 2.0 * v2 + 2.0 * v3 + v4)
-        dphi = dphi + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        phi, dphi = _rk4_step(fd, phi, dphi, tau_arm, h, a)
         if project:
             if abs(np.cos(phi[rot])) < cos_min:
                 return phi, dphi, False
@@ -314,7 +325,9 @@ class NumbaData:
         self.forward_dynamics(zeros, zeros, zeros[6:])
         self.control_terms(zeros, zeros[6:], zeros[:6])
         self.control_terms(zeros, zeros, None)
-        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6)
+        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6, ())
+        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6,
+                 (zeros[6:], zeros[6:], 1.0))
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""
@@ -357,8 +370,12 @@ class NumbaData:
                         *self.dyn_args)
 
     def rk4(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
-            n_sub: int, mu: np.ndarray, project: bool, rot: int,
-            cos_min: float) -> tuple[np.ndarray, np.ndarray, bool]:
-        """Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``)."""
-        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min,
-                          *self.dyn_args)
+            n_sub: int, mu: np.ndarray, project: bool, rot: int, cos_min: float,
+            dissipation: tuple) -> tuple[np.ndarray, np.ndarray, bool]:
+        """
+        Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``);
+        ``dissipation`` is ``()`` or ``(damping, friction, v_friction)`` of the arm joints.
+        """
+        fd = _forward_dissipative if dissipation else _forward
+        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, fd,
+                          tuple(dissipation), *self.dyn_args)

@@ -9,6 +9,24 @@ truncation error of every step; the projection restores it to rounding error wit
 the order of the method (the correction is itself O(h^5) per step). Set ``project=False`` to get
 plain RK4 (tests use it to measure the drift the projection removes). Energy is not projected:
 its conservation under zero torque is the independent accuracy check.
+
+Joint dissipation (URDF ``<dynamics damping friction>``, :class:`RobotModel` ``joint_damping``
+and ``joint_friction``) enters as a generalized force on the arm coordinates,
+``tau_m <- tau_m - d dq - f tanh(dq / v_f)``: viscous damping and Coulomb friction smoothed
+over the velocity scale ``v_f`` (``friction_velocity``, default 0.01 rad/s or m/s). The sign
+function of ideal Coulomb friction is discontinuous at ``dq = 0``, which a fixed-step RK4
+cannot follow (it chatters at the step frequency); the tanh is smooth, equals ``sign(dq)`` to
+within 0.5 % above ``3 v_f`` and dissipates ``f dq tanh(dq / v_f) >= 0`` always. Its slope at
+rest, ``f / v_f``, acts like a damping: RK4 stays stable while ``h (d + f / v_f) / m_j`` is
+below ~2.78 (``m_j`` the smallest effective inertia of a joint), so a large ``f`` needs a
+larger ``v_f`` or a smaller ``substep``. Joint dissipation is internal to the system: the total
+momentum, and so the projection, are unchanged. Without dissipation (the paper's robot) the
+integration is exactly that of the frictionless plant.
+
+Divergence: a step that meets a singular matrix or the base Euler singularity, or ends in a
+non-finite state, leaves the state at its last valid value and sets :attr:`Plant.stopped`,
+which :meth:`Plant.out_of_range` reports; stepping a stopped plant raises
+:class:`~spacemanip_ros.core.errors.PlantDivergedError`. No numpy or numba exception escapes.
 """
 
 from __future__ import annotations
@@ -18,14 +36,19 @@ from typing import Callable
 import numpy as np
 
 from .dynamics import Dynamics
+from .errors import PlantDivergedError, SingularBaseError
 from .fast import FastModel
+from .integrator import rk4_step
 from .kinematics import Kinematics
 from .momentum import spatial_momentum
 from .reduction import momentum_map
 from .robot import RobotModel
+from .terms import resolve_dynamics
 
 #: Signature of a forward-dynamics function: (phi, dphi, tau_arm) -> ddphi.
 ForwardDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: Default velocity scale of the smoothed Coulomb friction (rad/s or m/s).
+FRICTION_VELOCITY = 1e-2
 
 
 def paper_forward_dynamics(robot: RobotModel) -> ForwardDynamics:
@@ -48,46 +71,56 @@ class Plant:
     :param dphi0: Initial generalized velocities, shape (n_dof,); they fix the momentum.
     :param substep: Largest integration step in seconds.
     :param project: Project onto the momentum level set after every sub-step.
-    :param dynamics: Forward-dynamics function; None → that of ``route``.
-    :param route: ``"fast"`` (default): forward dynamics, momentum and projection from
-        :class:`~spacemanip_ros.core.fast.FastModel` (CRBA + RNEA); ``"paper"``: the paper's
-        route (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70).
+    :param forward: Forward-dynamics function ``(phi, dphi, tau_arm) -> ddphi`` used instead
+        of that of ``dynamics`` (joint dissipation is added to its ``tau_arm``).
+    :param dynamics: ``"fast"`` (default: :class:`~spacemanip_ros.core.fast.FastModel`, CRBA +
+        RNEA, numba where installed), ``"numba"`` or ``"numpy"`` (a fast backend), or
+        ``"paper"`` (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70); see
+        :data:`~spacemanip_ros.core.terms.DYNAMICS`.
+    :param friction_velocity: Velocity scale ``v_f`` of the smoothed Coulomb friction.
     """
 
     def __init__(self, robot: RobotModel, phi0: np.ndarray, dphi0: np.ndarray,
                  substep: float = 1e-3, project: bool = True,
-                 dynamics: ForwardDynamics | None = None, route: str = "fast") -> None:
+                 forward: ForwardDynamics | None = None, dynamics: str = "fast",
+                 friction_velocity: float = FRICTION_VELOCITY) -> None:
         if not substep > 0.0:
             raise ValueError(f"substep must be positive, got {substep}")
-        if route not in ("fast", "paper"):
-            raise ValueError(f"unknown route '{route}' (use 'fast' or 'paper')")
+        if not friction_velocity > 0.0:
+            raise ValueError(f"friction_velocity must be positive, got {friction_velocity}")
         self.robot = robot
         self.substep = float(substep)
         self.project = project
-        self.route = route
-        self.fast = FastModel(robot) if route == "fast" else None
+        self.dynamics = resolve_dynamics(dynamics)
+        self.fast = FastModel(robot, self.dynamics) if self.dynamics != "paper" else None
+        self.friction_velocity = float(friction_velocity)
+        dissipative = bool(np.any(robot.joint_damping > 0.0) or np.any(robot.joint_friction > 0.0))
+        #: ``()`` or ``(damping, friction, v_f)`` of the arm joints.
+        self.dissipation = ((np.array(robot.joint_damping), np.array(robot.joint_friction),
+                             self.friction_velocity) if dissipative else ())
         # The whole step in one compiled call where the fast path runs on numba.
-        self._compiled = (dynamics is None and self.fast is not None
-                          and self.fast.backend == "numba")
-        if dynamics is None:
-            dynamics = (self.fast.forward_dynamics if self.fast is not None
-                        else paper_forward_dynamics(robot))
-        self.fd = dynamics
+        self._compiled = forward is None and self.dynamics == "numba"
+        if forward is None:
+            forward = (self.fast.forward_dynamics if self.fast is not None
+                       else paper_forward_dynamics(robot))
+        self.fd = forward
         self.reset(phi0, dphi0)
 
-    def _rk4(self, phi: np.ndarray, dphi: np.ndarray, tau: np.ndarray,
-             h: float) -> tuple[np.ndarray, np.ndarray]:
-        fd = self.fd
-        a1 = fd(phi, dphi, tau)
-        v2 = dphi + 0.5 * h * a1
-        a2 = fd(phi + 0.5 * h * dphi, v2, tau)
-        v3 = dphi + 0.5 * h * a2
-        a3 = fd(phi + 0.5 * h * v2, v3, tau)
-        v4 = dphi + h * a3
-        a4 = fd(phi + h * v3, v4, tau)
-        phi_new = phi + h / 6.0 * (dphi + 2.0 * v2 + 2.0 * v3 + v4)
-        dphi_new = dphi + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        return phi_new, dphi_new
+    def joint_dissipation(self, dq: np.ndarray) -> np.ndarray:
+        """
+        Return the joint dissipation torque ``d dq + f tanh(dq / v_f)`` (subtracted from the
+        arm torque), shape (n_arm,); its power ``dq . (...)`` is the energy lost per second.
+        """
+        if not self.dissipation:
+            return np.zeros(self.robot.n_arm)
+        damping, friction, v_f = self.dissipation
+        return damping * dq + friction * np.tanh(dq / v_f)
+
+    def _fd(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray) -> np.ndarray:
+        """Forward dynamics with the joint dissipation (same arithmetic as the compiled one)."""
+        damping, friction, v_f = self.dissipation
+        dq = dphi[6:]
+        return self.fd(phi, dphi, tau_arm - damping * dq - friction * np.tanh(dq / v_f))
 
     def project_velocity(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         """Return ``dphi`` with the base part replaced by ``B - S dq`` (eq. 68) for ``mu``."""
@@ -101,36 +134,56 @@ class Plant:
         out[:6] = B - S @ dphi[6:]
         return out
 
+    def _integrate(self, tau: np.ndarray, h: float, n_sub: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return the state after ``n_sub`` (projected) RK4 steps of ``h``."""
+        if self._compiled:
+            return self.fast.integrate(self.phi, self.dphi, tau, h, n_sub, self.mu,
+                                       self.project, self.dissipation)
+        fd = self._fd if self.dissipation else self.fd
+        phi, dphi = self.phi, self.dphi
+        for _ in range(n_sub):
+            phi, dphi = rk4_step(fd, phi, dphi, tau, h, ())
+            if self.project:
+                dphi = self.project_velocity(phi, dphi)
+        return phi, dphi
+
     def step(self, tau_arm: np.ndarray, dt: float) -> None:
         """
         Advance the state by ``dt`` seconds holding ``tau_arm`` constant (zero-order hold).
 
+        On divergence the state stays at its last valid value and :attr:`stopped` says why.
+
         :param tau_arm: Arm torques, shape (n_arm,), finite.
+        :raises PlantDivergedError: If the plant has stopped (see :attr:`stopped`).
         """
+        if self.stopped:
+            raise PlantDivergedError(self.stopped)
         tau = np.asarray(tau_arm, dtype=float)
         if tau.shape != (self.robot.n_arm,) or not np.all(np.isfinite(tau)):
             raise ValueError(f"tau_arm must be {self.robot.n_arm} finite numbers, got {tau}")
         n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
         h = dt / n_sub
-        if self._compiled:
-            self.phi, self.dphi = self.fast.integrate(self.phi, self.dphi, tau, h, n_sub,
-                                                      self.mu, self.project)
-            self.t += dt
+        try:
+            with np.errstate(all="ignore"):  # a diverging state is reported, not warned
+                phi, dphi = self._integrate(tau, h, n_sub)
+        except (np.linalg.LinAlgError, SingularBaseError, ZeroDivisionError) as exc:
+            self.stopped = f"plant diverged at t = {self.t:.2f} s: {exc}"
             return
-        for _ in range(n_sub):
-            self.phi, self.dphi = self._rk4(self.phi, self.dphi, tau, h)
-            if self.project:
-                self.dphi = self.project_velocity(self.phi, self.dphi)
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))):
+            self.stopped = f"plant state not finite at t = {self.t + dt:.2f} s"
+            return
+        self.phi, self.dphi = phi, dphi
         self.t += dt
 
     def out_of_range(self) -> str:
         """
-        Return why the state is no longer valid ("" while it is): not finite, or an arm joint
-        above its URDF velocity limit (a real arm's speed protection would trip; past it the
-        fixed-step integration is not accurate either). Simulators stop on it.
+        Return why the state is no longer valid ("" while it is): the plant diverged
+        (:attr:`stopped`), or an arm joint is above its URDF velocity limit (a real arm's speed
+        protection would trip; past it the fixed-step integration is not accurate either).
+        Simulators stop on it.
         """
-        if not (np.all(np.isfinite(self.phi)) and np.all(np.isfinite(self.dphi))):
-            return "plant state not finite"
+        if self.stopped:
+            return self.stopped
         over = np.abs(self.dphi[6:]) > self.robot.velocity_limits
         if over.any():
             names = [n for n, o in zip(self.robot.arm_joint_names, over) if o]
@@ -147,3 +200,5 @@ class Plant:
         self.mu = (self.fast.momentum(phi, dphi) if self.fast is not None
                    else spatial_momentum(self.robot, phi, dphi))
         self.t = 0.0
+        #: Why the plant stopped ("" while it runs): set by a diverging :meth:`step`.
+        self.stopped = ""

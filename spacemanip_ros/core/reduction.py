@@ -14,6 +14,7 @@ import numpy as np
 from .dynamics import Dynamics, spatial_jacobian_partials
 from .kinematics import Kinematics
 from .robot import RobotModel
+from .terms import ControlTerms
 
 
 @dataclass(frozen=True)
@@ -115,25 +116,6 @@ def reduced_dynamics(robot: RobotModel, phi: np.ndarray, dq: np.ndarray, mu: np.
     return ReducedDynamics(S=S, B=B, Sd=Sd, Bd=Bd, C_bar=C_bar, M=M, C=C, E=E, J_o=J_o, J_m=J_m,
                            J_star=J_star, Jd_star=Jd_star, Jd_o=Jd_o, dphi=dphi, V_out=V_out,
                            out_bias=out_bias, g_out=kin.g_out)
-
-
-@dataclass(frozen=True)
-class ControlTerms:
-    """
-    What the feedback linearization (eq. 95) needs at one state, from either route.
-
-    ``M`` (n, n) reduced inertia (84); ``h`` (n,) = ``C dq + E`` (83); ``J_star`` (6, n) (90);
-    ``out_bias`` (6,) = 𝕁* dq + 𝕁_o B + J_o 𝔹 (91); ``V_out`` (6,) output body twist (89);
-    ``g_out`` (4, 4) output pose (14); ``dphi`` (n_dof,) full velocity on the level set (68).
-    """
-
-    M: np.ndarray
-    h: np.ndarray
-    J_star: np.ndarray
-    out_bias: np.ndarray
-    V_out: np.ndarray
-    g_out: np.ndarray
-    dphi: np.ndarray
 
 
 def control_terms_paper(robot: RobotModel, phi: np.ndarray, dq: np.ndarray,
