@@ -5,7 +5,6 @@ dissipation from URDF ``<dynamics>``; divergence ends in a stop reason, never a 
 
 from __future__ import annotations
 
-import itertools
 import re
 
 import numpy as np
@@ -32,9 +31,9 @@ def robot_with_dynamics(damping, friction):
     """The paper's plant with a ``<dynamics>`` element in each arm joint."""
     with open(config_path("robots/paper_arm.urdf"), encoding="utf-8") as f:
         xml = f.read()
-    values = itertools.chain(zip(damping, friction))
-    xml = re.sub(r"(<limit [^>]*/>)", lambda m: m.group(1) + '<dynamics damping="{}" friction="{}"/>'
-                 .format(*next(values)), xml)
+    values = zip(damping, friction)
+    tag = '<dynamics damping="{}" friction="{}"/>'
+    xml = re.sub(r"(<limit [^>]*/>)", lambda m: m.group(1) + tag.format(*next(values)), xml)
     return load_robot(urdf_xml=xml, masses="table3")
 
 

@@ -1,6 +1,6 @@
 # Node parameters of the "trapezoid" scenario (ROS 2 format: --ros-args --params-file THIS).
 # The scenario file supplies models, initial state, periods and gains; set a parameter here to
-# override it (see docs/nodes.md for the full tables).
+# override it (README.md, "Parameters", lists them; `ros2 param describe` shows each descriptor).
 simulator:
   ros__parameters:
     scenario: trapezoid

@@ -8,7 +8,6 @@ import re
 from pathlib import Path
 
 from .errors import BagError
-from .metadata import METADATA_FILE
 
 _SPLIT = re.compile(r"_(\d+)\.mcap$")
 
@@ -54,11 +53,3 @@ def bag_directory(path: str | os.PathLike) -> Path:
     """
     p = Path(path)
     return p.parent if p.suffix == ".mcap" else p
-
-
-def metadata_path(bag_dir: str | os.PathLike) -> Path:
-    """
-    :param bag_dir: Bag directory.
-    :returns: Path of its ``metadata.yaml``.
-    """
-    return Path(bag_dir) / METADATA_FILE

@@ -15,8 +15,7 @@ from typing import Any
 
 import yaml
 
-from .errors import BagError
-from .qos import QosProfile, profiles_from_yaml
+from .qos import QosProfile
 
 VERSION = 9
 STORAGE_IDENTIFIER = "mcap"
@@ -130,40 +129,3 @@ def write_metadata_file(bag_dir: str | os.PathLike, mapping: dict[str, Any]) -> 
         tmp.unlink(missing_ok=True)  # leave no empty or partial metadata.yaml.tmp behind
         raise
     return path
-
-
-def read_metadata_file(bag_dir: str | os.PathLike) -> dict[str, Any]:
-    """
-    Read ``metadata.yaml`` of a bag directory.
-
-    :param bag_dir: Bag directory.
-    :returns: The mapping under ``rosbag2_bagfile_information``.
-    :raises BagError: If the file is missing or lacks the top-level key.
-    """
-    path = Path(bag_dir) / METADATA_FILE
-    if not path.is_file():
-        raise BagError(str(path), METADATA_FILE, "missing (run bag_recover after a crash)")
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    if not isinstance(data, dict) or not isinstance(data.get(TOP_KEY), dict):
-        raise BagError(str(path), TOP_KEY, "top-level key missing")
-    return data[TOP_KEY]
-
-
-def topics_from_metadata(mapping: dict[str, Any]) -> list[TopicInfo]:
-    """
-    Extract the topic list of a metadata mapping (any version up to 9).
-
-    :param mapping: Mapping under ``rosbag2_bagfile_information``.
-    :returns: Topics with QoS normalised to the v9 dict form.
-    """
-    out = []
-    for entry in mapping.get("topics_with_message_count") or []:
-        meta = entry.get("topic_metadata", {})
-        out.append(TopicInfo(
-            name=meta.get("name", ""), type=meta.get("type", ""),
-            offered_qos_profiles=profiles_from_yaml(meta.get("offered_qos_profiles")),
-            type_description_hash=meta.get("type_description_hash", ""),
-            serialization_format=meta.get("serialization_format", "cdr"),
-            message_count=int(entry.get("message_count", 0)),
-        ))
-    return out

@@ -91,11 +91,6 @@ class Recorder(Node):
         if flush_period > 0:
             self.create_timer(flush_period, self._flush)
 
-    @property
-    def subscribed_topics(self) -> list[str]:
-        """Topics with a subscription."""
-        return list(self._subs)
-
     # ------------------------------------------------------------------------- subscriptions
     def _subscribe(self, topic: str, type_name: str, best_effort: bool = False) -> None:
         msg_type = message_class(type_name)

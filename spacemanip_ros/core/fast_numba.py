@@ -273,8 +273,9 @@ def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, fd, fd_a
     ``n_sub`` RK4 steps (:func:`~spacemanip_ros.core.integrator.rk4_step`) of eq. (51), each
     followed (``project``) by the momentum projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T
     dq)`` (eq. 68, as ``FastModel.momentum_map``). ``fd`` is :func:`_forward` (``fd_args``
-    ``()``) or :func:`_forward_dissipative` (``(damping, friction, v_friction)``). Returns ``(phi, dphi, ok)``; ``ok`` is False where
-    the base Euler angles reach their singularity (nothing is projected then).
+    ``()``) or :func:`_forward_dissipative` (``(damping, friction, v_friction)``). Returns
+    ``(phi, dphi, ok)``; ``ok`` is False where the base Euler angles reach their singularity
+    (nothing is projected then).
     """
     a = fd_args + (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
                    f_comp)

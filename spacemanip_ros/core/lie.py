@@ -74,7 +74,7 @@ def exp_se3_general(xi: np.ndarray) -> np.ndarray:
     """
     Return ``exp(xi^)`` for any twist (not necessarily unit rotation), shape (4, 4).
 
-    Used to integrate body velocities over a step; reduces to eq. (5) for ``|w| = 1``.
+    Builds poses along a constant-twist motion (tests); reduces to eq. (5) for ``|w| = 1``.
     """
     v, w = xi[:3], xi[3:]
     theta = float(np.linalg.norm(w))

@@ -1,6 +1,6 @@
 """
-Plumbing shared by the nodes: QoS profiles, the diagnostics reporter, the Jazzy ``main()``
-skeleton and the lifecycle autostart.
+Plumbing shared by the nodes: QoS profiles, counted and gated outputs, the diagnostics
+reporter, the executor and the ``main()`` skeleton (``run_node``).
 """
 
 from __future__ import annotations
@@ -51,9 +51,6 @@ WAIT_FOR_RECORDER = Param("wait_for_recorder", "", "Publish nothing until this n
 #: Parameter of the lifecycle nodes: configure and activate at start-up (done by :func:`run_node`).
 AUTOSTART = Param("autostart", True, "Configure and activate by itself at start-up; a failed "
                   "configure then ends the process with status 1", read_only=True)
-
-#: The diagnostic level names used in logs.
-LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 
 
 class CountingPublisher:

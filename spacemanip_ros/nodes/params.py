@@ -110,15 +110,12 @@ class ParamTable:
 
     :param node: The node to declare them on.
     :param table: The parameter specifications.
-    :param on_change: Called with the names of parameters changed at run time (after caching).
     :raises ValueError: If a value given at start-up fails its validator.
     """
 
-    def __init__(self, node: Node, table: list[Param],
-                 on_change: Callable[[set[str]], None] | None = None) -> None:
+    def __init__(self, node: Node, table: list[Param]) -> None:
         self._node = node
         self._specs = {p.name: p for p in table}
-        self._on_change = on_change
         self.values: dict[str, Any] = {}
         for p in table:
             if p.default is None or (isinstance(p.default, list) and not p.default):
@@ -159,5 +156,3 @@ class ParamTable:
         names = {p.name for p in params if p.name in self._specs}
         for name in names:
             self.values[name] = self._read(name)
-        if names and self._on_change is not None:
-            self._on_change(names)
