@@ -1,4 +1,10 @@
-"""Shared test helpers: the paper's robot, random states, one central-difference helper."""
+"""
+Shared test helpers: the paper's robot, random states, one central-difference helper, and the
+numba kernels compiled once per session before the first DDS test starts node processes.
+
+``test/`` is on ``sys.path`` (pytest's rootdir-relative import, made explicit here), so tests
+import their helpers by module name: ``from test_nodes_support import node, Probe``.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +14,11 @@ import sys
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+for _path in (ROOT, HERE):
+    if _path not in sys.path:
+        sys.path.insert(0, _path)
 
 import spacemanip_ros as sm  # noqa: E402
 
@@ -56,8 +64,13 @@ def robot_true():
     return sm.load_robot(masses="table3")
 
 
-def pytest_sessionstart(session) -> None:
-    """Compile (or load from numba's cache) the fast path once, before any node process."""
+@pytest.fixture(scope="session")
+def compiled_kernels() -> None:
+    """
+    Compile (or load from numba's cache) the fast path once per session, before the first
+    node process: node processes then load the cached kernels instead of each compiling them.
+    Only DDS tests request it (the in-process tests compile lazily, where they need it).
+    """
     robot = sm.load_robot()
     ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0)
     phi = np.zeros(robot.n_dof)
@@ -65,3 +78,11 @@ def pytest_sessionstart(session) -> None:
     ctrl.step(phi, np.zeros(robot.n_dof), sm.Reference(sm.forward_kinematics(robot, phi),
                                                        np.zeros(6), np.zeros(6)))
     sm.Plant(robot, phi, np.zeros(robot.n_dof)).step(np.zeros(robot.n_arm), 0.01)
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """Every DDS test uses :func:`compiled_kernels`."""
+    for item in items:
+        if item.get_closest_marker("dds") is not None and "compiled_kernels" not in getattr(
+                item, "fixturenames", ["compiled_kernels"]):
+            item.fixturenames.append("compiled_kernels")  # resolved by name at setup

@@ -8,13 +8,9 @@ publishes N messages per topic, waits until all are acknowledged, prints ``publi
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import queue
 import signal
-import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -22,77 +18,13 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before an
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
 import pytest  # noqa: E402
-
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parent
-
-
-def load_support():  # noqa: ANN201 - a module
-    """Load the shared helpers of test_bag_writer.py by path (no package layout needed)."""
-    spec = importlib.util.spec_from_file_location("_bag_test_support", HERE / "test_bag_writer.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment of a child process: localhost DDS on a test-unique domain."""
-    env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
-               RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-               PYTHONPATH=os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]),
-               PYTHONUNBUFFERED="1")
-    return env
-
-
-class Proc:
-    """A child process whose stdout lines are collected by a thread."""
-
-    def __init__(self, args: list[str], domain_id: int) -> None:
-        self.popen = subprocess.Popen([sys.executable, *args], env=ros_env(domain_id), cwd=REPO,
-                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self._queue: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=self._pump, daemon=True).start()
-
-    def _pump(self) -> None:
-        for line in self.popen.stdout:
-            self.lines.append(line.rstrip("\n"))
-            self._queue.put(line.rstrip("\n"))
-
-    def wait_line(self, prefix: str, timeout: float = 30.0) -> str:
-        """Wait for a stdout line starting with ``prefix``; fail with the output so far."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                line = self._queue.get(timeout=0.05)
-            except queue.Empty:
-                if self.popen.poll() is not None and self._queue.empty():
-                    break
-                continue
-            if line.startswith(prefix):
-                return line
-        raise AssertionError(f"no line {prefix!r}; output:\n" + "\n".join(self.lines))
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
-        """Send a signal and wait for the exit code."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(sig)
-        try:
-            return self.popen.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.popen.kill()
-            raise AssertionError("process did not exit; output:\n" + "\n".join(self.lines))
-
-    def kill(self) -> None:
-        if self.popen.poll() is None:
-            self.popen.kill()
-            self.popen.wait(10)
+import test_bag_writer as sup  # noqa: E402
+from test_nodes_support import PY, Proc  # noqa: E402
 
 
 def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
     """Start the recorder and wait for its ready line."""
-    proc = Proc(["-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir), *extra],
+    proc = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir), *extra],
                 domain_id)
     proc.wait_line("recorder ready")
     return proc
@@ -100,14 +32,13 @@ def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
 
 def publisher(domain_id: int, n: int, topics: list[str], period: float = 0.0) -> Proc:
     """Start the publisher process (this file as a script)."""
-    return Proc([str(Path(__file__).resolve()), "publish", "--n", str(n), "--period",
+    return Proc([PY, str(Path(__file__).resolve()), "publish", "--n", str(n), "--period",
                  str(period), "--topics", *topics], domain_id)
 
 
 # ------------------------------------------------------------------------------------ tests
 @pytest.mark.dds
 def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
-    sup = load_support()
     n = 80
     bag_dir = tmp_path / "run1"
     rec = recorder(bag_dir, 151)  # default topics: the contract table and /clock
@@ -137,7 +68,6 @@ def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
 
 @pytest.mark.dds
 def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
-    sup = load_support()
     n = 40
     bag_dir = tmp_path / "run2"
     # /ee/goal is a contract topic (type known); /elsewhere/odom must be discovered.
@@ -157,7 +87,6 @@ def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
 
 @pytest.mark.dds
 def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
-    sup = load_support()
     n = 150
     topics = ["/joint_states", "/controller/telemetry"]
     bag_dir = tmp_path / "run3"
@@ -212,7 +141,6 @@ def publish_main(argv: list[str]) -> int:
     parser.add_argument("--period", type=float, default=0.0)
     parser.add_argument("--topics", nargs="+", required=True)
     args = parser.parse_args(argv)
-    sup = load_support()
 
     import rclpy
     from rclpy.duration import Duration

@@ -1,14 +1,15 @@
 """
 Bag writer, reader and recovery without DDS, read back by three independent routes.
 
-This module also holds the helpers the DDS bag tests load by path (message factory, the three
-readers, the plain-value conversion): test_bag_recorder.py and test_bag_replay.py import it with
-``importlib`` so that no conftest or package layout is needed.
+This module also holds the helpers the DDS bag tests share (message factory, the three readers,
+the plain-value conversion): test_bag_recorder.py and test_bag_replay.py import it by module
+name (``import test_bag_writer``; conftest.py puts test/ on ``sys.path``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import os
 import shutil
 from pathlib import Path
@@ -22,8 +23,9 @@ import pytest  # noqa: E402
 import yaml  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
-from mcap_ros2._dynamic import serialize_dynamic  # noqa: E402
+from mcap.writer import CompressionType  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+from mcap_ros2.writer import Writer as Ros2Writer  # noqa: E402
 
 from spacemanip_ros.bag.errors import BagError  # noqa: E402
 from spacemanip_ros.bag.layout import mcap_files  # noqa: E402
@@ -185,9 +187,18 @@ def anyreader_count(bag_dir: Path) -> int:
 
 
 def encode(topic: str, msg: Any) -> bytes:
-    """CDR-encode an rclpy message with mcap_ros2's exact-length encoder (as on the wire)."""
+    """
+    CDR-encode an rclpy message with mcap_ros2's exact-length encoder (as on the wire), through
+    its public API: write it into an in-memory MCAP and read the record's bytes back.
+    """
     type_name = CONTRACT_TOPICS[topic]
-    return serialize_dynamic(type_name, message_definition(type_name))[type_name](to_plain(msg))
+    buf = io.BytesIO()
+    writer = Ros2Writer(buf, compression=CompressionType.NONE)
+    schema = writer.register_msgdef(type_name, message_definition(type_name))
+    writer.write_message(topic, schema, to_plain(msg), log_time=0)
+    writer.finish()
+    buf.seek(0)
+    return next(iter(make_reader(buf).iter_messages()))[2].data
 
 
 def write_offline_bag(bag_dir: Path, n: int, chunk_size: int = 4096,

@@ -32,7 +32,7 @@ def log_dir(name: str) -> str:
 
 def dds_env(domain_id: int) -> dict:
     """Return the environment of a child process on DDS domain ``domain_id`` (localhost)."""
-    assert 100 <= domain_id <= 149, "the node tests use ROS_DOMAIN_ID 100-149"
+    assert 100 <= domain_id <= 199, "tests use ROS_DOMAIN_ID 100-149 (nodes), 150-199 (bags)"
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
@@ -43,26 +43,58 @@ def dds_env(domain_id: int) -> dict:
 
 
 class Proc:
-    """A child process in its own process group; stdout lines collected by a thread."""
+    """
+    The one child-process helper of the tests: a process in its own process group on a
+    localhost DDS domain, its stdout lines collected by a thread (:attr:`lines` keeps them all).
 
-    def __init__(self, args: list[str], domain_id: int, log_path: str) -> None:
+    :param args: Command line (``[PY, ...]``).
+    :param log_path: File for its stderr (the ROS log); None → stderr merged into stdout.
+    """
+
+    def __init__(self, args: list[str], domain_id: int, log_path: str | None = None) -> None:
         self.log_path = log_path
-        self._log = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - closed in stop()
+        self._log = (open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - closed in stop()
+                     if log_path else None)
         self.popen = subprocess.Popen(args, cwd=ROOT, env=dds_env(domain_id),
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                      stderr=self._log, text=True, start_new_session=True)
-        self.lines: queue.Queue[str] = queue.Queue()
+                                      stderr=self._log or subprocess.STDOUT, text=True,
+                                      start_new_session=True)
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
         for line in self.popen.stdout:
-            self.lines.put(line)
-        self.lines.put("")
+            self.lines.append(line.rstrip("\n"))
+            self._queue.put(line)
+        self._queue.put("")
+
+    def next_line(self, timeout: float) -> str | None:
+        """Return the next stdout line (with its newline) within ``timeout``, "" at EOF."""
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    def wait_line(self, prefix: str, timeout: float = 30.0) -> str:
+        """Wait for a stdout line starting with ``prefix``; fail with the output so far."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            line = self.next_line(0.05)
+            if line == "":
+                break
+            if line is not None and line.startswith(prefix):
+                return line.rstrip("\n")
+        raise AssertionError(f"no line {prefix!r} within {timeout} s; output:\n"
+                             + "\n".join(self.lines) + "\n" + self.log())
 
     def log(self) -> str:
-        """Return what the process wrote on stderr so far (its ROS log)."""
-        self._log.flush()
+        """Return what the process wrote on stderr so far (its ROS log), "" if merged."""
+        if self.log_path is None:
+            return ""
+        if self._log is not None and not self._log.closed:
+            self._log.flush()
         with open(self.log_path, encoding="utf-8") as f:
             return f.read()
 
@@ -91,8 +123,13 @@ class Proc:
                 self.popen.wait(timeout)
             except ProcessLookupError:
                 pass
-        self._log.close()
+        if self._log is not None:
+            self._log.close()
         return self.popen.returncode
+
+    def kill(self) -> None:
+        """SIGKILL the process group if it still runs (cleanup in ``finally``)."""
+        self.stop(signal.SIGKILL)
 
 
 def node(name: str, domain_id: int, log_dir: str, **params: object) -> Proc:
@@ -114,9 +151,8 @@ class Probe(Proc):
 
     def next(self, timeout: float) -> dict | None:
         """Return the next event within ``timeout`` seconds, or None."""
-        try:
-            line = self.lines.get(timeout=timeout)
-        except queue.Empty:
+        line = self.next_line(timeout)
+        if line is None:
             return None
         if not line:
             raise RuntimeError("probe exited:\n" + self.log())

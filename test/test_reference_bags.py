@@ -52,7 +52,10 @@ def test_reference_bag_resimulates_exactly_and_equals_offline(name):
     scen = sm.load_scenario(name)
     offline = sm.run_scenario(scen)  # 10.2.2 stops early (joint-speed limit), the bag too
     res = resimulate(bag, scen.make_controller())
-    assert len(res.stamps_ns) == len(offline.t) == {"trapezoid": 345, "singularity": 187}[name]
+    # Steps derived from the scenario: all of them, or up to the offline loop's stop.
+    steps = round(offline.stopped_at / scen.dt) if offline.stopped else scen.n_steps
+    assert offline.stopped.startswith("joint velocity limit") == (name == "singularity")
+    assert len(res.stamps_ns) == len(offline.t) == steps
     assert res.max_difference < 1e-9
     rec = run_from_bag(bag, name)
     assert len(rec.t) == len(offline.t)
@@ -69,7 +72,7 @@ def test_fresh_lockstep_run_matches_the_reference_bag():
     assert proc.returncode == 0, proc.stdout + proc.stderr
     fresh = run_from_bag(os.path.join(out, "bag"), "fresh")
     ref = run_from_bag(os.path.join(BAGS, "trapezoid"), "reference")
-    assert len(fresh.t) == len(ref.t) == 345
+    assert len(fresh.t) == len(ref.t) == sm.load_scenario("trapezoid").n_steps
     assert np.abs(fresh.tau - ref.tau).max() < 1e-9
     assert np.abs(fresh.ee_pose - ref.ee_pose).max() < 1e-9
     for f in ("manipulability", "lyapunov", "psi"):
