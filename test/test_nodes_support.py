@@ -257,6 +257,7 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
     pubs["ref"] = nd.create_publisher(MultiDOFJointTrajectory, "/ee/reference", QOS_STREAM)
     pubs["goal"] = nd.create_publisher(PoseStamped, "/ee/goal", QOS_STREAM)
     cmds: queue.Queue = queue.Queue()
+    clients: dict = {}
 
     def read_stdin() -> None:
         for line in sys.stdin:
@@ -277,6 +278,18 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 cmds.put(c)
                 return
             emit(dict(event="subscribed"))
+        elif op == "transition":  # lifecycle transition of node c["node"] (id c["id"])
+            from lifecycle_msgs.srv import ChangeState
+
+            cli = clients.setdefault(c["node"], nd.create_client(
+                ChangeState, f"/{c['node']}/change_state"))
+            if not cli.service_is_ready():
+                cmds.put(c)
+                return
+            req = ChangeState.Request()
+            req.transition.id = int(c["id"])
+            cli.call_async(req).add_done_callback(lambda f, i=c["id"]: emit(dict(
+                event="transition", id=i, success=bool(f.result() and f.result().success))))
         elif op == "js":
             m = joint_state_msg(c["name"], c["position"], c["velocity"], [], c["stamp"])
             m.position, m.velocity = list(c["position"]), list(c["velocity"])

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .integrator import rk4_step
+from .integrator import make_rk4_step
 from .robot import RobotModel
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -262,26 +262,32 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
                     I_comp, F, VA, f_comp)
 
 
-_rk4_step = _jit(rk4_step)
+#: The one RK4 step compiled around each forward dynamics (closures: compiled into the cached
+#: :func:`_rk4_steps`, not cached by themselves).
+_rk4_forward = numba.njit(cache=False, fastmath=False, nogil=True)(make_rk4_step(_forward))
+_rk4_dissipative = numba.njit(cache=False, fastmath=False, nogil=True)(
+    make_rk4_step(_forward_dissipative))
 
 
 @_jit
-def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, fd, fd_args, xi,
-               body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
-               f_comp):  # pragma: no cover - compiled
+def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, dissipative,
+               dissipation, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
+               VA, f_comp):  # pragma: no cover - compiled
     """
-    ``n_sub`` RK4 steps (:func:`~spacemanip_ros.core.integrator.rk4_step`) of eq. (51), each
+    ``n_sub`` RK4 steps (:func:`~spacemanip_ros.core.integrator.make_rk4_step`) of eq. (51), each
     followed (``project``) by the momentum projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T
-    dq)`` (eq. 68, as ``FastModel.momentum_map``). ``fd`` is :func:`_forward` (``fd_args``
-    ``()``) or :func:`_forward_dissipative` (``(damping, friction, v_friction)``). Returns
-    ``(phi, dphi, ok)``; ``ok`` is False where the base Euler angles reach their singularity
-    (nothing is projected then).
+    dq)`` (eq. 68, as ``FastModel.momentum_map``). With ``dissipative`` the forward dynamics
+    is :func:`_forward_dissipative` with ``dissipation = (damping, friction, v_friction)``,
+    else :func:`_forward`. Returns ``(phi, dphi, ok)``; ``ok`` is False where the base Euler
+    angles reach their singularity (nothing is projected then).
     """
-    a = fd_args + (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
-                   f_comp)
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp)
     n = phi.shape[0]
     for _ in range(n_sub):
-        phi, dphi = _rk4_step(fd, phi, dphi, tau_arm, h, a)
+        if dissipative:
+            phi, dphi = _rk4_dissipative(phi, dphi, tau_arm, h, dissipation + a)
+        else:
+            phi, dphi = _rk4_forward(phi, dphi, tau_arm, h, a)
         if project:
             if abs(np.cos(phi[rot])) < cos_min:
                 return phi, dphi, False
@@ -308,6 +314,7 @@ class NumbaData:
         self.first_body = np.searchsorted(body_l, np.arange(n), side="right")
         self.P = np.empty((n + 1, 4, 4))
         self._zero6 = np.zeros(6)
+        self._zero_arm = np.zeros(self.n_arm)
         self.args = (np.ascontiguousarray(robot.xi, dtype=float), body_l,
                      np.ascontiguousarray(robot.body_g0[:, :3, 3]),
                      np.ascontiguousarray(robot.body_D[:, 0, 0]),
@@ -327,8 +334,6 @@ class NumbaData:
         self.control_terms(zeros, zeros[6:], zeros[:6])
         self.control_terms(zeros, zeros, None)
         self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6, ())
-        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6,
-                 (zeros[6:], zeros[6:], 1.0))
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""
@@ -377,6 +382,11 @@ class NumbaData:
         Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``);
         ``dissipation`` is ``()`` or ``(damping, friction, v_friction)`` of the arm joints.
         """
-        fd = _forward_dissipative if dissipation else _forward
-        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, fd,
-                          tuple(dissipation), *self.dyn_args)
+        if dissipation:
+            damping, friction, v_f = dissipation
+            args = (np.ascontiguousarray(damping, dtype=float),
+                    np.ascontiguousarray(friction, dtype=float), float(v_f))
+        else:
+            args = (self._zero_arm, self._zero_arm, 1.0)
+        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min,
+                          bool(dissipation), args, *self.dyn_args)

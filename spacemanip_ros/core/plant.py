@@ -38,7 +38,7 @@ import numpy as np
 from .dynamics import Dynamics
 from .errors import PlantDivergedError, SingularBaseError
 from .fast import FastModel
-from .integrator import rk4_step
+from .integrator import make_rk4_step
 from .kinematics import Kinematics
 from .momentum import spatial_momentum
 from .reduction import momentum_map
@@ -139,10 +139,10 @@ class Plant:
         if self._compiled:
             return self.fast.integrate(self.phi, self.dphi, tau, h, n_sub, self.mu,
                                        self.project, self.dissipation)
-        fd = self._fd if self.dissipation else self.fd
+        rk4_step = make_rk4_step(self._fd if self.dissipation else self.fd)
         phi, dphi = self.phi, self.dphi
         for _ in range(n_sub):
-            phi, dphi = rk4_step(fd, phi, dphi, tau, h, ())
+            phi, dphi = rk4_step(phi, dphi, tau, h, ())
             if self.project:
                 dphi = self.project_velocity(phi, dphi)
         return phi, dphi

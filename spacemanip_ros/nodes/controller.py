@@ -214,7 +214,10 @@ class ControllerNode(LifecycleNode):
         if self.answered is not None and stamp < self.answered:
             self.get_logger().info("time jumped back (simulator reset): controller reset")
             self.ctrl.reset()
-            self.js, self.odom, self.ref = {}, {}, {}
+            # Keep what already arrived for the new run (stamps up to this one: a reference
+            # for t = 0 may come before the state that reveals the reset); drop the old run's.
+            self.js, self.odom, self.ref = ({s: v for s, v in buf.items() if s <= stamp}
+                                            for buf in (self.js, self.odom, self.ref))
             self.answered, self.theta_prev = None, None
 
     def _on_js(self, msg: JointState) -> None:
@@ -268,6 +271,8 @@ class ControllerNode(LifecycleNode):
     # ---- control --------------------------------------------------------------------------
 
     def _try_compute(self, stamp: int) -> None:
+        if self.params["sync"] == "latest" and self.js:
+            stamp = max(self.js)  # any input may complete the newest state's set
         if self.bad or (self.answered is not None and stamp <= self.answered):
             return
         if not self.out.ready():

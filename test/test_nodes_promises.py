@@ -1,0 +1,147 @@
+"""
+README promises of the controller node, over real DDS with a probe playing simulator and
+trajectory node: a bad parameter is refused, ``sync: latest`` pairs a state with the latest
+reference, a fixed ``momentum`` is used as given, an Euler-singular base pose gives an ERROR
+and zero torque, deactivating publishes zero torque, and a reference that arrives just after a
+simulator reset (time jumping back) is used without a re-send.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.lie import quat_from_rot
+from test_nodes_bad_input import command_for, controller_error, good_messages
+from test_nodes_support import Probe, log_dir, node
+
+pytestmark = pytest.mark.dds
+
+CMD = "/effort_controller/commands"
+DT_NS = 10_000_000
+#: A total momentum unlike the scenario's estimate (the controller must use it as given).
+MU = np.array([0.5, -0.3, 0.2, 1.0, -2.0, 0.5])
+DEACTIVATE = 4  # lifecycle_msgs/msg/Transition.TRANSITION_DEACTIVATE
+
+
+def _rig(domain: int, name: str, **params: object):
+    scen = sm.load_scenario("trapezoid")
+    d = log_dir(name)
+    probe = Probe(domain, d, [CMD, "/diagnostics", "/rosout"])
+    ctrl = None
+    try:
+        probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+        ctrl = node("controller", domain, d, scenario="trapezoid", **params)
+        probe.send({"op": "wait_matched", "pubs": ["js", "odom", "ref"]})
+        probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "controller matched")
+        yield probe, scen, scen.controller_robot()
+    finally:
+        if ctrl is not None:
+            ctrl.stop()
+        probe.stop()
+
+
+@pytest.fixture(scope="module")
+def rig():
+    yield from _rig(121, "promises")
+
+
+@pytest.fixture(scope="module")
+def rig_latest():
+    yield from _rig(122, "promises_latest", sync="latest", momentum=MU.tolist())
+
+
+def _send(probe: Probe, msgs: dict, keys=("js", "odom", "ref")) -> None:
+    for key in keys:
+        probe.send(msgs[key])
+
+
+def _offline(scen: sm.Scenario, robot, msgs: dict, **overrides) -> np.ndarray:
+    """The command a fresh offline controller computes from the same messages."""
+    ctrl = scen.make_controller(**overrides)
+    ref = msgs["ref"]
+    g = np.eye(4)
+    g[:3, :3] = sm.core.lie.rot_from_quat(np.asarray(ref["q"]))
+    g[:3, 3] = ref["p"]
+    tau, _ = ctrl.step(scen.phi0, scen.dphi0, sm.Reference(g, np.asarray(ref["v"]),
+                                                          np.asarray(ref["a"])))
+    return tau
+
+
+def test_bad_parameter_is_refused():
+    d = log_dir("bad_param")
+    proc = node("controller", 123, d, scenario="trapezoid", input_timeout=-1.0)
+    try:
+        rc = proc.popen.wait(60)
+    finally:
+        proc.stop()
+    assert rc != 0
+    log = proc.log()
+    assert "input_timeout" in log and "-1.0" in log, log
+
+
+def test_sync_latest_and_fixed_momentum(rig_latest):
+    """The state at stamp k pairs with a reference of another stamp; ``momentum`` is MU."""
+    probe, scen, robot = rig_latest
+    msgs = good_messages(scen, robot, 0)
+    msgs["ref"]["stamp"] = 123  # never equal to a state stamp: exact sync would not answer
+    mark = probe.mark()
+    _send(probe, msgs, ("ref", "odom", "js"))
+    tau = np.array(command_for(probe, 0, mark))
+    expected = _offline(scen, robot, msgs, momentum=MU)
+    assert np.abs(tau - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
+    assert np.abs(expected - _offline(scen, robot, msgs)).max() > 1e-3  # MU matters
+
+
+def test_singular_base_pose_is_an_error_with_zero_torque(rig):
+    probe, scen, robot = rig
+    msgs = good_messages(scen, robot, 1)
+    theta = scen.phi0[:6].copy()
+    theta[robot.base_rot_index] = np.pi / 2  # second Euler rotation at 90 degrees
+    g = sm.base_pose(robot, theta)
+    msgs["odom"].update(p=list(g[:3, 3]), q=list(quat_from_rot(g[:3, :3])))
+    mark = probe.mark()
+    _send(probe, msgs, ("odom",))
+    assert command_for(probe, msgs["odom"]["stamp"], mark) == [0.0] * robot.n_arm
+    controller_error(probe, ["/base/odom", "singular"], mark)
+
+
+def test_reference_right_after_a_reset_is_used(rig):
+    """
+    After stamps up to 5, time jumps back to 0 (a simulator reset) and the reference for t = 0
+    arrives before the state: the controller answers t = 0 from it, without a re-send.
+    """
+    probe, scen, robot = rig
+    for k in range(2, 6):
+        mark = probe.mark()
+        _send(probe, good_messages(scen, robot, k))
+        command_for(probe, k * DT_NS, mark)
+    msgs = good_messages(scen, robot, 0)
+    mark = probe.mark()
+    probe.send(msgs["ref"])
+    probe.wait_for(lambda e: e.get("event") == "done" and e["op"] == "ref", 10.0, "ref sent",
+                   mark)
+    time.sleep(0.5)  # let the reference arrive first, as it can after a reset
+    _send(probe, msgs, ("odom", "js"))
+    tau = np.array(command_for(probe, 0, mark))
+    expected = _offline(scen, robot, msgs)
+    assert np.abs(tau - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
+
+
+def test_deactivate_publishes_zero_torque(rig):
+    """Runs last on its rig: the controller stays inactive."""
+    probe, scen, robot = rig
+    mark = probe.mark()
+    _send(probe, good_messages(scen, robot, 1))
+    assert any(v != 0.0 for v in command_for(probe, DT_NS, mark))
+    mark = probe.mark()
+    probe.send({"op": "transition", "node": "controller", "id": DEACTIVATE})
+    ev = probe.wait_for(lambda e: e.get("event") == "transition", 20.0, "deactivate answered",
+                        mark)
+    assert ev["success"]
+    zero = probe.wait_for(lambda e: e.get("topic") == CMD and e["data"] == [0.0] * robot.n_arm,
+                          20.0, "a zero-torque command on deactivation", mark)
+    assert zero["stamp"] == DT_NS  # answered for the last state it saw
