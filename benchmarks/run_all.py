@@ -12,7 +12,7 @@ import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-SCRIPTS = ("bench_dynamics.py", "bench_controller.py", "bench_lockstep.py")
+SCRIPTS = ("bench_dynamics.py", "bench_controller.py", "bench_lockstep.py", "bench_replay.py")
 
 
 def main() -> int:

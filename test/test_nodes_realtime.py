@@ -66,8 +66,8 @@ CLIENT = textwrap.dedent("""
 def test_realtime_zero_torque_markers_and_reset():
     """
     The client subscribes first and the simulator starts only then (no start-up race: the
-    client sees the clock from its first samples). The realtime rate is wall time: printed,
-    not asserted (benchmarks/bench_lockstep.py measures node rates).
+    client sees the clock from its first samples). The realtime rate is wall time: printed
+    (run with ``-s``), not asserted.
     """
     logs = log_dir("realtime")
     client = Proc([PY, "-c", CLIENT], 108, os.path.join(logs, "client.log"))
