@@ -40,7 +40,11 @@ def test_run_scenario_records_a_lockstep_run() -> None:
             published[topic] = published.get(topic, 0) + int(n)
         if node == "controller":  # zero torques of stale input while the run was being stopped
             stale = log.count("stale input")
-    # 30 answers, a zero torque per stale-input line, and the one of the controller's shutdown
-    # transition (Ctrl-C of an active controller).
-    assert published["/effort_controller/commands"] == 30 + stale + 1
+    # At least the 30 answers, a zero torque per stale-input line and the one of the
+    # controller's shutdown transition (Ctrl-C of an active controller); at most one answer per
+    # joint-state message (a state the simulator re-sends after resend_period of wall time is
+    # answered again, from the cache) plus those zeros. Re-sends depend on wall time: bounds.
+    extra = stale + 1
+    assert 30 + extra <= published["/effort_controller/commands"] <= (
+        published["/joint_states"] + extra)
     assert len(published) == 10 and published == counts, (published, counts)
