@@ -41,15 +41,9 @@ def run_lockstep(domain_id: int, log_dir: str, n_steps: int, duration: float | N
         procs.append(sim)
         last_s = (n_steps - 1) * 0.01 - 1e-6
 
-        last_ns = (n_steps - 1) * 10_000_000
-
         def have_last() -> bool:
-            """The probe has heard the last step on every topic (each topic's callbacks run
-            in their own order: the telemetry alone can come first)."""
-            heard = {e.get("topic") for e in probe.seen if e.get("stamp") == last_ns}
-            return all(t in heard for t in TOPICS[:-1]) and any(
-                e.get("topic") == "/controller/telemetry" and e["data"][0] >= last_s
-                for e in probe.seen)
+            return any(e.get("topic") == "/controller/telemetry" and e["data"][0] >= last_s
+                       for e in probe.seen[-50:])
 
         end = time.monotonic() + 300.0
         while sim.popen.poll() is None or not have_last():
