@@ -51,7 +51,7 @@ def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
         pub.kill()
         rec.kill()
     assert any(line.startswith(f"recorded {n * len(sup.TEST_TOPICS)} messages")
-               for line in rec.lines), rec.lines
+               for line in rec.output), rec.output
     rows = sup.three_routes(bag_dir)
     assert set(rows) == set(sup.TEST_TOPICS)
     for topic in sup.TEST_TOPICS:

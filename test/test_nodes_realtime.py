@@ -78,8 +78,8 @@ def test_realtime_zero_torque_markers_and_reset():
         sim = node("simulator", 108, logs, scenario="trapezoid", mode="realtime",
                    duration=1000.0, command_timeout=0.2, wait_for_subscribers=0,
                    marker_period=0.1)
-        assert client.popen.wait(120) == 0, "\n".join(client.lines) + client.log() + sim.log()
-        res = json.loads(client.lines[-1])
+        assert client.popen.wait(120) == 0, "\n".join(client.output) + client.log() + sim.log()
+        res = json.loads(client.output[-1])
     finally:
         client.kill()
         if sim is not None:

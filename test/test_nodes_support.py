@@ -45,7 +45,8 @@ def dds_env(domain_id: int) -> dict:
 class Proc:
     """
     The one child-process helper of the tests: a process in its own process group on a
-    localhost DDS domain, its stdout lines collected by a thread (:attr:`lines` keeps them all).
+    localhost DDS domain, its stdout lines collected by a thread: :attr:`lines` is the queue of
+    lines not yet consumed (``""`` at EOF), :attr:`output` keeps them all.
 
     :param args: Command line (``[PY, ...]``).
     :param log_path: File for its stderr (the ROS log); None → stderr merged into stdout.
@@ -59,21 +60,21 @@ class Proc:
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       stderr=self._log or subprocess.STDOUT, text=True,
                                       start_new_session=True)
-        self.lines: list[str] = []
-        self._queue: queue.Queue[str] = queue.Queue()
+        self.output: list[str] = []
+        self.lines: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
         for line in self.popen.stdout:
-            self.lines.append(line.rstrip("\n"))
-            self._queue.put(line)
-        self._queue.put("")
+            self.output.append(line.rstrip("\n"))
+            self.lines.put(line)
+        self.lines.put("")
 
     def next_line(self, timeout: float) -> str | None:
         """Return the next stdout line (with its newline) within ``timeout``, "" at EOF."""
         try:
-            return self._queue.get(timeout=timeout)
+            return self.lines.get(timeout=timeout)
         except queue.Empty:
             return None
 
@@ -87,7 +88,7 @@ class Proc:
             if line is not None and line.startswith(prefix):
                 return line.rstrip("\n")
         raise AssertionError(f"no line {prefix!r} within {timeout} s; output:\n"
-                             + "\n".join(self.lines) + "\n" + self.log())
+                             + "\n".join(self.output) + "\n" + self.log())
 
     def log(self) -> str:
         """Return what the process wrote on stderr so far (its ROS log), "" if merged."""
