@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import importlib.util
 import os
 import re
 import resource
@@ -26,6 +25,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before an
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
 import pytest  # noqa: E402
+import test_bag_recorder as rec_mod  # noqa: E402
+import test_bag_writer as SUP  # noqa: E402, N812
+import test_nodes_support as support  # noqa: E402
 
 from spacemanip_ros.bag.recover import recover_bag  # noqa: E402
 from spacemanip_ros.bag.writer import BagWriteError  # noqa: E402
@@ -36,15 +38,6 @@ LIMIT = 150 * 1024
 ROOT_ONLY = pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 
 
-def load(name: str):  # noqa: ANN201 - a module
-    """Load a sibling test module by path (shared helpers)."""
-    spec = importlib.util.spec_from_file_location(f"_{name}", HERE / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-SUP = load("test_bag_writer")
 
 
 @contextlib.contextmanager
@@ -133,12 +126,11 @@ def test_writer_stops_cleanly_when_storage_is_full(tmp_path: Path, storage: str)
 # ------------------------------------------------------------------------------- processes
 def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str):  # noqa: ANN201
     """The recorder process, with RLIMIT_FSIZE set inside it for ``rlimit``."""
-    rec_mod = load("test_bag_recorder")
     code = ("import resource, sys; "
             + (f"resource.setrlimit(resource.RLIMIT_FSIZE, ({LIMIT}, resource.RLIM_INFINITY)); "
                if storage == "rlimit" else "")
             + "from spacemanip_ros.bag.recorder import main; sys.exit(main(sys.argv[1:]))")
-    proc = rec_mod.Proc(["-c", code, "--output", str(bag_dir), *extra], domain_id)
+    proc = rec_mod.Proc([support.PY, "-c", code, "--output", str(bag_dir), *extra], domain_id)
     proc.wait_line("recorder ready")
     return rec_mod, proc
 
@@ -160,9 +152,9 @@ def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str)
         finally:
             pub.kill()
             rec.kill()
-        out = "\n".join(rec.lines)
+        out = "\n".join(rec.output)
         assert rc == 1, out
-        errors = [ln for ln in rec.lines if "ERROR" in ln]
+        errors = [ln for ln in rec.output if "ERROR" in ln]
         path = bag_dir / "run_0.mcap"
         assert len(errors) == 1, out
         size = path.stat().st_size
@@ -182,7 +174,6 @@ def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str)
 @pytest.mark.slow
 @ROOT_ONLY
 def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path) -> None:
-    support = load("test_nodes_support")
     out = tmp_path / "run"
     env = support.dds_env(107)
     with small_disk(out / "bag"):

@@ -114,7 +114,7 @@ class Proc:
         self.popen.stdin.flush()
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        """Signal the process group, then kill it after ``timeout``; return the exit code."""
+        """Signal the process group, kill it after ``timeout``; return the exit code."""
         if self.popen.poll() is None:
             try:
                 os.killpg(self.popen.pid, sig)
@@ -124,6 +124,7 @@ class Proc:
                 self.popen.wait(timeout)
             except ProcessLookupError:
                 pass
+        self._reader.join(timeout)  # all of its stdout is in :attr:`output` after stop()
         if self._log is not None:
             self._log.close()
         return self.popen.returncode
