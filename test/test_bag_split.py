@@ -6,7 +6,6 @@ bag whose last file was cut.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from pathlib import Path
 
@@ -14,6 +13,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before an
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
 import pytest  # noqa: E402
+import test_bag_writer as SUP  # noqa: E402, N812
 import yaml  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 
@@ -29,15 +29,6 @@ ROUND_NS = 10_000_000  # one message per topic every 10 ms
 T0 = 1_700_000_000_000_000_000
 
 
-def load_support():  # noqa: ANN201 - a module
-    """The shared helpers of test_bag_writer.py, loaded by path."""
-    spec = importlib.util.spec_from_file_location("_bag_test_support", HERE / "test_bag_writer.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-SUP = load_support()
 
 
 def write_bag(bag_dir: Path, n: int, close: bool = True, **options: object) -> BagWriter:

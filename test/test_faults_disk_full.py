@@ -81,7 +81,7 @@ def fill(bag_dir: Path) -> tuple[object, BagWriteError, int]:
     from spacemanip_ros.bag.writer import BagWriter
 
     payloads = [(t, SUP.encode(t, SUP.contract_message(t, i)))
-                for i in range(5000) for t in SUP.TEST_TOPICS]  # built before any limit applies
+                for i in range(400) for t in SUP.TEST_TOPICS]  # ~4x the limit; built first
     bag = BagWriter(bag_dir, chunk_size=4096, compression="none")
     bag.open()
     for topic in SUP.TEST_TOPICS:
