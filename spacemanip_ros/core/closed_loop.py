@@ -19,6 +19,7 @@ import numpy as np
 
 from .control import TELEMETRY_FIELDS, WorkspaceController
 from .kinematics import forward_kinematics
+from .measurement import SensorActuator
 from .plant import Plant
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -54,8 +55,15 @@ class ClosedLoopResult:
 
 
 def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: Trajectory,
-                    dt: float, n_steps: int, name: str = "") -> ClosedLoopResult:
-    """Run ``n_steps`` control periods of ``dt`` and return every instant's arrays."""
+                    dt: float, n_steps: int, name: str = "",
+                    sensor: SensorActuator | None = None) -> ClosedLoopResult:
+    """
+    Run ``n_steps`` control periods of ``dt`` and return every instant's arrays.
+
+    :param sensor: Measurement and actuation models between plant and controller
+        (:mod:`.measurement`); None: the controller sees the plant state, the plant gets the
+        command. ``phi``/``dphi`` hold the true state, ``tau`` the command either way.
+    """
     n, m = plant.robot.n_dof, plant.robot.n_arm
     K = n_steps
     out = ClosedLoopResult(
@@ -68,14 +76,16 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: T
         t_k = k * dt
         ref = trajectory.sample(t_k)
         out.phi[k], out.dphi[k] = plant.phi, plant.dphi
-        tau, info = controller.step(plant.phi, plant.dphi, ref)
+        phi_m, dphi_m = ((plant.phi, plant.dphi) if sensor is None
+                         else sensor.measure(k, plant.phi, plant.dphi))
+        tau, info = controller.step(phi_m, dphi_m, ref)
         out.tau[k], out.tau_demand[k] = tau, info["tau_demand"]
         out.ee_pose[k], out.ee_twist[k] = info["g_out"], info["V_out"]
         out.ref_pose[k], out.ref_twist[k], out.ref_accel[k] = ref.pose, ref.twist, ref.accel
         out.mu_true[k], out.mu_estimate[k] = plant.mu, info["mu"]
         for f in TELEMETRY_FIELDS:
             out.telemetry[f][k] = info[f]
-        plant.step(tau, dt)
+        plant.step(tau if sensor is None else sensor.actuate(tau), dt)
         reason = plant.out_of_range()
         if reason:
             out.stopped, out.stopped_at = reason, t_k + dt

@@ -1,0 +1,392 @@
+"""
+Dispersion files (``config/campaigns/*.yaml``): what is uncertain in a campaign, how it is
+distributed, and what counts as success; the draws of one run and the models they give.
+
+The controller keeps the scenario's nominal model: only the plant (masses, inertias, centres of
+mass), the initial state and the sensor/actuator models between them are dispersed.
+
+Run ``i`` of a campaign with seed ``S`` draws from ``numpy.random.SeedSequence(S,
+spawn_key=(i,))`` — what ``SeedSequence(S).spawn(N)[i]`` gives, without depending on ``N`` — in
+a fixed order (links in chain order, then the initial state, then the sensors), so a draw depends
+only on ``(S, i)``: not on the worker, the engine or the order runs are computed in.
+
+File layout (every key optional except that distributions need their parameters)::
+
+    name: ...                         description: ...
+    success: {final_position_error: m, final_rotation_error: rad, max_torque: Nm,
+              max_joint_speed: rad/s}           # all must hold, and the run must not stop early
+    converge: {position_error: m, rotation_error: rad}   # thresholds of the time to converge
+    links:                            # '*' = every link carrying mass; a link name overrides it
+      '*': {mass_scale: D, inertia_scale: D, com_offset: D}   # com_offset per link axis [m]
+    initial_state: {base_linear_rate: D, base_angular_rate: D, joint_offset: D}
+    sensors: {joint_position_sigma: D, ..., delay_steps: D, torque_scale: D, torque_bias: D}
+
+with each ``D`` one of ``{dist: uniform, low: a, high: b}``, ``{dist: normal, mean: m, sigma:
+s}`` (mean defaults to the nominal value: 1 for scales, 0 otherwise) or ``{dist: fixed, value:
+v}``. Vectors (``com_offset``, rates, joint offsets, ``torque_scale``/``torque_bias``) draw
+each component independently from ``D``.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from .closed_loop import ClosedLoopResult, run_closed_loop
+from .errors import SpacemanipError
+from .kinematics import forward_kinematics
+from .measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
+from .plant import Plant
+from .robot import RobotModel, config_path, load_robot
+from .scenario import Scenario
+
+LINK_FIELDS = ("mass_scale", "inertia_scale", "com_offset")
+INITIAL_FIELDS = ("base_linear_rate", "base_angular_rate", "joint_offset")
+SENSOR_FIELDS = (*SIGMA_FIELDS, "delay_steps", "torque_scale", "torque_bias")
+SUCCESS_FIELDS = ("final_position_error", "final_rotation_error", "max_torque",
+                  "max_joint_speed")
+CONVERGE_FIELDS = ("position_error", "rotation_error")
+TOP_FIELDS = ("name", "description", "success", "converge", "links", "initial_state",
+              "sensors")
+#: Thresholds of the time to converge when the file gives none [m, rad].
+DEFAULT_CONVERGE = {"position_error": 1e-3, "rotation_error": 1e-3}
+_SCALES = ("mass_scale", "inertia_scale", "torque_scale")
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+class DispersionError(SpacemanipError):
+    """A dispersion file that cannot be used; names the file, the key and the value."""
+
+    def __init__(self, path: str, key: str, value: object, message: str) -> None:
+        self.path, self.key, self.value = path, key, value
+        super().__init__(f"{path}: {key} = {value!r}: {message}")
+
+
+@dataclass(frozen=True)
+class Dist:
+    """One distribution: ``uniform`` (a = low, b = high), ``normal`` (a = mean, b = sigma),
+    ``fixed`` (a = value)."""
+
+    kind: str
+    a: float
+    b: float = 0.0
+
+    def draw(self, rng: np.random.Generator, size: int | None = None) -> float | np.ndarray:
+        """Draw one value (or ``size`` independent values); ``fixed`` consumes no randomness."""
+        if self.kind == "uniform":
+            return rng.uniform(self.a, self.b, size)
+        if self.kind == "normal":
+            return rng.normal(self.a, self.b, size)
+        return self.a if size is None else np.full(size, self.a)
+
+
+@dataclass(frozen=True)
+class DispersionSpec:
+    """A validated dispersion file, resolved against the plant's robot model."""
+
+    path: str
+    name: str
+    description: str
+    links: dict  # link -> {field: Dist}, links in chain order
+    initial: dict  # field -> Dist
+    sensors: dict  # field -> Dist
+    success: dict  # field -> bound
+    converge: dict  # field -> threshold
+    arm_joint_names: tuple[str, ...]
+    base_order: tuple[str, ...]
+
+    def draw(self, seed: int, index: int) -> "Draw":
+        """Return the draw of run ``index`` of a campaign with ``seed`` (depends on both only)."""
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
+        n = len(self.arm_joint_names)
+        d = Draw(index=int(index), phi0_offset=np.zeros(6 + n), dphi0_offset=np.zeros(6 + n),
+                 base_order=self.base_order, arm_joint_names=self.arm_joint_names)
+        for link, fields in self.links.items():
+            for name in LINK_FIELDS:
+                if name in fields:
+                    val = fields[name].draw(rng, 3 if name == "com_offset" else None)
+                    getattr(d, name)[link] = (np.asarray(val, dtype=float) if name == "com_offset"
+                                              else float(val))
+        for name, sl, size in (("base_linear_rate", slice(0, 3), 3),
+                               ("base_angular_rate", slice(3, 6), 3),
+                               ("joint_offset", None, n)):
+            if name in self.initial:
+                val = np.asarray(self.initial[name].draw(rng, size), dtype=float)
+                if sl is None:
+                    d.phi0_offset[6:6 + n] = val
+                else:
+                    d.dphi0_offset[sl] = val
+        sensor: dict = {}
+        for name in SIGMA_FIELDS:
+            if name in self.sensors:
+                sensor[name] = float(self.sensors[name].draw(rng))
+        if "delay_steps" in self.sensors:
+            dist = self.sensors["delay_steps"]
+            sensor["delay_steps"] = (int(rng.integers(int(dist.a), int(dist.b) + 1))
+                                     if dist.kind == "uniform" else int(dist.a))
+        for name in ("torque_scale", "torque_bias"):
+            if name in self.sensors:
+                sensor[name] = tuple(float(x) for x in self.sensors[name].draw(rng, n))
+        if self.sensors:
+            sensor["seed"] = int(rng.integers(2 ** 63 - 1))
+        d.sensor = SensorActuatorModel(**sensor)
+        return d
+
+
+@dataclass
+class Draw:
+    """The values drawn for one run (nominal where nothing is dispersed)."""
+
+    index: int
+    mass_scale: dict = field(default_factory=dict)  # link -> factor
+    inertia_scale: dict = field(default_factory=dict)  # link -> factor
+    com_offset: dict = field(default_factory=dict)  # link -> (3,) [m], link frame
+    phi0_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_dof,) + phi0
+    dphi0_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_dof,) + dphi0
+    sensor: SensorActuatorModel = field(default_factory=SensorActuatorModel)
+    base_order: tuple[str, ...] = ()
+    arm_joint_names: tuple[str, ...] = ()
+
+    @property
+    def changes_plant(self) -> bool:
+        """True when a mass, an inertia or a centre of mass differs from the nominal plant."""
+        return (any(v != 1.0 for v in self.mass_scale.values())
+                or any(v != 1.0 for v in self.inertia_scale.values())
+                or any(np.any(v != 0.0) for v in self.com_offset.values()))
+
+    def values(self) -> dict:
+        """Return the drawn values as flat named columns (in draw order)."""
+        out: dict = {}
+        for name in LINK_FIELDS:
+            for link, val in getattr(self, name).items():
+                if name == "com_offset":
+                    out.update({f"com_offset.{link}.{ax}": float(v) for ax, v in zip("xyz", val)})
+                else:
+                    out[f"{name}.{link}"] = val
+        for i, tok in enumerate(self.base_order):
+            if self.dphi0_offset[i] != 0.0:
+                out[f"base_rate.{tok}"] = float(self.dphi0_offset[i])
+        for j, name in enumerate(self.arm_joint_names):
+            if self.phi0_offset[6 + j] != 0.0:
+                out[f"joint_offset.{name}"] = float(self.phi0_offset[6 + j])
+        s = self.sensor
+        for name in (*SIGMA_FIELDS, "delay_steps"):
+            out[f"sensors.{name}"] = float(getattr(s, name))
+        for name in ("torque_scale", "torque_bias"):
+            for j, val in enumerate(getattr(s, name)):
+                out[f"{name}.{self.arm_joint_names[j]}"] = val
+        out["sensors.seed"] = int(s.seed)
+        return out
+
+
+# ---- applying a draw -------------------------------------------------------------------------
+
+def dispersed_urdf(nominal: RobotModel, draw: Draw) -> str:
+    """
+    Return the URDF of the plant ``nominal`` with the draw's masses, inertias and centres of
+    mass written into its ``<inertial>`` elements (masses as the nominal model carries them,
+    e.g. Table 3's, times the mass scale; inertias scaled with the nominal mass, as eq. 129
+    implies, times the inertia scale; CoM origins moved by the offset, in the link frame).
+    """
+    root = ET.parse(nominal.urdf_path).getroot()
+    for link in root.findall("link"):
+        name = link.get("name")
+        inertial = link.find("inertial")
+        if inertial is None or name not in nominal.links:
+            continue
+        mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
+        m_file = float(mass_el.get("value"))
+        m_nominal = float(nominal.links[name].mass)
+        mass_el.set("value", repr(m_nominal * draw.mass_scale.get(name, 1.0)))
+        ratio = m_nominal / m_file
+        s_inertia = draw.inertia_scale.get(name, 1.0)
+        for key in _INERTIA_KEYS:
+            val = float(inertia_el.get(key, "0"))
+            inertia_el.set(key, repr(val * ratio * s_inertia))
+        if name in draw.com_offset:
+            origin = inertial.find("origin")
+            if origin is None:
+                origin = ET.SubElement(inertial, "origin")
+            xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
+            origin.set("xyz", " ".join(repr(float(v)) for v in xyz + draw.com_offset[name]))
+    return ET.tostring(root, encoding="unicode")
+
+
+def dispersed_robot(nominal: RobotModel, draw: Draw) -> RobotModel:
+    """Return the plant model of a draw (``nominal`` itself when the draw leaves it unchanged)."""
+    if not draw.changes_plant:
+        return nominal
+    return load_robot(urdf_path=nominal.urdf_path, output_frame=nominal.output_frame,
+                      base_order=nominal.base_order, urdf_xml=dispersed_urdf(nominal, draw))
+
+
+def initial_state(scenario: Scenario, draw: Draw) -> tuple[np.ndarray, np.ndarray]:
+    """Return the draw's ``(phi0, dphi0)``: the scenario's plus the drawn offsets."""
+    if not (np.any(draw.phi0_offset) or np.any(draw.dphi0_offset)):
+        return scenario.phi0.copy(), scenario.dphi0.copy()
+    return scenario.phi0 + draw.phi0_offset, scenario.dphi0 + draw.dphi0_offset
+
+
+def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None
+             ) -> tuple[ClosedLoopResult, RobotModel]:
+    """
+    Run a scenario offline with a draw: dispersed plant and initial state, the draw's sensor
+    and actuator models, the scenario's nominal controller (as :func:`run_scenario`).
+
+    The trajectory starts at the output pose of the draw's true initial state (the controller's
+    kinematics), as the trajectory node does with the initial-state parameters.
+
+    :param n_steps: Control periods to run (None: the scenario's).
+    :returns: The closed-loop arrays and the plant model they ran on.
+    """
+    robot = dispersed_robot(scenario.plant_robot(), draw)
+    phi0, dphi0 = initial_state(scenario, draw)
+    plant = Plant(robot, phi0, dphi0, scenario.substep)
+    traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(), phi0))
+    sensor = SensorActuator(draw.sensor, robot) if draw.sensor.active else None
+    result = run_closed_loop(plant, scenario.make_controller(), traj, scenario.dt,
+                             scenario.n_steps if n_steps is None else n_steps, scenario.name,
+                             sensor)
+    return result, robot
+
+
+# ---- loading and validation ------------------------------------------------------------------
+
+def _number(path: str, key: str, val: object) -> float:
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not np.isfinite(val):
+        raise DispersionError(path, key, val, "expected a finite number")
+    return float(val)
+
+
+def _dist(path: str, key: str, d: object, field_name: str) -> Dist:
+    if not isinstance(d, dict) or "dist" not in d:
+        raise DispersionError(path, key, d, "expected {dist: uniform|normal|fixed, ...}")
+    kind = d["dist"]
+    allowed = {"uniform": ("low", "high"), "normal": ("mean", "sigma"), "fixed": ("value",)}
+    if kind not in allowed:
+        raise DispersionError(path, f"{key}.dist", kind, "unknown distribution (uniform, "
+                              "normal, fixed)")
+    for k in d:
+        if k != "dist" and k not in allowed[kind]:
+            raise DispersionError(path, f"{key}.{k}", d[k], f"unknown key for {kind} "
+                                  f"(allowed: {', '.join(allowed[kind])})")
+    nominal = 1.0 if field_name in _SCALES else 0.0
+    if kind == "uniform":
+        for k in ("low", "high"):
+            if k not in d:
+                raise DispersionError(path, f"{key}.{k}", None, "missing")
+        dist = Dist("uniform", _number(path, f"{key}.low", d["low"]),
+                    _number(path, f"{key}.high", d["high"]))
+        if dist.b < dist.a:
+            raise DispersionError(path, f"{key}.high", d["high"], f"below low = {d['low']}")
+    elif kind == "normal":
+        if "sigma" not in d:
+            raise DispersionError(path, f"{key}.sigma", None, "missing")
+        dist = Dist("normal", _number(path, f"{key}.mean", d.get("mean", nominal)),
+                    _number(path, f"{key}.sigma", d["sigma"]))
+        if dist.b < 0.0:
+            raise DispersionError(path, f"{key}.sigma", d["sigma"], "a standard deviation "
+                                  "must be >= 0")
+    else:
+        if "value" not in d:
+            raise DispersionError(path, f"{key}.value", None, "missing")
+        dist = Dist("fixed", _number(path, f"{key}.value", d["value"]))
+    _check_support(path, key, d, dist, field_name)
+    return dist
+
+
+def _check_support(path: str, key: str, d: dict, dist: Dist, field_name: str) -> None:
+    """Refuse distributions whose draws the models cannot take (masses <= 0, sigma < 0)."""
+    low = dist.a if dist.kind != "normal" else dist.a - 6.0 * dist.b
+    if field_name in ("mass_scale", "inertia_scale") and not low > 0.0:
+        raise DispersionError(path, key, d, "a scale must stay > 0 (normal: mean - 6 sigma)")
+    if field_name in SIGMA_FIELDS:
+        if dist.kind == "normal":
+            raise DispersionError(path, key, d, "a noise standard deviation takes fixed or "
+                                  "uniform (a normal one could draw < 0)")
+        if dist.a < 0.0:
+            raise DispersionError(path, key, d, "a standard deviation must be >= 0")
+    if field_name == "delay_steps":
+        if dist.kind == "normal" or dist.a < 0 or int(dist.a) != dist.a or int(dist.b) != dist.b:
+            raise DispersionError(path, key, d, "delay_steps takes fixed or uniform integers "
+                                  ">= 0 (control periods)")
+
+
+def _mapping(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict:
+    if val is None:
+        return {}
+    if not isinstance(val, dict):
+        raise DispersionError(path, key, val, "expected a mapping")
+    for k in val:
+        if k not in allowed:
+            where = f"{key}.{k}" if key else str(k)
+            raise DispersionError(path, where, val[k], f"unknown key (known: {', '.join(allowed)})")
+    return val
+
+
+def _bounds(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict:
+    out = {}
+    for k, v in _mapping(path, key, val, allowed).items():
+        x = _number(path, f"{key}.{k}", v)
+        if not x > 0.0:
+            raise DispersionError(path, f"{key}.{k}", v, "must be > 0")
+        out[k] = x
+    return out
+
+
+def resolve_path(name_or_path: str) -> str:
+    """Return the file of a dispersion name (``config/campaigns/<name>.yaml``) or path."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    path = config_path("campaigns", f"{name_or_path}.yaml")
+    if not os.path.isfile(path):
+        raise DispersionError(str(name_or_path), "file", name_or_path,
+                              "no such dispersion file or name")
+    return path
+
+
+def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
+    """
+    Load and validate a dispersion file against the plant's ``robot``.
+
+    :raises DispersionError: For an unknown key or link, a bad distribution or bound, naming the
+        file, the key and the value (before any run).
+    """
+    path = resolve_path(name_or_path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        raise DispersionError(path, "yaml", None, str(exc)) from exc
+    doc = _mapping(path, "", doc if doc is not None else {}, TOP_FIELDS)
+    links_doc = _mapping(path, "links", doc.get("links"), ("*", *robot.body_names))
+    links: dict = {}
+    wildcard = _mapping(path, "links.*", links_doc.get("*"), LINK_FIELDS)
+    for link in robot.body_names:
+        own = _mapping(path, f"links.{link}", links_doc.get(link), LINK_FIELDS)
+        fields = {}
+        for name in LINK_FIELDS:
+            if name in own:
+                fields[name] = _dist(path, f"links.{link}.{name}", own[name], name)
+            elif name in wildcard:
+                fields[name] = _dist(path, f"links.*.{name}", wildcard[name], name)
+        if fields:
+            links[link] = fields
+    initial = {k: _dist(path, f"initial_state.{k}", v, k) for k, v in
+               _mapping(path, "initial_state", doc.get("initial_state"), INITIAL_FIELDS).items()}
+    sensors = {k: _dist(path, f"sensors.{k}", v, k) for k, v in
+               _mapping(path, "sensors", doc.get("sensors"), SENSOR_FIELDS).items()}
+    converge = dict(DEFAULT_CONVERGE)
+    converge.update(_bounds(path, "converge", doc.get("converge"), CONVERGE_FIELDS))
+    return DispersionSpec(
+        path=os.path.abspath(path),
+        name=str(doc.get("name", os.path.splitext(os.path.basename(path))[0])),
+        description=str(doc.get("description", "")), links=links, initial=initial,
+        sensors=sensors, success=_bounds(path, "success", doc.get("success"), SUCCESS_FIELDS),
+        converge=converge, arm_joint_names=tuple(robot.arm_joint_names),
+        base_order=tuple(robot.base_order))
+

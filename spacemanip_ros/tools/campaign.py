@@ -1,0 +1,365 @@
+"""
+Monte-Carlo dispersion campaigns on the offline closed loop, locally or on Dask distributed.
+
+``campaign SCENARIO --dispersions FILE --runs N --seed S --output DIR [--workers K |
+--scheduler tcp://HOST:PORT] [--duration S]`` (or ``python -m spacemanip_ros.tools.campaign``)
+runs N dispersed closed loops and writes ``results.parquet``, ``results.csv``, ``summary.md``,
+``histograms.png``, ``influence.png``, ``worst_traces.png`` and ``campaign.json`` into DIR.
+``campaign --replay-run I --output DIR [--ros]`` re-runs run I of that campaign (same draw)
+offline, or through the three nodes with recording (a bag in ``DIR/replay-I/``), and compares it
+with row I.
+
+Run i draws from ``SeedSequence(S, spawn_key=(i,))`` only, so the table does not depend on the
+worker count, the engine or the order of completion. Runs go to workers in chunks; on Dask a
+chunk lost with its worker is recomputed by the scheduler (and a failing one retried), and the
+table is assembled by run index, so it has exactly N rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+import uuid
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from typing import Callable, Iterator, Sequence
+
+import numpy as np
+
+from spacemanip_ros.core.closed_loop import ClosedLoopResult
+from spacemanip_ros.core.dispersion import (DispersionSpec, dispersed_urdf, initial_state,
+                                            load_dispersions, resolve_path, run_draw)
+from spacemanip_ros.core.scenario import Scenario, load_scenario
+from spacemanip_ros.tools import campaign_report as report
+
+#: Progress callback: (runs done, runs in all).
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class CampaignTask:
+    """What a worker needs to compute runs: files by absolute path, seed, optional duration."""
+
+    scenario: str
+    dispersions: str
+    seed: int
+    duration: float | None = None
+
+
+_LOADED: dict = {}
+
+
+def load_task(task: CampaignTask) -> tuple[Scenario, DispersionSpec]:
+    """Return the task's scenario and dispersions (validated; cached per process)."""
+    key = (task.scenario, task.dispersions, task.duration)
+    if key not in _LOADED:
+        scen = load_scenario(task.scenario)
+        if task.duration:
+            scen.duration = float(task.duration)
+        _LOADED[key] = (scen, load_dispersions(task.dispersions, scen.plant_robot()))
+    return _LOADED[key]
+
+
+def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult]:
+    """Run ``index`` of the campaign: its table row and its closed-loop arrays."""
+    scen, spec = load_task(task)
+    draw = spec.draw(task.seed, index)
+    result, robot = run_draw(scen, draw)
+    return report.run_metrics(result, robot, spec, draw, scen.n_steps), result
+
+
+def run_chunk(task: CampaignTask, indices: Sequence[int]) -> list[dict]:
+    """Worker entry point: the rows of the runs ``indices``."""
+    return [run_one(task, i)[0] for i in indices]
+
+
+# ---- engines --------------------------------------------------------------------------------
+
+def _local(task: CampaignTask, chunks: list[list[int]], workers: int) -> Iterator[list[dict]]:
+    if workers == 1:
+        for c in chunks:
+            yield run_chunk(task, c)
+        return
+    # Fork after a warm-up so every worker inherits the loaded model and compiled kernels.
+    scen, spec = load_task(task)
+    run_draw(scen, spec.draw(task.seed, 0), n_steps=1)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as ex:
+        futures = [ex.submit(run_chunk, task, c) for c in chunks]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _dask(task: CampaignTask, chunks: list[list[int]], scheduler: object
+          ) -> Iterator[list[dict]]:
+    from dask.distributed import Client  # noqa: PLC0415 - only for --scheduler
+    from dask.distributed import as_completed as dask_completed  # noqa: PLC0415
+
+    own = not isinstance(scheduler, Client)
+    client = Client(getattr(scheduler, "scheduler_address", scheduler), timeout=60) if own \
+        else scheduler
+    token = uuid.uuid4().hex[:12]
+    try:
+        futures = [client.submit(run_chunk, task, c, key=f"campaign-{token}-{j}", pure=False,
+                                 retries=3) for j, c in enumerate(chunks)]
+        for fut in dask_completed(futures):
+            yield fut.result()
+    finally:
+        if own:
+            client.close()
+
+
+class Progress:
+    """A one-line progress bar with runs/s and ETA, on a terminal only."""
+
+    def __init__(self, total: int, stream: object = sys.stderr) -> None:
+        self.total, self.stream = total, stream
+        self.start = self.last = time.monotonic()
+        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.monotonic()
+        if not self.enabled or (now - self.last < 0.2 and done < total):
+            return
+        self.last = now
+        rate = done / max(now - self.start, 1e-9)
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * done / max(total, 1))
+        self.stream.write(f"\r[{bar:<30}] {done}/{total} runs  {rate:.1f} runs/s  "
+                          f"ETA {eta:.0f} s ")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+# ---- campaign -------------------------------------------------------------------------------
+
+@dataclass
+class CampaignResult:
+    """The table (named columns, rows sorted by run) and where it was written."""
+
+    columns: dict
+    meta: dict
+    output: str | None
+
+    @property
+    def rows(self) -> list[dict]:
+        """The table as one dict per run."""
+        return report_rows(self.columns)
+
+
+def make_task(scenario: str, dispersions: str, seed: int,
+              duration: float | None = None) -> CampaignTask:
+    """Validate scenario and dispersions (before any run) and return the task."""
+    scen_path = scenario if os.path.isfile(scenario) else load_scenario(scenario).source_path
+    task = CampaignTask(os.path.abspath(scen_path), os.path.abspath(resolve_path(dispersions)),
+                        int(seed), duration)
+    load_task(task)
+    return task
+
+
+def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
+                 output: str | None = None, workers: int | None = None,
+                 scheduler: object = None, duration: float | None = None,
+                 chunk_size: int | None = None, progress: ProgressFn | None = None,
+                 figures: bool = True) -> CampaignResult:
+    """
+    Run a dispersion campaign; write its results when ``output`` is given.
+
+    :param scenario: Scenario name or path.
+    :param dispersions: Dispersion file name (``config/campaigns/<name>.yaml``) or path.
+    :param runs: Number of runs N (run indices 0 .. N-1).
+    :param seed: Campaign seed S: run i depends only on (S, i).
+    :param workers: Local worker processes (None: the machine's cores; 1: in this process).
+    :param scheduler: Dask scheduler address ``tcp://HOST:PORT`` (or a ``Client``/cluster):
+        run on Dask distributed instead of local processes.
+    :param duration: Simulated seconds per run (None: the scenario's).
+    :param chunk_size: Runs per task (None: about 8 tasks per worker, at most 25 runs).
+    :param progress: Called with (done, total) as chunks complete (default: a terminal bar).
+    :raises SpacemanipError: For an invalid scenario or dispersion file, before any run.
+    """
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    task = make_task(scenario, dispersions, seed, duration)
+    workers = workers or os.cpu_count() or 1
+    size = chunk_size or max(1, min(25, -(-runs // (8 * workers))))
+    chunks = [list(range(a, min(runs, a + size))) for a in range(0, runs, size)]
+    progress = progress or Progress(runs)
+    engine = (f"dask ({getattr(scheduler, 'scheduler_address', scheduler)})" if scheduler
+              else f"local ({workers} worker{'s' if workers > 1 else ''})")
+    t0 = time.monotonic()
+    by_run: dict = {}
+    stream = _dask(task, chunks, scheduler) if scheduler else _local(task, chunks, workers)
+    for rows in stream:
+        for row in rows:
+            by_run[row["run"]] = row
+        progress(len(by_run), runs)
+    wall = time.monotonic() - t0
+    if sorted(by_run) != list(range(runs)):
+        raise RuntimeError(f"campaign returned runs {sorted(by_run)[:10]}..., expected 0..{runs-1}")
+    cols = report.columns(list(by_run.values()))
+    scen, spec = load_task(task)
+    meta = {**asdict(task), "scenario_name": scen.name, "dispersions_name": spec.name,
+            "runs": runs, "engine": engine, "wall_s": wall, "success": spec.success}
+    if output:
+        write_campaign(cols, meta, task, output, figures)
+    return CampaignResult(cols, meta, output)
+
+
+def write_campaign(cols: dict, meta: dict, task: CampaignTask, output: str,
+                   figures: bool = True) -> None:
+    """Write tables, ``campaign.json``, a copy of the dispersion file, summary and figures."""
+    os.makedirs(output, exist_ok=True)
+    report.write_tables(report_rows(cols), output)
+    with open(os.path.join(output, "campaign.json"), "w", encoding="utf-8") as f:
+        json.dump(meta, f, indent=2)
+    shutil.copyfile(task.dispersions, os.path.join(output, "dispersions.yaml"))
+    text = report.summary_markdown(cols, {**meta, "scenario": meta["scenario_name"],
+                                          "dispersions": meta["dispersions_name"]})
+    with open(os.path.join(output, "summary.md"), "w", encoding="utf-8") as f:
+        f.write(text)
+    if figures:
+        traces = {r: run_one(task, r)[1] for r in report.worst_runs(cols)}
+        report.write_figures(cols, traces, output)
+
+
+def report_rows(cols: dict) -> list[dict]:
+    """Return named columns as rows."""
+    names = list(cols)
+    return [dict(zip(names, vals)) for vals in zip(*cols.values())]
+
+
+# ---- replay ---------------------------------------------------------------------------------
+
+def task_of(output: str) -> CampaignTask:
+    """Return the task of a written campaign (its ``campaign.json``)."""
+    with open(os.path.join(output, "campaign.json"), encoding="utf-8") as f:
+        meta = json.load(f)
+    return CampaignTask(meta["scenario"], meta["dispersions"], int(meta["seed"]),
+                        meta.get("duration"))
+
+
+def replay_offline(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult]:
+    """Re-run run ``index`` (same draw) offline: its row and arrays."""
+    return run_one(task, index)
+
+
+def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
+    """
+    Return the node parameters that make the three nodes run the draw of run ``index``: the
+    dispersed plant URDF (written to ``out_dir``), the initial state, the sensor model.
+    """
+    scen, spec = load_task(task)
+    draw = spec.draw(task.seed, index)
+    urdf = os.path.join(out_dir, "plant.urdf")
+    with open(urdf, "w", encoding="utf-8") as f:
+        f.write(dispersed_urdf(scen.plant_robot(), draw))
+    phi0, dphi0 = initial_state(scen, draw)
+    state = {"base": phi0[:6].tolist(), "arm": phi0[6:].tolist(),
+             "base_rate": dphi0[:6].tolist(), "arm_rate": dphi0[6:].tolist()}
+    s = draw.sensor
+    sim = {"urdf_path": urdf, "plant_masses": "table2", **state,
+           **{f"measurement.{k}": (list(v) if isinstance(v, tuple) else v)
+              for k, v in asdict(s).items()}}
+    if task.duration:
+        sim["duration"] = float(task.duration)
+    return {"simulator": sim, "trajectory": dict(state)}
+
+
+def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
+    """
+    Run the draw of run ``index`` through the three nodes (lockstep, recorded) and compare the
+    recorded torque commands with the offline replay.
+
+    :returns: ``{"bag": path, "steps": K, "max_torque_difference": Nm}``.
+    """
+    from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415
+    from spacemanip_ros.tools import run_scenario  # noqa: PLC0415
+
+    os.makedirs(out_dir, exist_ok=True)
+    _, offline = replay_offline(task, index)
+    run_dir = run_scenario.run([task.scenario, "--output", out_dir],
+                               overrides=ros_overrides(task, index, out_dir))
+    bag = read_bag(os.path.join(run_dir, "bag"))
+    cmd = np.asarray(bag["/effort_controller/commands"]["data"])
+    k = offline.tau.shape[0]
+    diff = (float(np.abs(cmd[:k] - offline.tau).max()) if cmd.shape[0] >= k
+            else float("inf"))
+    return {"bag": os.path.join(run_dir, "bag"), "steps": int(cmd.shape[0]),
+            "offline_steps": k, "max_torque_difference": diff}
+
+
+# ---- command line ---------------------------------------------------------------------------
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Return the command-line options."""
+    ap = argparse.ArgumentParser(prog="campaign", description=__doc__.split("\n\n")[0])
+    ap.add_argument("scenario", nargs="?", help="scenario name or path (not with --replay-run)")
+    ap.add_argument("--dispersions", "-d", help="dispersion file name or path")
+    ap.add_argument("--runs", "-n", type=int, default=100)
+    ap.add_argument("--seed", "-s", type=int, default=0)
+    ap.add_argument("--output", "-o", help="campaign directory (required)", required=True)
+    ap.add_argument("--workers", "-j", type=int, default=None, help="local worker processes")
+    ap.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds per run")
+    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--replay-run", type=int, default=None, metavar="I",
+                    help="re-run run I of the campaign in --output")
+    ap.add_argument("--ros", action="store_true", help="replay through the three nodes, recorded")
+    return ap.parse_args(argv)
+
+
+def _replay_main(args: argparse.Namespace) -> int:
+    task = task_of(args.output)
+    i = args.replay_run
+    row, _ = replay_offline(task, i)
+    cols = report.read_table(os.path.join(args.output, "results.parquet"))
+    stored = {k: v[cols["run"].index(i)] for k, v in cols.items()}
+    diffs = [k for k in row if not _same(row[k], stored.get(k))]
+    print(f"replay of run {i}: {row['stop_reason']}, success {row['success']}, final position "
+          f"error {row['final_position_error']:.3e} m; "
+          + ("identical to the table row" if not diffs else f"DIFFERS in {diffs}"))
+    if args.ros:
+        res = replay_ros(task, i, os.path.join(args.output, f"replay-{i}"))
+        print(f"ROS replay: {res['steps']} commands recorded in {res['bag']}; largest torque "
+              f"difference to the offline replay {res['max_torque_difference']:.3e} Nm")
+        if not res["max_torque_difference"] <= 1e-9:
+            return 1
+    return 0 if not diffs else 1
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+        return True
+    return a == b
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``campaign``."""
+    args = parse_args(argv)
+    from spacemanip_ros.core.errors import SpacemanipError  # noqa: PLC0415
+
+    try:
+        if args.replay_run is not None:
+            return _replay_main(args)
+        if not args.scenario or not args.dispersions:
+            print("campaign: SCENARIO and --dispersions are required", file=sys.stderr)
+            return 2
+        res = run_campaign(args.scenario, args.dispersions, args.runs, args.seed, args.output,
+                           args.workers, args.scheduler, args.duration,
+                           figures=not args.no_figures)
+    except SpacemanipError as exc:
+        print(f"campaign: {exc}", file=sys.stderr)
+        return 2
+    n, k = len(res.columns["run"]), sum(res.columns["success"])
+    print(f"campaign: {k}/{n} runs succeeded, {res.meta['wall_s']:.1f} s "
+          f"({n / res.meta['wall_s']:.1f} runs/s, {res.meta['engine']}) -> {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
