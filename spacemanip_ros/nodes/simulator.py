@@ -34,13 +34,14 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 
 from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (WORLD_FRAME, InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
-from .params import Param
-from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
+from .params import Param, finite_list
+from .setup_model import (DOUBLE_ARRAY, MODEL_PARAMS, initial_state, initial_state_params,
                           load_scenario_param, load_model, masses_param)
 
 STATE_TOPICS = ("/clock", "/joint_states", "/base/odom")
@@ -74,6 +75,33 @@ PARAMS = [
     Param("exit_at_end", True, "End the process when the duration is reached", read_only=True),
 ]
 
+#: Sensor and actuator models between plant and controller (core/measurement.py), all off by
+#: default; a campaign replay sets them to a run's draw.
+PARAMS += [
+    *(Param(f"measurement.{name}", 0.0, f"Gaussian noise standard deviation of the published "
+            f"state: {name.removesuffix('_sigma').replace('_', ' ')} [rad, rad/s, m or m/s]",
+            low=0.0, high=1e6, read_only=True) for name in SIGMA_FIELDS),
+    Param("measurement.delay_steps", 0, "Publish the state of this many periods earlier",
+          low=0, high=100000, read_only=True),
+    Param("measurement.torque_scale", None, "Actuator gain per joint (unset: 1)",
+          type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
+    Param("measurement.torque_bias", None, "Actuator offset per joint [Nm] (unset: 0)",
+          type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
+    Param("measurement.seed", 0, "Seed of the noise stream", low=0, high=2 ** 63 - 1,
+          read_only=True),
+]
+
+
+def sensor_model(values: dict) -> SensorActuatorModel:
+    """Return the measurement model of the ``measurement.*`` parameters."""
+    return SensorActuatorModel(
+        **{name: values[f"measurement.{name}"] for name in SIGMA_FIELDS},
+        delay_steps=values["measurement.delay_steps"],
+        torque_scale=tuple(values["measurement.torque_scale"] or ()),
+        torque_bias=tuple(values["measurement.torque_bias"] or ()),
+        seed=values["measurement.seed"])
+
+
 TRIAD_LENGTH = 0.3
 TRIAD_COLOURS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
@@ -102,6 +130,7 @@ class SimulatorNode(LifecycleNode):
             duration = p["duration"] or (scen.duration if scen else 0.0)
             self.n_steps = int(round(duration / self.dt)) if duration > 0.0 else None
             self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep)
+            self.sensor = SensorActuator(sensor_model(p.values), self.robot)
         except (ValueError, OSError) as exc:  # SpacemanipError is a ValueError
             self.get_logger().error(f"configure failed: {exc}")
             self.diag.set(ERROR, f"configure failed: {exc}")
@@ -273,6 +302,7 @@ class SimulatorNode(LifecycleNode):
     def _advance(self, tau: np.ndarray) -> None:
         """Step the plant by dt holding ``tau``; publish the next state or finish."""
         self.awaiting = False
+        tau = self.sensor.actuate(tau)
         try:
             self.plant.step(tau, self.dt)
         except ValueError as exc:
@@ -295,7 +325,9 @@ class SimulatorNode(LifecycleNode):
 
     def _publish_state(self, resend: bool = False) -> None:
         stamp_ns = self.k * self.dt_ns
-        phi, dphi = self.plant.phi, self.plant.dphi
+        if not resend:  # the measurement of instant k, once (a re-send repeats it)
+            self._measured = self.sensor.measure(self.k, self.plant.phi, self.plant.dphi)
+        phi, dphi = self._measured
         try:
             g_s0 = sm.base_pose(self.robot, phi[:6])
             V_b = sm.base_body_twist(self.robot, phi[:6], dphi[:6])
@@ -319,7 +351,7 @@ class SimulatorNode(LifecycleNode):
             period = self.params["marker_period"]
             if period > 0.0 and stamp_ns >= self.next_marker_ns:
                 self.next_marker_ns = stamp_ns + s_to_ns(period)
-                self.pub_markers.publish(self._markers(phi, stamp_ns))
+                self.pub_markers.publish(self._markers(self.plant.phi, stamp_ns))
 
     def _fail(self, reason: str) -> None:
         """Stop stepping on an error; a bounded run then ends its process with status 1."""
@@ -398,6 +430,7 @@ class SimulatorNode(LifecycleNode):
             self.phi0, self.dphi0 = initial_state(self.params.values, self.robot,
                                                   load_scenario_param(self.params.values))
             self.plant.reset(self.phi0, self.dphi0)
+            self.sensor.reset()
         except ValueError as exc:
             response.success, response.message = False, f"reset failed: {exc}"
             return response

@@ -32,6 +32,7 @@ from typing import Callable, Iterator, Sequence
 import numpy as np
 
 from spacemanip_ros.core.closed_loop import ClosedLoopResult
+from spacemanip_ros.core.measurement import SensorActuatorModel
 from spacemanip_ros.core.dispersion import (DispersionSpec, dispersed_urdf, initial_state,
                                             load_dispersions, resolve_path, run_draw)
 from spacemanip_ros.core.scenario import Scenario, load_scenario
@@ -261,13 +262,13 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
     phi0, dphi0 = initial_state(scen, draw)
     state = {"base": phi0[:6].tolist(), "arm": phi0[6:].tolist(),
              "base_rate": dphi0[:6].tolist(), "arm_rate": dphi0[6:].tolist()}
-    s = draw.sensor
+    nominal = asdict(SensorActuatorModel())
     sim = {"urdf_path": urdf, "plant_masses": "table2", **state,
            **{f"measurement.{k}": (list(v) if isinstance(v, tuple) else v)
-              for k, v in asdict(s).items()}}
+              for k, v in asdict(draw.sensor).items() if v != nominal[k]}}
     if task.duration:
         sim["duration"] = float(task.duration)
-    return {"simulator": sim, "trajectory": dict(state)}
+    return {"simulator": sim, "trajectory": {k: list(v) for k, v in state.items()}}
 
 
 def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
@@ -280,10 +281,13 @@ def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
     from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415
     from spacemanip_ros.tools import run_scenario  # noqa: PLC0415
 
-    os.makedirs(out_dir, exist_ok=True)
+    shutil.rmtree(out_dir, ignore_errors=True)  # a fresh bag each replay
+    os.makedirs(out_dir)
     _, offline = replay_offline(task, index)
-    run_dir = run_scenario.run([task.scenario, "--output", out_dir],
-                               overrides=ros_overrides(task, index, out_dir))
+    params = [f"--param={node}:{name}={json.dumps(value)}"  # JSON is YAML; floats exact
+              for node, values in ros_overrides(task, index, out_dir).items()
+              for name, value in values.items()]
+    run_dir = run_scenario.run([task.scenario, "--output", out_dir, *params])
     bag = read_bag(os.path.join(run_dir, "bag"))
     cmd = np.asarray(bag["/effort_controller/commands"]["data"])
     k = offline.tau.shape[0]
