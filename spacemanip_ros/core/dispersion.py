@@ -257,9 +257,18 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None
 # ---- loading and validation ------------------------------------------------------------------
 
 def _number(path: str, key: str, val: object) -> float:
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not np.isfinite(val):
+    """A finite number; also ``1e-3`` written without a dot (a string to YAML 1.1)."""
+    x = None
+    if isinstance(val, (int, float)) and not isinstance(val, bool):
+        x = float(val)
+    elif isinstance(val, str):
+        try:
+            x = float(val)
+        except ValueError:
+            x = None
+    if x is None or not np.isfinite(x):
         raise DispersionError(path, key, val, "expected a finite number")
-    return float(val)
+    return x
 
 
 def _dist(path: str, key: str, d: object, field_name: str) -> Dist:
