@@ -75,6 +75,7 @@ setup(
             "controller = spacemanip_ros.nodes.controller:main",
             "recorder = spacemanip_ros.bag.recorder:main",
             "run_scenario = spacemanip_ros.tools.run_scenario:main",
+            "campaign = spacemanip_ros.tools.campaign:main",
             "report = spacemanip_ros.tools.report:main",
             "replay = spacemanip_ros.bag.replay:main",
             "bag_recover = spacemanip_ros.bag.recover:main",

@@ -16,13 +16,14 @@ from .core.reduction import reduced_dynamics
 from .core.robot import TABLE3_TRUE_MASSES, load_robot
 from .core.scenario import Scenario, load_scenario
 from .core.trajectory import Hold, PoseMove, Reference, Trajectory, Trapezoid, plan_pose_move
+from .tools.campaign import run_campaign
 
 __all__ = [
     "base_body_twist", "base_coordinates_from_pose", "base_pose", "base_rates_from_body_twist",
     "body_jacobian", "ClosedLoopResult", "coriolis_matrix", "forward_dynamics",
     "forward_kinematics", "GainError", "Hold", "link_poses", "load_robot", "load_scenario",
     "mass_matrix", "plan_pose_move", "Plant", "PoseMove", "reduced_dynamics", "Reference",
-    "run_closed_loop", "run_scenario", "Scenario", "ScenarioError", "SingularBaseError",
+    "run_campaign", "run_closed_loop", "run_scenario", "Scenario", "ScenarioError", "SingularBaseError",
     "SpacemanipError", "spatial_jacobian", "spatial_momentum", "TABLE3_TRUE_MASSES",
     "TELEMETRY_FIELDS", "Trajectory", "Trapezoid", "URDFError", "WorkspaceController",
 ]
