@@ -23,7 +23,8 @@ __all__ = [
     "body_jacobian", "ClosedLoopResult", "coriolis_matrix", "forward_dynamics",
     "forward_kinematics", "GainError", "Hold", "link_poses", "load_robot", "load_scenario",
     "mass_matrix", "plan_pose_move", "Plant", "PoseMove", "reduced_dynamics", "Reference",
-    "run_campaign", "run_closed_loop", "run_scenario", "Scenario", "ScenarioError", "SingularBaseError",
+    "run_campaign", "run_closed_loop", "run_scenario", "Scenario", "ScenarioError",
+    "SingularBaseError",
     "SpacemanipError", "spatial_jacobian", "spatial_momentum", "TABLE3_TRUE_MASSES",
     "TELEMETRY_FIELDS", "Trajectory", "Trapezoid", "URDFError", "WorkspaceController",
 ]

@@ -10,10 +10,9 @@ import subprocess
 import sys
 
 import pytest
+from test_campaign import SHORT, tables_equal
 
 from spacemanip_ros.tools import campaign
-
-from test_campaign import SHORT, tables_equal
 
 distributed = pytest.importorskip("distributed")
 

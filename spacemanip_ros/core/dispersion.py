@@ -99,7 +99,7 @@ class DispersionSpec:
     arm_joint_names: tuple[str, ...]
     base_order: tuple[str, ...]
 
-    def draw(self, seed: int, index: int) -> "Draw":
+    def draw(self, seed: int, index: int) -> Draw:
         """Return the draw of run ``index`` of a campaign with ``seed`` (depends on both only)."""
         rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
         n = len(self.arm_joint_names)
@@ -333,7 +333,8 @@ def _mapping(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict
     for k in val:
         if k not in allowed:
             where = f"{key}.{k}" if key else str(k)
-            raise DispersionError(path, where, val[k], f"unknown key (known: {', '.join(allowed)})")
+            raise DispersionError(path, where, val[k],
+                                  f"unknown key (known: {', '.join(allowed)})")
     return val
 
 

@@ -28,8 +28,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base_state import (base_body_twist, base_coordinates_from_pose, base_pose,
-                         base_rates_from_body_twist)
+from .base_state import (
+    base_body_twist,
+    base_coordinates_from_pose,
+    base_pose,
+    base_rates_from_body_twist,
+)
 from .lie import exp_so3
 from .robot import RobotModel
 

@@ -25,16 +25,22 @@ import shutil
 import sys
 import time
 import uuid
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
 from spacemanip_ros.core.closed_loop import ClosedLoopResult
+from spacemanip_ros.core.dispersion import (
+    DispersionSpec,
+    dispersed_urdf,
+    initial_state,
+    load_dispersions,
+    resolve_path,
+    run_draw,
+)
 from spacemanip_ros.core.measurement import SensorActuatorModel
-from spacemanip_ros.core.dispersion import (DispersionSpec, dispersed_urdf, initial_state,
-                                            load_dispersions, resolve_path, run_draw)
 from spacemanip_ros.core.scenario import Scenario, load_scenario
 from spacemanip_ros.tools import campaign_report as report
 
@@ -201,7 +207,8 @@ def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
         progress(len(by_run), runs)
     wall = time.monotonic() - t0
     if sorted(by_run) != list(range(runs)):
-        raise RuntimeError(f"campaign returned runs {sorted(by_run)[:10]}..., expected 0..{runs-1}")
+        raise RuntimeError(f"campaign returned {len(by_run)} distinct runs, expected "
+                           f"0 .. {runs - 1}")
     cols = report.columns(list(by_run.values()))
     scen, spec = load_task(task)
     meta = {**asdict(task), "scenario_name": scen.name, "dispersions_name": spec.name,

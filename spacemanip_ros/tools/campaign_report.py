@@ -240,7 +240,8 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     for r, res in traces.items():
-        axes[0].semilogy(res.t, np.maximum(res.telemetry["position_error"], 1e-12), label=f"run {r}")
+        axes[0].semilogy(res.t, np.maximum(res.telemetry["position_error"], 1e-12),
+                         label=f"run {r}")
         axes[1].plot(res.t, np.abs(res.tau).max(axis=1), label=f"run {r}")
         axes[2].plot(res.t, res.telemetry["manipulability"], label=f"run {r}")
     for ax, title in zip(axes, ("position error [m]", "max |tau| [Nm]", "manipulability")):
