@@ -1,0 +1,62 @@
+"""A campaign run replayed through the three nodes (lockstep, recorded) equals its offline
+replay: the dispersed plant, initial state and the seeded sensor/actuator model all reach the
+simulator node."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.dispersion import load_dispersions
+from spacemanip_ros.tools import campaign
+
+from test_campaign import write
+
+DOMAIN_ID = 147
+
+EVERYTHING = """
+links:
+  '*': {mass_scale: {dist: uniform, low: 0.9, high: 1.1},
+        inertia_scale: {dist: uniform, low: 0.9, high: 1.1}}
+  link2: {com_offset: {dist: normal, sigma: 0.01}}
+initial_state:
+  joint_offset: {dist: normal, sigma: 0.01}
+  base_linear_rate: {dist: normal, sigma: 0.005}
+  base_angular_rate: {dist: normal, sigma: 0.005}
+sensors:
+  joint_position_sigma: {dist: fixed, value: 1.0e-4}
+  joint_velocity_sigma: {dist: fixed, value: 2.0e-3}
+  base_position_sigma: {dist: fixed, value: 1.0e-3}
+  base_attitude_sigma: {dist: fixed, value: 1.0e-4}
+  base_linear_velocity_sigma: {dist: fixed, value: 5.0e-4}
+  base_angular_velocity_sigma: {dist: fixed, value: 5.0e-5}
+  delay_steps: {dist: fixed, value: 1}
+  torque_scale: {dist: normal, mean: 1.0, sigma: 0.03}
+"""
+
+
+@pytest.mark.dds
+def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    monkeypatch.setenv("PYTHONPATH", os.path.dirname(os.path.dirname(os.path.abspath(
+        __file__))) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    path = write(tmp_path, "everything.yaml", EVERYTHING)
+    out = os.path.join(tmp_path, "camp")
+    campaign.run_campaign("trapezoid", path, 2, seed=4, output=out, workers=1, duration=0.5,
+                          figures=False)
+    task = campaign.task_of(out)
+    res = campaign.replay_ros(task, 1, os.path.join(out, "replay-1"))
+    assert res["steps"] == res["offline_steps"] == 50
+    assert res["max_torque_difference"] <= 1e-9, res
+    # The draw matters: the nominal run's torques differ from the recorded ones.
+    scen = sm.load_scenario("trapezoid")
+    scen.duration = 0.5
+    nominal = sm.run_scenario(scen)
+    _, offline = campaign.replay_offline(task, 1)
+    assert float(np.abs(nominal.tau - offline.tau).max()) > 1e-3
+    assert load_dispersions(path, scen.plant_robot()).sensors  # the sensors were dispersed
+    assert os.path.isfile(os.path.join(res["bag"], "metadata.yaml"))
