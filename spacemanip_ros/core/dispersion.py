@@ -43,6 +43,7 @@ from .measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 from .plant import Plant
 from .robot import RobotModel, config_path, load_robot
 from .scenario import Scenario
+from .trajectory import Reference, Trajectory
 
 LINK_FIELDS = ("mass_scale", "inertia_scale", "com_offset")
 INITIAL_FIELDS = ("base_linear_rate", "base_angular_rate", "joint_offset")
@@ -231,8 +232,26 @@ def initial_state(scenario: Scenario, draw: Draw) -> tuple[np.ndarray, np.ndarra
     return scenario.phi0 + draw.phi0_offset, scenario.dphi0 + draw.dphi0_offset
 
 
-def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None
-             ) -> tuple[ClosedLoopResult, RobotModel]:
+class SampledTrajectory:
+    """
+    A trajectory whose samples are computed once and reused (read-only) by every run that
+    starts at the same pose: sampling is pure Python and a third of an offline run's time.
+    """
+
+    def __init__(self, trajectory: Trajectory) -> None:
+        self.trajectory = trajectory
+        self._samples: dict[float, Reference] = {}
+
+    def sample(self, t: float) -> Reference:
+        """Return the reference at ``t`` (computed on first use)."""
+        ref = self._samples.get(t)
+        if ref is None:
+            ref = self._samples[t] = self.trajectory.sample(t)
+        return ref
+
+
+def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
+             trajectories: dict | None = None) -> tuple[ClosedLoopResult, RobotModel]:
     """
     Run a scenario offline with a draw: dispersed plant and initial state, the draw's sensor
     and actuator models, the scenario's nominal controller (as :func:`run_scenario`).
@@ -241,12 +260,21 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None
     kinematics), as the trajectory node does with the initial-state parameters.
 
     :param n_steps: Control periods to run (None: the scenario's).
+    :param trajectories: A cache ``{start pose bytes: SampledTrajectory}`` shared by the runs
+        of one scenario (None: sample afresh).
     :returns: The closed-loop arrays and the plant model they ran on.
     """
     robot = dispersed_robot(scenario.plant_robot(), draw)
     phi0, dphi0 = initial_state(scenario, draw)
     plant = Plant(robot, phi0, dphi0, scenario.substep)
-    traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(), phi0))
+    g_start = forward_kinematics(scenario.controller_robot(), phi0)
+    if trajectories is None:
+        traj = scenario.make_trajectory(g_start)
+    else:
+        key = g_start.tobytes()
+        if key not in trajectories:
+            trajectories[key] = SampledTrajectory(scenario.make_trajectory(g_start))
+        traj = trajectories[key]
     sensor = SensorActuator(draw.sensor, robot) if draw.sensor.active else None
     result = run_closed_loop(plant, scenario.make_controller(), traj, scenario.dt,
                              scenario.n_steps if n_steps is None else n_steps, scenario.name,

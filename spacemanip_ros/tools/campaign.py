@@ -61,22 +61,27 @@ class CampaignTask:
 _LOADED: dict = {}
 
 
-def load_task(task: CampaignTask) -> tuple[Scenario, DispersionSpec]:
-    """Return the task's scenario and dispersions (validated; cached per process)."""
+def _loaded(task: CampaignTask) -> tuple[Scenario, DispersionSpec, dict]:
+    """Scenario, dispersions and sampled trajectories of a task, loaded once per process."""
     key = (task.scenario, task.dispersions, task.duration)
     if key not in _LOADED:
         scen = load_scenario(task.scenario)
         if task.duration:
             scen.duration = float(task.duration)
-        _LOADED[key] = (scen, load_dispersions(task.dispersions, scen.plant_robot()))
+        _LOADED[key] = (scen, load_dispersions(task.dispersions, scen.plant_robot()), {})
     return _LOADED[key]
+
+
+def load_task(task: CampaignTask) -> tuple[Scenario, DispersionSpec]:
+    """Return the task's scenario and dispersions (validated; cached per process)."""
+    return _loaded(task)[:2]
 
 
 def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult]:
     """Run ``index`` of the campaign: its table row and its closed-loop arrays."""
-    scen, spec = load_task(task)
+    scen, spec, trajectories = _loaded(task)
     draw = spec.draw(task.seed, index)
-    result, robot = run_draw(scen, draw)
+    result, robot = run_draw(scen, draw, trajectories=trajectories)
     return report.run_metrics(result, robot, spec, draw, scen.n_steps), result
 
 
