@@ -365,6 +365,14 @@ def test_time_to_converge():
     assert campaign_report.time_to_converge(t, pos, rot, 2.0, 0.05) == 0.0
 
 
+def test_a_run_stopped_early_fails_and_has_not_converged(tmp_path, scenario):
+    path = write(tmp_path, "bias.yaml", "sensors:\n  torque_bias: {dist: fixed, value: 0.5}\n")
+    row, res = campaign.run_one(campaign.make_task("trapezoid", path, 0, 1.0), 0)
+    assert res.stopped.startswith("joint velocity limit") and res.t.size < 100
+    assert row["stop_reason"] == res.stopped and not row["success"]
+    assert row["failed"].split(",")[0] == "stopped" and math.isnan(row["time_to_converge"])
+
+
 def test_success_criteria_name_what_failed(tmp_path, scenario):
     path = write(tmp_path, "tight.yaml", "success: {max_torque: 1.0, max_joint_speed: 100.0}\n")
     row, res = campaign.run_one(campaign.make_task("trapezoid", path, 0, 0.05), 0)

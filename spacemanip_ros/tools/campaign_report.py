@@ -79,6 +79,8 @@ def run_metrics(result: ClosedLoopResult, plant_robot: RobotModel, spec: Dispers
     for name, val in zip(plant_robot.arm_joint_names, tau_max):
         row[f"max_torque.{name}"] = float(val)
     failed = [] if not result.stopped and result.t.size == completed_steps else ["stopped"]
+    if failed:  # a run that stopped early has not converged, however small its errors were
+        row["time_to_converge"] = float("nan")
     failed += [k for k, bound in spec.success.items() if not row[k] <= bound]
     row["success"], row["failed"] = not failed, ",".join(failed)
     row.update({f"d.{k}": v for k, v in draw.values().items()})
@@ -232,6 +234,8 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
                    c=["tab:blue" if s else "tab:red" for s in cols["success"]])
         ax.set_xlabel(name)
         ax.set_ylabel(m)
+        if "error" in m:
+            ax.set_yscale("log")
         ax.set_title(f"{m} vs {name} (rho {rho:+.2f})", fontsize=9)
     fig.tight_layout()
     files.append(os.path.join(out_dir, "influence.png"))
