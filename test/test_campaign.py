@@ -379,3 +379,46 @@ def test_success_criteria_name_what_failed(tmp_path, scenario):
     assert row["max_torque"] == float(np.abs(res.tau).max()) > 1.0
     assert not row["success"] and row["failed"] == "max_torque"
     assert row["max_torque.shoulder_z"] == float(np.abs(res.tau[:, 0]).max())
+
+
+def test_a_run_that_raises_gives_an_error_row(monkeypatch):
+    real = campaign.run_draw
+
+    def flaky(scen, draw, **kw):
+        if draw.index == 1:
+            raise sm.SingularBaseError(1.5707)
+        return real(scen, draw, **kw)
+
+    monkeypatch.setattr(campaign, "run_draw", flaky)
+    res = campaign.run_campaign("trapezoid", "table3_masses", 3, seed=1, workers=1,
+                                duration=0.05, figures=False)
+    rows = res.rows
+    assert [r["run"] for r in rows] == [0, 1, 2] and list(rows[1]) == list(rows[0])
+    assert rows[1]["failed"] == "error" and rows[1]["stop_reason"].startswith("error: base")
+    assert math.isnan(rows[1]["max_torque"]) and rows[1]["d.mass_scale.link1"] > 0
+    assert rows[0]["stop_reason"] == "completed"
+
+
+class _Tty:
+    def __init__(self) -> None:
+        self.text = ""
+
+    def isatty(self) -> bool:
+        return True
+
+    def write(self, s: str) -> None:
+        self.text += s
+
+    def flush(self) -> None:
+        pass
+
+
+def test_progress_bar_on_a_terminal_only():
+    tty = _Tty()
+    bar = campaign.Progress(10, tty)
+    bar(10, 10)
+    assert "10/10 runs" in tty.text and "runs/s" in tty.text and "ETA 0 s" in tty.text
+    pipe = _Tty()
+    pipe.isatty = lambda: False
+    campaign.Progress(10, pipe)(10, 10)
+    assert pipe.text == ""

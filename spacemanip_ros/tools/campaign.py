@@ -40,6 +40,7 @@ from spacemanip_ros.core.dispersion import (
     resolve_path,
     run_draw,
 )
+from spacemanip_ros.core.errors import SpacemanipError
 from spacemanip_ros.core.measurement import SensorActuatorModel
 from spacemanip_ros.core.scenario import Scenario, load_scenario
 from spacemanip_ros.tools import campaign_report as report
@@ -77,11 +78,17 @@ def load_task(task: CampaignTask) -> tuple[Scenario, DispersionSpec]:
     return _loaded(task)[:2]
 
 
-def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult]:
-    """Run ``index`` of the campaign: its table row and its closed-loop arrays."""
+def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult | None]:
+    """
+    Run ``index`` of the campaign: its table row and its closed-loop arrays (None, and an
+    error row, when the run raised: e.g. a noisy base pose on the Euler singularity).
+    """
     scen, spec, trajectories = _loaded(task)
     draw = spec.draw(task.seed, index)
-    result, robot = run_draw(scen, draw, trajectories=trajectories)
+    try:
+        result, robot = run_draw(scen, draw, trajectories=trajectories)
+    except SpacemanipError as exc:
+        return report.error_row(draw, str(exc)), None
     return report.run_metrics(result, robot, spec, draw, scen.n_steps), result
 
 
@@ -236,7 +243,8 @@ def write_campaign(cols: dict, meta: dict, task: CampaignTask, output: str,
     with open(os.path.join(output, "summary.md"), "w", encoding="utf-8") as f:
         f.write(text)
     if figures:
-        traces = {r: run_one(task, r)[1] for r in report.worst_runs(cols)}
+        traces = {r: res for r in report.worst_runs(cols)
+                  if (res := run_one(task, r)[1]) is not None}
         report.write_figures(cols, traces, output)
 
 
@@ -357,8 +365,6 @@ def _same(a: object, b: object) -> bool:
 def main(argv: Sequence[str] | None = None) -> int:
     """Console script ``campaign``."""
     args = parse_args(argv)
-    from spacemanip_ros.core.errors import SpacemanipError  # noqa: PLC0415
-
     try:
         if args.replay_run is not None:
             return _replay_main(args)

@@ -45,6 +45,17 @@ def time_to_converge(t: np.ndarray, pos: np.ndarray, rot: np.ndarray, pos_tol: f
     return float(t[bad[-1] + 1])
 
 
+def _row(draw: Draw, joint_names: tuple[str, ...], stop_reason: str, failed: list[str],
+         steps: int, metrics: dict, tau_max: np.ndarray) -> dict:
+    """One table row in the table's column order."""
+    row = {"run": draw.index, "success": not failed, "stop_reason": stop_reason,
+           "failed": ",".join(failed), "steps": steps}
+    row.update({m: metrics[m] for m in METRICS})
+    row.update({f"max_torque.{n}": float(v) for n, v in zip(joint_names, tau_max)})
+    row.update({f"d.{k}": v for k, v in draw.values().items()})
+    return row
+
+
 def run_metrics(result: ClosedLoopResult, plant_robot: RobotModel, spec: DispersionSpec,
                 draw: Draw, completed_steps: int) -> dict:
     """
@@ -57,12 +68,7 @@ def run_metrics(result: ClosedLoopResult, plant_robot: RobotModel, spec: Dispers
     final_pos, final_rot = pose_errors(result.ref_pose[-1],
                                        forward_kinematics(plant_robot, result.phi[-1]))
     tau_max = np.abs(result.tau).max(axis=0)
-    row = {
-        "run": draw.index,
-        "success": False,
-        "stop_reason": result.stopped or "completed",
-        "failed": "",
-        "steps": int(result.t.size),
+    metrics = {
         "final_position_error": final_pos,
         "final_rotation_error": final_rot,
         "max_position_error": float(np.max(tel["position_error"])),
@@ -76,15 +82,19 @@ def run_metrics(result: ClosedLoopResult, plant_robot: RobotModel, spec: Dispers
                                              spec.converge["position_error"],
                                              spec.converge["rotation_error"]),
     }
-    for name, val in zip(plant_robot.arm_joint_names, tau_max):
-        row[f"max_torque.{name}"] = float(val)
     failed = [] if not result.stopped and result.t.size == completed_steps else ["stopped"]
     if failed:  # a run that stopped early has not converged, however small its errors were
-        row["time_to_converge"] = float("nan")
-    failed += [k for k, bound in spec.success.items() if not row[k] <= bound]
-    row["success"], row["failed"] = not failed, ",".join(failed)
-    row.update({f"d.{k}": v for k, v in draw.values().items()})
-    return row
+        metrics["time_to_converge"] = float("nan")
+    failed += [k for k, bound in spec.success.items() if not metrics[k] <= bound]
+    return _row(draw, plant_robot.arm_joint_names, result.stopped or "completed", failed,
+                int(result.t.size), metrics, tau_max)
+
+
+def error_row(draw: Draw, reason: str) -> dict:
+    """Return the row of a run that raised (metrics NaN, ``failed`` = ``error``)."""
+    nan = float("nan")
+    return _row(draw, draw.arm_joint_names, f"error: {reason}", ["error"], 0,
+                dict.fromkeys(METRICS, nan), np.full(len(draw.arm_joint_names), nan))
 
 
 # ---- tables ---------------------------------------------------------------------------------
