@@ -62,14 +62,18 @@ def test_a_worker_killed_mid_campaign_loses_no_result():
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         client.wait_for_workers(2, timeout=120)
         victim = procs[1]
-        killed_at = []
+        victim_address = next(addr for addr, pid in client.run(os.getpid).items()
+                              if pid == victim.pid)
+        killed_at, lost = [], []
 
         def progress(done: int, total: int) -> None:
             if not killed_at and done >= 2:
+                lost.extend(client.processing([victim_address])[victim_address])
                 victim.send_signal(signal.SIGKILL)
                 killed_at.append(done)
 
-        result = campaign.run_campaign("trapezoid", "table3_masses", scheduler=client,
+        # The address, as --scheduler gives it: the campaign connects its own client.
+        result = campaign.run_campaign("trapezoid", "table3_masses", scheduler=address,
                                        progress=progress, **kw)
         client.close()
     finally:
@@ -78,6 +82,7 @@ def test_a_worker_killed_mid_campaign_loses_no_result():
                 os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert killed_at and killed_at[0] < runs, "the worker was not killed mid-campaign"
+    assert lost, "the killed worker held no task"
     assert victim.returncode == -signal.SIGKILL
     runs_seen = [r["run"] for r in result.rows]
     assert runs_seen == list(range(runs))  # N rows, no duplicates
