@@ -36,5 +36,8 @@ sensors:
   # a gain error of sigma 3 % per joint.
   torque_scale: {dist: normal, mean: 1.0, sigma: 0.03}
   # Residual friction/cogging not compensated and current-sensor offset: sigma 0.2 Nm per joint
-  # (0.1 % of the 200 Nm shoulder/elbow rating, 0.2 % of the wrists').
+  # (0.1 % of the 200 Nm shoulder/elbow rating, 0.2 % of the wrists'). On 10.2.1 any offset
+  # (0.02 Nm already) drives the 7-DOF arm's uncontrolled self-motion (the law has no
+  # null-space term) until a wrist joint trips its speed limit: set it to fixed 0 to study
+  # the sensors alone.
   torque_bias: {dist: normal, mean: 0.0, sigma: 0.2}
