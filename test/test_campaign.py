@@ -12,13 +12,12 @@ import spacemanip_ros as sm
 from spacemanip_ros.core.base_state import base_pose
 from spacemanip_ros.core.closed_loop import run_closed_loop
 from spacemanip_ros.core.dispersion import (
-    DispersionError,
     Draw,
     dispersed_robot,
     dispersed_urdf,
-    load_dispersions,
     run_draw,
 )
+from spacemanip_ros.core.dispersion_file import DispersionError, load_dispersions
 from spacemanip_ros.core.lie import log_so3
 from spacemanip_ros.core.measurement import SensorActuator, SensorActuatorModel
 from spacemanip_ros.core.robot import load_robot

@@ -8,12 +8,11 @@ import os
 
 import numpy as np
 import pytest
+from test_campaign import write
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.dispersion import load_dispersions
+from spacemanip_ros.core.dispersion_file import load_dispersions
 from spacemanip_ros.tools import campaign
-
-from test_campaign import write
 
 DOMAIN_ID = 147
 

@@ -32,14 +32,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from spacemanip_ros.core.closed_loop import ClosedLoopResult
-from spacemanip_ros.core.dispersion import (
-    DispersionSpec,
-    dispersed_urdf,
-    initial_state,
-    load_dispersions,
-    resolve_path,
-    run_draw,
-)
+from spacemanip_ros.core.dispersion import DispersionSpec, dispersed_urdf, initial_state, run_draw
+from spacemanip_ros.core.dispersion_file import load_dispersions, resolve_path
 from spacemanip_ros.core.errors import SpacemanipError
 from spacemanip_ros.core.measurement import SensorActuatorModel
 from spacemanip_ros.core.scenario import Scenario, load_scenario
