@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -298,6 +300,32 @@ def test_one_and_two_local_workers_give_identical_tables(scenario):
     assert len(one.rows) == 4 and [r["run"] for r in one.rows] == [0, 1, 2, 3]
     assert tables_equal(one.rows, two.rows)
     assert len({r["d.sensors.seed"] for r in one.rows}) == 4  # the runs did differ
+
+
+def test_a_local_worker_killed_mid_campaign_loses_no_result(monkeypatch):
+    kw = {"runs": 8, "seed": 9, "duration": 0.5, "chunk_size": 1, "figures": False}
+    reference = campaign.run_campaign("trapezoid", "table3_masses", workers=1, **kw)
+    killed, pools = [], []
+    real_pool = campaign.ProcessPoolExecutor
+
+    def counting_pool(*args, **kwargs):
+        pools.append(1)
+        return real_pool(*args, **kwargs)
+
+    monkeypatch.setattr(campaign, "ProcessPoolExecutor", counting_pool)
+
+    def progress(done: int, total: int) -> None:
+        children = multiprocessing.active_children()
+        if not killed and done >= 2 and children:
+            os.kill(children[0].pid, signal.SIGKILL)
+            killed.append(done)
+
+    result = campaign.run_campaign("trapezoid", "table3_masses", workers=2, progress=progress,
+                                   **kw)
+    assert killed and killed[0] < 8
+    assert len(pools) >= 2  # the broken pool was replaced for the chunks not returned
+    assert [r["run"] for r in result.rows] == list(range(8))
+    assert tables_equal(result.rows, reference.rows)
 
 
 def test_results_files_replay_and_summary(tmp_path):

@@ -10,9 +10,10 @@ offline, or through the three nodes with recording (a bag in ``DIR/replay-I/``),
 with row I.
 
 Run i draws from ``SeedSequence(S, spawn_key=(i,))`` only, so the table does not depend on the
-worker count, the engine or the order of completion. Runs go to workers in chunks; on Dask a
-chunk lost with its worker is recomputed by the scheduler (and a failing one retried), and the
-table is assembled by run index, so it has exactly N rows.
+worker count, the engine or the order of completion. Runs go to workers in chunks; a chunk lost
+with its worker is recomputed (on Dask by the scheduler, which also retries a failing one;
+locally by a new process pool for the chunks not returned), and the table is assembled by run
+index, so it has exactly N rows.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -41,6 +43,8 @@ from spacemanip_ros.tools import campaign_report as report
 
 #: Progress callback: (runs done, runs in all).
 ProgressFn = Callable[[int, int], None]
+#: Local engine: times a pool whose worker died is started again for the chunks not returned.
+MAX_POOL_RESTARTS = 3
 
 
 @dataclass(frozen=True)
@@ -101,10 +105,22 @@ def _local(task: CampaignTask, chunks: list[list[int]], workers: int) -> Iterato
     # Fork after a warm-up so every worker inherits the loaded model and compiled kernels.
     scen, spec = load_task(task)
     run_draw(scen, spec.draw(task.seed, 0), n_steps=1)
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as ex:
-        futures = [ex.submit(run_chunk, task, c) for c in chunks]
-        for fut in as_completed(futures):
-            yield fut.result()
+    pending, restarts = list(chunks), 0
+    while pending:  # a worker that died breaks the pool: the chunks not returned run again
+        done: set[int] = set()
+        try:
+            with ProcessPoolExecutor(workers,
+                                     mp_context=multiprocessing.get_context("fork")) as ex:
+                futures = {ex.submit(run_chunk, task, c): j for j, c in enumerate(pending)}
+                for fut in as_completed(futures):
+                    rows = fut.result()
+                    done.add(futures[fut])
+                    yield rows
+        except BrokenProcessPool:
+            restarts += 1
+            if restarts > MAX_POOL_RESTARTS:
+                raise
+        pending = [c for j, c in enumerate(pending) if j not in done]
 
 
 def _dask(task: CampaignTask, chunks: list[list[int]], scheduler: object
