@@ -304,11 +304,14 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
 def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
     """
     Run the draw of run ``index`` through the three nodes (lockstep, recorded) and compare the
-    recorded torque commands with the offline replay.
+    recorded torque commands, paired with the offline instants by the stamp they answer, with
+    the offline replay.
 
-    :returns: ``{"bag": path, "steps": K, "max_torque_difference": Nm}``.
+    :returns: ``{"bag": path, "steps": instants with a recorded command, "offline_steps": K,
+        "max_torque_difference": Nm}`` (inf when an instant has no command).
     """
     from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415
+    from spacemanip_ros.nodes.convert import parse_command, s_to_ns  # noqa: PLC0415
     from spacemanip_ros.tools import run_scenario  # noqa: PLC0415
 
     shutil.rmtree(out_dir, ignore_errors=True)  # a fresh bag each replay
@@ -318,13 +321,20 @@ def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
               for node, values in ros_overrides(task, index, out_dir).items()
               for name, value in values.items()]
     run_dir = run_scenario.run([task.scenario, "--output", out_dir, *params])
-    bag = read_bag(os.path.join(run_dir, "bag"))
-    cmd = np.asarray(bag["/effort_controller/commands"]["data"])
-    k = offline.tau.shape[0]
-    diff = (float(np.abs(cmd[:k] - offline.tau).max()) if cmd.shape[0] >= k
-            else float("inf"))
-    return {"bag": os.path.join(run_dir, "bag"), "steps": int(cmd.shape[0]),
-            "offline_steps": k, "max_torque_difference": diff}
+    topic = "/effort_controller/commands"
+    bag = read_bag(os.path.join(run_dir, "bag"), topics=[topic], keep_messages=True)
+    n_arm = offline.tau.shape[1]
+    by_stamp: dict = {}
+    for msg in bag[topic].messages:
+        tau, stamp = parse_command(msg, n_arm, topic)
+        if stamp is not None:
+            by_stamp.setdefault(int(stamp), tau)  # a re-sent state is answered again
+    dt_ns = s_to_ns(load_task(task)[0].dt)
+    diffs = [float(np.abs(by_stamp[k * dt_ns] - offline.tau[k]).max()) if k * dt_ns in by_stamp
+             else float("inf") for k in range(offline.tau.shape[0])]
+    return {"bag": os.path.join(run_dir, "bag"),
+            "steps": sum(k * dt_ns in by_stamp for k in range(len(diffs))),
+            "offline_steps": len(diffs), "max_torque_difference": max(diffs)}
 
 
 # ---- command line ---------------------------------------------------------------------------
