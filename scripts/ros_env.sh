@@ -4,3 +4,11 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 100) + 101 ))}
 export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
 export PYTHONPATH="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)${PYTHONPATH:+:$PYTHONPATH}"
+# Interface packages built by scripts/build_interfaces.sh (tf2_msgs), when present.
+for _sp in "$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"/.venv/ros_interfaces/lib/python3*/site-packages; do
+  if [ -d "$_sp" ]; then
+    export PYTHONPATH="$PYTHONPATH:$_sp"
+    export LD_LIBRARY_PATH="${_sp%/python3*}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  fi
+done
+unset _sp

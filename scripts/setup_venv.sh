@@ -17,3 +17,4 @@ fi
 # first node or tool started after the set-up does not compile them (README: cold start).
 .venv/bin/python -m spacemanip_ros.tools.precompile \
   || echo "warning: precompile failed: the numba kernels will be compiled on first use" >&2
+scripts/build_interfaces.sh  # tf2_msgs (for /tf) from the wheels, unless importable
