@@ -90,7 +90,8 @@ def corrupt_js(name: str, msg: dict) -> dict:
 
 
 CASES = [
-    ("js", "unknown_joint", ["/joint_states", "name", "bogus_joint"]),
+    # An unknown name is ignored (extra joints are allowed): the arm joint it replaced is missing.
+    ("js", "unknown_joint", ["/joint_states", "missing", "shoulder_z"]),
     ("js", "missing_joint", ["/joint_states", "missing", "wrist_x"]),
     ("js", "short_velocity", ["/joint_states", "velocity"]),
     ("js", "nan_position", ["/joint_states", "position", "shoulder_x"]),

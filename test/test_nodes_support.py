@@ -134,9 +134,17 @@ class Proc:
         self.stop(signal.SIGKILL)
 
 
-def node(name: str, domain_id: int, log_dir: str, **params: object) -> Proc:
-    """Start ``python -m spacemanip_ros.nodes.<name>`` with ``-p`` parameters."""
+def node(name: str, domain_id: int, log_dir: str, ns: str = "", params_file: str = "",
+         **params: object) -> Proc:
+    """
+    Start ``python -m spacemanip_ros.nodes.<name>`` with ``-p`` parameters, in namespace
+    ``ns`` (``-r __ns:=``) and with ``--params-file params_file`` when given.
+    """
     args = [PY, "-m", f"spacemanip_ros.nodes.{name}", "--ros-args"]
+    if ns:
+        args += ["-r", f"__ns:={ns}"]
+    if params_file:
+        args += ["--params-file", params_file]
     for key, val in params.items():
         text = json.dumps(val) if isinstance(val, (list, bool)) else str(val)
         args += ["-p", f"{key}:={text}"]
@@ -144,10 +152,15 @@ def node(name: str, domain_id: int, log_dir: str, **params: object) -> Proc:
 
 
 class Probe(Proc):
-    """The probe process: :meth:`events` yields the JSON messages it reports."""
+    """
+    The probe process: :meth:`events` yields the JSON messages it reports. ``topics`` may
+    carry a namespace (``/robot1/ee/pose``); with ``ns`` the probe's publishers (js, odom, ref,
+    goal) are in that namespace.
+    """
 
-    def __init__(self, domain_id: int, log_dir: str, topics: list[str]) -> None:
-        super().__init__([PY, os.path.abspath(__file__), *topics], domain_id,
+    def __init__(self, domain_id: int, log_dir: str, topics: list[str], ns: str = "") -> None:
+        super().__init__([PY, os.path.abspath(__file__), *topics, *([f"--ns={ns}"] if ns else [])],
+                         domain_id,
                          os.path.join(log_dir, f"probe-{time.monotonic_ns()}.log"))
         self.seen: list[dict] = []
 
@@ -194,19 +207,24 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
-    from rcl_interfaces.msg import Log
+    from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.qos import QoSProfile
+    from std_msgs.msg import String
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
     from spacemanip_ros.core.trajectory import Reference
-    from spacemanip_ros.nodes.common import QOS_STREAM
+    from spacemanip_ros.nodes.common import QOS_LATCHED, QOS_STREAM
+    from spacemanip_ros.nodes.frames import tf_message_type
     from spacemanip_ros.nodes.convert import (joint_state_msg, odom_msg, parse_command,
                                               reference_msg, time_to_ns)
     from spacemanip_ros.core.lie import rot_from_quat
 
     out = sys.stdout
+    ns = next((a[len("--ns="):] for a in topics if a.startswith("--ns=")), "")
+    topics = [t for t in topics if not t.startswith("--ns=")]
 
     def emit(obj: dict) -> None:
         out.write(json.dumps(obj) + "\n")
@@ -246,18 +264,60 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
             dict(name=s.name, level=int.from_bytes(s.level, "little"), message=s.message,
                  values={kv.key: kv.value for kv in s.values}) for s in m.status])),
         "/rosout": (Log, lambda m: dict(name=m.name, level=int(m.level), msg=m.msg)),
+        "/robot_description": (String, lambda m: dict(data=m.data)),
     }
+    TF = tf_message_type()
+    if TF is not None:
+        def tf_conv(m):
+            return dict(transforms=[dict(
+                stamp=time_to_ns(t.header.stamp), parent=t.header.frame_id, child=t.child_frame_id,
+                p=[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z],
+                q=[t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                   t.transform.rotation.w]) for t in m.transforms])
+        handlers["/tf"] = (TF, tf_conv)
+        handlers["/tf_static"] = (TF, tf_conv)
+    latched = ("/robot_description", "/tf_static")
     pubs = {}
     subs = {}
     for topic in topics:
-        mtype, conv = handlers[topic]
+        # A namespaced topic (/robot1/ee/pose) has the handler of its relative name.
+        key = next(h for h in sorted(handlers, key=len, reverse=True)
+                   if topic == h or topic.endswith(h))
+        mtype, conv = handlers[key]
         qos = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability)
+        if key in latched:
+            qos = QOS_LATCHED
         subs[topic] = nd.create_subscription(mtype, topic, lambda m, t=topic, c=conv: emit(
             dict(topic=t, **c(m))), qos)
-    pubs["js"] = nd.create_publisher(JointState, "/joint_states", QOS_STREAM)
-    pubs["odom"] = nd.create_publisher(Odometry, "/base/odom", QOS_STREAM)
-    pubs["ref"] = nd.create_publisher(MultiDOFJointTrajectory, "/ee/reference", QOS_STREAM)
-    pubs["goal"] = nd.create_publisher(PoseStamped, "/ee/goal", QOS_STREAM)
+    pubs["js"] = nd.create_publisher(JointState, ns + "/joint_states", QOS_STREAM)
+    pubs["odom"] = nd.create_publisher(Odometry, ns + "/base/odom", QOS_STREAM)
+    pubs["ref"] = nd.create_publisher(MultiDOFJointTrajectory, ns + "/ee/reference", QOS_STREAM)
+    pubs["goal"] = nd.create_publisher(PoseStamped, ns + "/ee/goal", QOS_STREAM)
+    pending: dict = {}  # op -> (future, reply builder)
+
+    def param_value(v) -> ParameterValue:
+        if isinstance(v, bool):
+            return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
+        if isinstance(v, int):
+            return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
+        if isinstance(v, float):
+            return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+        if isinstance(v, str):
+            return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+        if all(isinstance(x, int) for x in v):
+            return ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY, integer_array_value=v)
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                              double_array_value=[float(x) for x in v])
+
+    def plain(pv: ParameterValue):
+        return {ParameterType.PARAMETER_NOT_SET: None,
+                ParameterType.PARAMETER_BOOL: pv.bool_value,
+                ParameterType.PARAMETER_INTEGER: pv.integer_value,
+                ParameterType.PARAMETER_DOUBLE: pv.double_value,
+                ParameterType.PARAMETER_STRING: pv.string_value,
+                ParameterType.PARAMETER_DOUBLE_ARRAY: list(pv.double_array_value),
+                ParameterType.PARAMETER_INTEGER_ARRAY: list(pv.integer_array_value),
+                }.get(pv.type, "?")
     cmds: queue.Queue = queue.Queue()
     clients: dict = {}
 
@@ -307,11 +367,37 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
             pubs["odom"].publish(m)
         elif op == "ref":
             ref = Reference(pose(c["p"], c["q"]), np.asarray(c["v"]), np.asarray(c["a"]))
-            m = reference_msg(ref, "ee_output", c["stamp"])
+            m = reference_msg(ref, c.get("joint", "ee_output"), c["stamp"],
+                              c.get("frame", "world"))
             pubs["ref"].publish(m)
+        elif op == "set_param":  # ros2 param set <node> <name> <value>
+            cli = nd.create_client(SetParameters, c["node"] + "/set_parameters")
+            if not cli.wait_for_service(timeout_sec=0.0):
+                cmds.put(c)
+                return
+            fut = cli.call_async(SetParameters.Request(parameters=[
+                Parameter(name=c["name"], value=param_value(c["value"]))]))
+            fut.add_done_callback(lambda f: emit(dict(
+                event="set_param", name=c["name"], successful=f.result().results[0].successful,
+                reason=f.result().results[0].reason)))
+            pending[id(fut)] = (fut, cli)
+            return
+        elif op == "get_param":  # ros2 param get <node> <name>
+            cli = nd.create_client(GetParameters, c["node"] + "/get_parameters")
+            if not cli.wait_for_service(timeout_sec=0.0):
+                cmds.put(c)
+                return
+            fut = cli.call_async(GetParameters.Request(names=[c["name"]]))
+            fut.add_done_callback(lambda f: emit(dict(
+                event="get_param", name=c["name"], value=plain(f.result().values[0]))))
+            pending[id(fut)] = (fut, cli)
+            return
+        elif op == "graph":  # ros2 topic list -t
+            emit(dict(event="graph", topics=[[n, t] for n, t in nd.get_topic_names_and_types()]))
+            return
         elif op == "goal":
             m = PoseStamped()
-            m.header.frame_id = "world"
+            m.header.frame_id = c.get("frame", "world")
             m.pose.position.x, m.pose.position.y, m.pose.position.z = c["p"]
             o = m.pose.orientation
             o.x, o.y, o.z, o.w = c["q"]

@@ -1,11 +1,18 @@
 """
 Controller node (lifecycle): the paper's workspace controller over the topic contract.
 
-Subscribes ``/joint_states`` (matched by joint NAME), ``/base/odom`` and ``/ee/reference``;
-rebuilds ``phi``/``dphi`` (base coordinates from the odometry pose, rates from its body twist);
-runs :meth:`WorkspaceController.step`; publishes ``/effort_controller/commands`` (its layout
-label carries the stamp of the state it answers), ``/ee/pose``, ``/controller/telemetry`` and
-``/diagnostics``.
+Subscribes ``joint_states`` (matched by joint NAME; other joints ignored), ``base/odom`` and
+``ee/reference`` (in ``world_frame``, for the output frame); rebuilds ``phi``/``dphi`` (base
+coordinates from the odometry pose, rates from its body twist); runs
+:meth:`WorkspaceController.step`; publishes ``effort_controller/commands`` (its layout label
+carries the stamp of the state it answers), ``ee/pose``, ``controller/telemetry`` and
+``/diagnostics``. Robot topics are relative (``__ns`` moves them).
+
+Gains ``kp``, ``kd``, ``ki``, ``w_t``, ``lambda0`` and ``effort_limits`` may be set at run time
+(``ros2 param set``): a set is validated with Theorem 1's conditions (refused naming the
+condition), applied at the next control step and logged; after configure the parameters hold
+the values in use. Timers and the stale-input watchdog run on wall time (``use_sim_time`` only
+affects the node clock).
 
 Input synchronization (``sync``):
 
@@ -25,6 +32,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -34,17 +42,20 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
+from spacemanip_ros.core.control import (TELEMETRY_FIELDS, WorkspaceController, as_gain,
+                                         check_gains)
 
 from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
                       parse_odom, parse_reference, pose_stamped, time_to_ns)
+from .frames import frame_params
 from .params import Param, finite_list
 from .setup_model import MODEL_PARAMS, load_model, load_scenario_param, masses_param
 
-JS_TOPIC, ODOM_TOPIC, REF_TOPIC = "/joint_states", "/base/odom", "/ee/reference"
-COMMAND_TOPIC = "/effort_controller/commands"
+COMMAND_TOPIC = "effort_controller/commands"
+#: Run-time settable parameters (applied at the next control step).
+LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
 DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
 #: Stamps kept per input while waiting for the other inputs of the same stamp.
 BUFFER = 16
@@ -59,14 +70,18 @@ def _gain(value: list) -> str | None:
 PARAMS = [
     *MODEL_PARAMS,
     masses_param("controller_masses", "controller"),
-    *(Param(k, None, f"Gain {k} (eqs. 105-110): 1 or 6 numbers (unset: the scenario's)",
-            type_=DOUBLE_ARRAY, validator=_gain, read_only=True) for k in ("kp", "kd", "ki")),
+    *(Param(k, None, f"Gain {k} (eqs. 105-110): 1 or 6 numbers (unset: the scenario's); "
+            "settable at run time (Theorem 1 checked)", type_=DOUBLE_ARRAY, validator=_gain)
+      for k in ("kp", "kd", "ki")),
+    Param("effort_limits", None, "Torque bounds [Nm]: 1 (all joints) or one per arm joint "
+          "(unset: the URDF's <limit effort>); settable at run time", type_=DOUBLE_ARRAY,
+          validator=finite_list()),
     Param("dt", 0.0, "Control period [s] for the integral term (0: the scenario's, else 0.01)",
           low=0.0, high=10.0, read_only=True),
     Param("w_t", 0.0, "Manipulability threshold of the damping (eq. 127) (0: the scenario's, "
-          "else sqrt(10))", low=0.0, high=1e9, read_only=True),
+          "else sqrt(10)); settable at run time", low=0.0, high=1e9),
     Param("lambda0", -1.0, "Largest damping factor (eq. 127) (negative: the scenario's, else "
-          "200)", low=-1.0, high=1e9, read_only=True),
+          "200); settable at run time", low=-1.0, high=1e9),
     Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
           "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
     Param("dynamics", "", "Dynamics route: fast or paper (empty: the scenario's, else fast)",
@@ -88,7 +103,14 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("controller")
-        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: controller")
+        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
+                                                    "spacemanip_ros: controller")
+        self.params.check_all = self._check_live
+        self.params.on_change = self._on_params
+        self.ctrl: WorkspaceController | None = None
+        self._writing_back = False
+        self._sync_hint_logged = False
+        self.pending: set[str] = set()
         self.active = False
         self._subs: list = []
         self._timer = None
@@ -107,12 +129,77 @@ class ControllerNode(LifecycleNode):
             return val[0] if isinstance(val, list) and len(val) == 1 else val
 
         momentum = v["momentum"] or (scen.momentum if scen is not None else None)
-        return WorkspaceController(
+        ctrl = WorkspaceController(
             self.robot, kp=pick("kp", None, 60.0), kd=pick("kd", None, 15.0),
             ki=pick("ki", None, 10.0), dt=pick("dt", 0.0, 0.01), w_t=pick("w_t", 0.0, 10 ** 0.5),
             lambda0=pick("lambda0", -1.0, 200.0), feedforward=pick("feedforward", "", "corrected"),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
             dynamics=pick("dynamics", "", "fast"))
+        if v["effort_limits"]:
+            ctrl.tau_max = self._limits(v["effort_limits"])
+        return ctrl
+
+    # ---- run-time parameters ----------------------------------------------------------------
+
+    def _limits(self, values: list) -> np.ndarray:
+        n = self.robot.n_arm
+        if len(values) not in (1, n):
+            raise ValueError(f"parameter 'effort_limits' = {values}: needs 1 or {n} numbers")
+        lim = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
+        if not np.all(lim > 0.0):
+            raise ValueError(f"parameter 'effort_limits' = {values}: must be positive")
+        return lim
+
+    def _check_live(self, v: dict) -> str | None:
+        """Why the run-time parameters ``v`` are refused (Theorem 1, limits), or None."""
+        if self.ctrl is None:
+            return None  # unconfigured: checked with the whole model at configure
+        try:
+            gains = [as_gain(v[k][0] if len(v[k] or []) == 1 else v[k], k)
+                     if v[k] else getattr(self.ctrl, k) for k in ("kp", "kd", "ki")]
+            if v["effort_limits"]:
+                self._limits(v["effort_limits"])
+        except ValueError as exc:  # GainError is a ValueError
+            return str(exc)
+        problems = check_gains(*gains)
+        if problems:
+            return "Theorem 1: " + "; ".join(problems)
+        if v["w_t"] is not None and v["w_t"] <= 0.0:
+            return "w_t must be > 0"
+        if v["lambda0"] is not None and v["lambda0"] < 0.0:
+            return "lambda0 must be >= 0"
+        return None
+
+    def _on_params(self, names: set[str]) -> None:
+        live = names & set(LIVE)
+        if live and self.ctrl is not None and not self._writing_back:
+            self.pending |= live  # applied at the next control step
+
+    def _apply_pending(self) -> None:
+        v, ctrl = self.params.values, self.ctrl
+        for k in sorted(self.pending):
+            if k in ("kp", "kd", "ki"):
+                setattr(ctrl, k, as_gain(v[k][0] if len(v[k]) == 1 else v[k], k))
+            elif k == "effort_limits":
+                ctrl.tau_max = self._limits(v[k])
+            else:
+                setattr(ctrl, k, float(v[k]))
+        ctrl.kp_inv = np.linalg.inv(ctrl.kp)
+        self.get_logger().info("parameters applied at this step: " + ", ".join(
+            f"{k}={v[k]}" for k in sorted(self.pending)))
+        self.pending = set()
+
+    def _write_back(self) -> None:
+        """Set the live parameters to the values in use (``ros2 param get`` shows them)."""
+        c = self.ctrl
+        values = {k: [float(x) for x in np.diag(getattr(c, k))] for k in ("kp", "kd", "ki")}
+        values.update(w_t=c.w_t, lambda0=c.lambda0,
+                      effort_limits=[float(x) for x in c.tau_max])
+        self._writing_back = True
+        try:
+            self.set_parameters_atomically([Parameter(k, value=val) for k, val in values.items()])
+        finally:
+            self._writing_back = False
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the model and gains; create publishers and subscriptions."""
@@ -124,19 +211,24 @@ class ControllerNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         # The odometry conversion imports scipy on first use: now, not in the first callback.
         sm.base_coordinates_from_pose(self.robot, sm.base_pose(self.robot, np.zeros(6)))
+        self.pending = set()
+        self._write_back()
+        p = self.params
+        self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
         self.zero = np.zeros(self.robot.n_arm)
         self.labels = ["t", *TELEMETRY_FIELDS]
         self._clear()
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
-        self.pub_pose = self.out.publisher(PoseStamped, "/ee/pose", QOS_STREAM)
-        self.pub_tel = self.out.publisher(Float64MultiArray, "/controller/telemetry", QOS_STREAM)
+        self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
+        self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
         self._subs = [
-            self.create_subscription(JointState, JS_TOPIC, self._on_js, QOS_STREAM),
-            self.create_subscription(Odometry, ODOM_TOPIC, self._on_odom, QOS_STREAM),
-            self.create_subscription(MultiDOFJointTrajectory, REF_TOPIC, self._on_ref,
+            self.create_subscription(JointState, "joint_states", self._on_js, QOS_STREAM),
+            self.create_subscription(Odometry, "base/odom", self._on_odom, QOS_STREAM),
+            self.create_subscription(MultiDOFJointTrajectory, "ee/reference", self._on_ref,
                                      QOS_STREAM),
         ]
+        self.js_topic, self.odom_topic, self.ref_topic = (s.topic_name for s in self._subs)
         self.get_logger().info(f"configured: {self.robot.n_arm}-joint arm, output "
                                f"'{self.robot.output_frame}', sync={self.params['sync']}")
         self.diag.set(OK, "configured")
@@ -145,7 +237,8 @@ class ControllerNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Start computing."""
         self.active = True
-        self._timer = self.create_timer(0.05, self._watch)
+        self._timer = self.create_timer(0.05, self._watch,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag.set(WARN, "waiting for input")
         return TransitionCallbackReturn.SUCCESS
 
@@ -227,11 +320,11 @@ class ControllerNode(LifecycleNode):
         self._check_time(stamp)
         self.last_js_stamp, self.js_wall = stamp, time.monotonic()
         try:
-            q, dq = parse_joint_state(msg, self.index, JS_TOPIC)
+            q, dq = parse_joint_state(msg, self.index, self.js_topic)
         except InputError as exc:
-            self._reject(JS_TOPIC, exc, stamp)
+            self._reject(self.js_topic, exc, stamp)
             return
-        self._accept(JS_TOPIC)
+        self._accept(self.js_topic)
         self._store(self.js, stamp, (q, dq))
         if stamp == self.answered:
             self._publish_command(self.cached, stamp)  # a re-sent state: same answer
@@ -244,14 +337,14 @@ class ControllerNode(LifecycleNode):
         stamp = time_to_ns(msg.header.stamp)
         self._check_time(stamp)
         try:
-            g_s0, V_b = parse_odom(msg, ODOM_TOPIC)
+            g_s0, V_b = parse_odom(msg, self.odom_topic)
             theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
             dtheta = sm.base_rates_from_body_twist(self.robot, theta, V_b)
         except (InputError, sm.SingularBaseError) as exc:
-            self._reject(ODOM_TOPIC, exc, stamp)
+            self._reject(self.odom_topic, exc, stamp)
             return
         self.theta_prev = theta
-        self._accept(ODOM_TOPIC)
+        self._accept(self.odom_topic)
         self._store(self.odom, stamp, (theta, dtheta))
         self._try_compute(stamp)
 
@@ -260,11 +353,12 @@ class ControllerNode(LifecycleNode):
             return
         stamp = time_to_ns(msg.header.stamp)
         try:
-            ref = parse_reference(msg, REF_TOPIC)
+            ref = parse_reference(msg, self.ref_topic, self.world, self.robot.output_frame,
+                                  self.prefix)
         except InputError as exc:
-            self._reject(REF_TOPIC, exc, stamp)
+            self._reject(self.ref_topic, exc, stamp)
             return
-        self._accept(REF_TOPIC)
+        self._accept(self.ref_topic)
         self._store(self.ref, stamp, ref)
         self._try_compute(stamp)
 
@@ -285,6 +379,8 @@ class ControllerNode(LifecycleNode):
             if stamp not in self.js or not self.odom or not self.ref:
                 return
             js, odom, ref = self.js[stamp], self.odom[max(self.odom)], self.ref[max(self.ref)]
+        if self.pending:
+            self._apply_pending()
         phi = np.concatenate([odom[0], js[0]])
         dphi = np.concatenate([odom[1], js[1]])
         try:
@@ -335,13 +431,21 @@ class ControllerNode(LifecycleNode):
         age = now - self.js_wall
         if self.last_js_stamp is not None and age > timeout and not self.bad:
             if self.answered == self.last_js_stamp:
-                stale = [f"{JS_TOPIC} (no message for {age:.2f} s)"]
+                stale = [f"{self.js_topic} (no message for {age:.2f} s)"]
             else:
                 exact = self.params["sync"] == "exact"
                 stale = [f"{t} (none for t={ns_to_s(self.last_js_stamp):.3f} s)"
-                         for t, buf in ((ODOM_TOPIC, self.odom), (REF_TOPIC, self.ref))
+                         for t, buf in ((self.odom_topic, self.odom), (self.ref_topic, self.ref))
                          if (self.last_js_stamp not in buf if exact else not buf)]
             reason = "stale input: " + (", ".join(stale) or "no usable inputs")
+            if (self.params["sync"] == "exact" and self.ref and not self._sync_hint_logged
+                    and self.last_js_stamp not in self.ref):
+                self._sync_hint_logged = True
+                self.get_logger().warn(
+                    f"{self.ref_topic}: references stamped t={ns_to_s(max(self.ref)):.3f} s "
+                    f"are ignored: sync is 'exact' and no reference carries the joint state's "
+                    f"stamp t={ns_to_s(self.last_js_stamp):.3f} s; for a source that does not "
+                    "stamp in step (wall-clock stamps) set sync:=latest")
             if now - self.stale_wall >= timeout:  # zero torque once per timeout, not per tick
                 self.stale_wall = now
                 self.get_logger().error(f"{reason}: zero torque")

@@ -26,8 +26,9 @@ from spacemanip_ros.core.trajectory import Reference
 #: World (inertial) frame and base centre-of-mass frame names.
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
-#: Tolerance on | |q| - 1 | of an incoming quaternion.
-QUAT_TOL = 1e-6
+#: Tolerance on | |q| - 1 | of an incoming quaternion: within it the quaternion is normalised
+#: (a 4-digit quaternion has norm 1 +- 1e-4), beyond it the message is rejected.
+QUAT_TOL = 1e-3
 #: Label prefix of the command's layout dimension; the suffix carries the stamp (ns) of the
 #: state the command was computed from, so a lockstep simulator can pair them. Consumers of the
 #: ros2_control convention ignore the layout.
@@ -83,7 +84,7 @@ def _pose_from(p: Sequence[float], q: Sequence[float], topic: str, what: str) ->
     norm = float(np.linalg.norm(quat))
     if abs(norm - 1.0) > QUAT_TOL:
         raise InputError(f"{topic}: field {what}.orientation is not a unit quaternion "
-                         f"(norm {norm:.9g})")
+                         f"(norm {norm:.9g}, tolerance {QUAT_TOL})")
     g = np.eye(4)
     g[:3, :3] = rot_from_quat(quat / norm)
     g[:3, 3] = pos
@@ -143,9 +144,12 @@ def parse_joint_state(msg: JointState, index: dict[str, int], topic: str
     """
     Return arm positions and velocities in model order, matched by joint NAME.
 
+    Joints not in ``index`` (a gripper, another robot's joints: joint_state_broadcaster
+    publishes every joint) are ignored; only the arm joints' values are checked.
+
     :param index: Joint name -> model index of every arm joint.
     :returns: ``(q, dq)``, each shape (len(index),).
-    :raises InputError: Unknown, duplicate or missing joints, wrong array lengths, NaN/Inf.
+    :raises InputError: Duplicate or missing arm joints, wrong array lengths, NaN/Inf.
     """
     names = list(msg.name)
     for field_name in ("position", "velocity"):
@@ -158,7 +162,7 @@ def parse_joint_state(msg: JointState, index: dict[str, int], topic: str
     for i, name in enumerate(names):
         j = index.get(name)
         if j is None:
-            raise InputError(f"{topic}: field name[{i}]: unknown joint '{name}'")
+            continue
         if not np.isnan(q[j]):
             raise InputError(f"{topic}: field name[{i}]: joint '{name}' given twice")
         q[j], dq[j] = msg.position[i], msg.velocity[i]
@@ -172,12 +176,13 @@ def parse_joint_state(msg: JointState, index: dict[str, int], topic: str
     return q, dq
 
 
-def odom_msg(g_s0: np.ndarray, V_b: np.ndarray, stamp_ns: int) -> Odometry:
-    """Return ``Odometry``: base CoM pose in ``world``, body twist in ``base_link`` (REP 105)."""
+def odom_msg(g_s0: np.ndarray, V_b: np.ndarray, stamp_ns: int, frame: str = WORLD_FRAME,
+             child: str = BASE_FRAME) -> Odometry:
+    """Return ``Odometry``: base CoM pose in ``frame``, body twist in ``child`` (REP 105)."""
     msg = Odometry()
     msg.header.stamp = ns_to_time(stamp_ns)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = BASE_FRAME
+    msg.header.frame_id = frame
+    msg.child_frame_id = child
     pose_to_msg(g_s0, msg.pose.pose)
     twist_to_msg(V_b, msg.twist.twist)
     return msg
@@ -189,11 +194,12 @@ def parse_odom(msg: Odometry, topic: str) -> tuple[np.ndarray, np.ndarray]:
             twist_from_msg(msg.twist.twist, topic, "twist.twist"))
 
 
-def reference_msg(ref: Reference, frame: str, stamp_ns: int) -> MultiDOFJointTrajectory:
+def reference_msg(ref: Reference, frame: str, stamp_ns: int, world: str = WORLD_FRAME
+                  ) -> MultiDOFJointTrajectory:
     """Return the one-point ``MultiDOFJointTrajectory`` of a reference (pose, twist, accel)."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = ns_to_time(stamp_ns)
-    msg.header.frame_id = WORLD_FRAME
+    msg.header.frame_id = world
     msg.joint_names = [frame]
     pt = MultiDOFJointTrajectoryPoint()
     tr = Transform()
@@ -208,8 +214,31 @@ def reference_msg(ref: Reference, frame: str, stamp_ns: int) -> MultiDOFJointTra
     return msg
 
 
-def parse_reference(msg: MultiDOFJointTrajectory, topic: str) -> Reference:
-    """Return the :class:`Reference` of the first point. :raises InputError:"""
+def check_frame(topic: str, field: str, given: str, expected: str, prefix: str = "") -> None:
+    """
+    Check that a message's frame names ``expected`` (bare or with the robot's ``prefix``; an
+    empty ``header.frame_id`` counts as the expected frame). :raises InputError:
+    """
+    if field == "header.frame_id" and not given:
+        return
+    if given not in (expected, prefix + expected):
+        raise InputError(f"{topic}: field {field} is '{given}', expected '{prefix + expected}'"
+                         + (f" or '{expected}'" if prefix else "")
+                         + " (no transform between frames is done)")
+
+
+def parse_reference(msg: MultiDOFJointTrajectory, topic: str, world: str = WORLD_FRAME,
+                    output: str | None = None, prefix: str = "") -> Reference:
+    """
+    Return the :class:`Reference` of the first point, checked to be in frame ``world`` and for
+    the joint (frame) ``output`` when given. :raises InputError:
+    """
+    check_frame(topic, "header.frame_id", msg.header.frame_id, world)
+    if output is not None:
+        if len(msg.joint_names) != 1:
+            raise InputError(f"{topic}: field joint_names has {len(msg.joint_names)} entries, "
+                             f"expected one: '{output}'")
+        check_frame(topic, "joint_names[0]", msg.joint_names[0], output, prefix)
     if len(msg.points) < 1:
         raise InputError(f"{topic}: field points is empty")
     pt = msg.points[0]

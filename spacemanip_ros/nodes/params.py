@@ -3,6 +3,10 @@ Declarative parameter tables for the nodes: one :class:`Param` per parameter, de
 with a full ``ParameterDescriptor`` (description, range, read-only) and a validator whose
 message names the parameter and the value. Values are cached on the node and refreshed only
 when a parameter changes (never read per tick).
+
+Floating-point parameters (and lists of them) are declared with dynamic typing and coerced:
+``-p kp:=60``, ``kp:=60.0``, ``kp:=[60, 60, 60, 60, 60, 60]`` and (for a list) the scalar
+``kp:=60`` (a list of one) are all accepted; anything else is refused naming the parameter.
 """
 
 from __future__ import annotations
@@ -19,6 +23,12 @@ from rclpy.parameter import Parameter
 
 #: A validator returns None when the value is fine, else the reason it is not.
 Validator = Callable[[Any], str | None]
+#: Types declared with dynamic typing and coerced (integers accepted as floats).
+NUMERIC = (Parameter.Type.DOUBLE, Parameter.Type.DOUBLE_ARRAY)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 @dataclass(frozen=True)
@@ -53,13 +63,35 @@ class Param:
             return self.type_
         return Parameter(self.name, value=self.default).type_
 
+    def numeric(self) -> bool:
+        """True for a float or float-list parameter (dynamically typed, coerced)."""
+        return self.ptype() in NUMERIC
+
+    def coerce(self, value: Any) -> Any:
+        """
+        Return ``value`` as the declared type: an int as a float, a number or numbers as a
+        float list. :raises ValueError: naming the parameter, for a value of another type.
+        """
+        if value is None or not self.numeric():
+            return value
+        if self.ptype() == Parameter.Type.DOUBLE:
+            if _number(value):
+                return float(value)
+            raise ValueError(f"parameter '{self.name}' = {value!r}: must be a number")
+        vals = [value] if _number(value) else list(value) if isinstance(
+            value, (list, tuple)) or hasattr(value, "tolist") else None
+        if vals is None or not all(_number(v) for v in vals):
+            raise ValueError(f"parameter '{self.name}' = {value!r}: must be a number or a "
+                             "list of numbers")
+        return [float(v) for v in vals]
+
     def descriptor(self) -> ParameterDescriptor:
         """Return the ROS descriptor: description, type, range, read-only flag."""
         desc = self.description
         if self.choices:
             desc += " (one of: " + ", ".join(self.choices) + ")"
         d = ParameterDescriptor(description=desc, type=self.ptype().value,
-                                read_only=self.read_only)
+                                read_only=self.read_only, dynamic_typing=self.numeric())
         if self.low is not None or self.high is not None:
             if self.ptype() == Parameter.Type.INTEGER:
                 d.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high),
@@ -110,19 +142,29 @@ class ParamTable:
 
     :param node: The node to declare them on.
     :param table: The parameter specifications.
+    :param on_change: Called with the names of parameters changed at run time (after caching).
+    :param check_all: Called with every value as a run-time set would leave them; returns why
+        the combination is refused (e.g. gains violating Theorem 1), or None.
     :raises ValueError: If a value given at start-up fails its validator.
     """
 
-    def __init__(self, node: Node, table: list[Param]) -> None:
+    def __init__(self, node: Node, table: list[Param],
+                 on_change: Callable[[set[str]], None] | None = None,
+                 check_all: Callable[[dict], str | None] | None = None) -> None:
         self._node = node
         self._specs = {p.name: p for p in table}
+        self.on_change = on_change
+        self.check_all = check_all
         self.values: dict[str, Any] = {}
         for p in table:
-            if p.default is None or (isinstance(p.default, list) and not p.default):
+            unset = p.default is None or (isinstance(p.default, list) and not p.default)
+            if p.numeric():
+                node.declare_parameter(p.name, None if unset else p.default, p.descriptor())
+            elif unset:
                 node.declare_parameter(p.name, p.ptype(), p.descriptor())
             else:
                 node.declare_parameter(p.name, p.default, p.descriptor())
-            value = self._read(p.name)
+            value = p.coerce(self._read(p.name))
             reason = p.check(value)
             if reason:
                 raise ValueError(reason)
@@ -142,17 +184,30 @@ class ParamTable:
         return self.values[name]
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
-        for prm in params:
-            spec = self._specs.get(prm.name)
-            if spec is None:
-                continue
-            reason = spec.check(prm.value)
-            if reason:
-                self._node.get_logger().error(reason)
-                return SetParametersResult(successful=False, reason=reason)
+        candidate = dict(self.values)
+        try:
+            for prm in params:
+                spec = self._specs.get(prm.name)
+                if spec is None:
+                    continue
+                value = prm.value
+                value = spec.coerce(list(value) if hasattr(value, "tolist") else value)
+                reason = spec.check(value)
+                if reason:
+                    raise ValueError(reason)
+                candidate[prm.name] = value
+            if self.check_all is not None and candidate != self.values:
+                reason = self.check_all(candidate)
+                if reason:
+                    raise ValueError("refused: " + reason)
+        except ValueError as exc:
+            self._node.get_logger().error(str(exc))
+            return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _changed(self, params: list[Parameter]) -> None:
         names = {p.name for p in params if p.name in self._specs}
         for name in names:
-            self.values[name] = self._read(name)
+            self.values[name] = self._specs[name].coerce(self._read(name))
+        if names and self.on_change is not None:
+            self.on_change(names)

@@ -1,10 +1,14 @@
 """
 Simulator node (lifecycle): integrates the free-floating plant and publishes its state.
 
-Publishes ``/clock``, ``/joint_states`` (position, velocity, and the effort applied over the
-period that ended at the stamp), ``/base/odom`` (base CoM pose in ``world``, body twist in
-``base_link``), ``/robot/markers`` and ``/diagnostics``; applies the latest
-``/effort_controller/commands`` with zero-order hold.
+Publishes ``/clock`` (unless ``publish_clock`` is false), ``joint_states`` (position, velocity,
+and the effort applied over the period that ended at the stamp), ``base/odom`` (base CoM pose in
+``world_frame``, body twist in ``<prefix>base_link``), ``/tf`` (world -> every link, stamped with
+the state's time), ``/tf_static`` (fixed joints), the latched ``robot_description`` (the URDF in
+use), ``robot/markers`` and ``/diagnostics``; applies the latest ``effort_controller/commands``
+with zero-order hold. Robot topics are relative (``__ns`` moves them); ``/clock``, ``/tf``,
+``/tf_static`` and ``/diagnostics`` are global. The simulator is the clock source: it runs on
+its own time and ignores ``use_sim_time`` (said in the log).
 
 Modes:
 
@@ -25,27 +29,31 @@ import time
 import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 
-from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
-                     run_node)
-from .convert import (WORLD_FRAME, InputError, joint_state_msg, ns_to_time,
+from .common import (AUTOSTART, ERROR, OK, QOS_LATCHED, QOS_STREAM, WAIT_FOR_RECORDER, WARN,
+                     plumbing, run_node)
+from .convert import (BASE_FRAME, InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
+from .frames import QOS_TF, QOS_TF_STATIC, TfTree, frame_params, tf_message_type
 from .params import Param, finite_list
 from .setup_model import (DOUBLE_ARRAY, MODEL_PARAMS, initial_state, initial_state_params,
                           load_scenario_param, load_model, masses_param)
 
-STATE_TOPICS = ("/clock", "/joint_states", "/base/odom")
-COMMAND_TOPIC = "/effort_controller/commands"
+COMMAND_TOPIC = "effort_controller/commands"
+#: Wall-clock timers: the simulator's loop and watchdogs never wait for a /clock.
+STEADY = RosClock(clock_type=ClockType.STEADY_TIME)
 
 PARAMS = [
     *MODEL_PARAMS,
@@ -64,8 +72,15 @@ PARAMS = [
     Param("resend_period", 0.25, "Lockstep: wall seconds before an unanswered state is "
           "published again", low=1e-3, high=3600.0),
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
-          "subscribe to /clock, /joint_states or /base/odom and a command publisher is matched "
-          "(0: start at once)", low=0, high=1000, read_only=True),
+          "subscribe to joint_states or base/odom and a command publisher is matched (0: start "
+          "at once; the wait is logged)", low=0, high=1000, read_only=True),
+    Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
+          "domain)", read_only=True),
+    Param("publish_tf", True, "Publish /tf and /tf_static (needs tf2_msgs)", read_only=True),
+    Param("limit_action", "", "When an arm joint exceeds its URDF velocity limit: stop (end "
+          "the run, as the offline loop) or brake (zero torque, ERROR diagnostic, keep running);"
+          " empty: stop for a scenario or bounded run, else brake",
+          choices=("", "stop", "brake"), read_only=True),
     WAIT_FOR_RECORDER,
     Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
           low=0.0, high=1e6),
@@ -111,7 +126,12 @@ class SimulatorNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("simulator")
-        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: simulator")
+        if self.get_parameter("use_sim_time").value:
+            self.get_logger().warn("use_sim_time:=true ignored: the simulator is the clock "
+                                   "source (it publishes /clock) and runs on its own time")
+            self.set_parameters([Parameter("use_sim_time", value=False)])
+        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
+                                                    "spacemanip_ros: simulator")
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []
@@ -131,6 +151,7 @@ class SimulatorNode(LifecycleNode):
             self.n_steps = int(round(duration / self.dt)) if duration > 0.0 else None
             self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep)
             self.sensor = SensorActuator(sensor_model(p.values), self.robot)
+            self.urdf = p["robot_description"] or self._read_urdf(self.robot.urdf_path)
         except (ValueError, OSError) as exc:  # SpacemanipError is a ValueError
             self.get_logger().error(f"configure failed: {exc}")
             self.diag.set(ERROR, f"configure failed: {exc}")
@@ -138,27 +159,48 @@ class SimulatorNode(LifecycleNode):
         self.dt_ns = s_to_ns(self.dt)
         self.names = list(self.robot.arm_joint_names)
         self.box_links = [n for n, li in self.robot.links.items() if li.box_size is not None]
+        self.brake = (p["limit_action"] == "brake" or not p["limit_action"] and not p["scenario"]
+                      and self.n_steps is None)
+        self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self._g_desired: np.ndarray | None = None
         self._reset_counters()
-        self.pub_clock = self.out.publisher(Clock, "/clock", QOS_STREAM)
-        self.pub_js = self.out.publisher(JointState, "/joint_states", QOS_STREAM)
-        self.pub_odom = self.out.publisher(Odometry, "/base/odom", QOS_STREAM)
-        self.pub_markers = self.out.publisher(MarkerArray, "/robot/markers", QOS_STREAM)
+        self.pub_clock = (self.out.publisher(Clock, "/clock", QOS_STREAM)
+                          if p["publish_clock"] else None)
+        self.pub_js = self.out.publisher(JointState, "joint_states", QOS_STREAM)
+        self.pub_odom = self.out.publisher(Odometry, "base/odom", QOS_STREAM)
+        self.pub_markers = self.out.publisher(MarkerArray, "robot/markers", QOS_STREAM)
+        # Latched and static outputs: not gated on a recorder (a late subscriber gets them).
+        self.pub_description = self.create_publisher(String, "robot_description", QOS_LATCHED)
+        self.pub_description.publish(String(data=self.urdf))
+        tf_type = tf_message_type() if p["publish_tf"] else None
+        self.tf_type, self.pub_tf, self.pub_tf_static = tf_type, None, None
+        if tf_type is not None:
+            self.tf_tree = TfTree(self.robot, self.urdf, self.prefix)
+            self.pub_tf = self.create_publisher(tf_type, "/tf", QOS_TF)
+            self.pub_tf_static = self.create_publisher(tf_type, "/tf_static", QOS_TF_STATIC)
+            self.pub_tf_static.publish(tf_type(transforms=self.tf_tree.static(0)))
+        elif p["publish_tf"]:
+            self.get_logger().warn("tf2_msgs not importable: no /tf (run "
+                                   "scripts/build_interfaces.sh, or install ros-jazzy-tf2-msgs)")
         self.sub_cmd = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
                                                 self._on_command, QOS_STREAM)
-        self.sub_desired = self.create_subscription(PoseStamped, "/ee/desired_pose",
+        self.cmd_topic = self.sub_cmd.topic_name
+        self.sub_desired = self.create_subscription(PoseStamped, "ee/desired_pose",
                                                     self._on_desired, QOS_STREAM)
         self.srv_reset = self.create_service(Trigger, "~/reset", self._on_reset)
         self.get_logger().info(
             f"configured: {self.robot.n_arm}-joint arm, dt={self.dt} s, mode={p['mode']}, "
-            f"steps={self.n_steps if self.n_steps is not None else 'unbounded'}")
+            f"steps={self.n_steps if self.n_steps is not None else 'unbounded'}, frames "
+            f"'{self.world}' -> '{self.prefix}{self.tf_tree.base if tf_type else BASE_FRAME}'"
+            f", velocity limit: {'brake' if self.brake else 'stop'}")
         self.diag.set(OK, "configured")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Start the loop (after the subscribers are matched, if asked to wait)."""
         self._started = False
-        self._timers.append(self.create_timer(0.01, self._watch))
+        self._timers.append(self.create_timer(0.01, self._watch, clock=STEADY))
+        self._wait_logged = -math.inf
         self.diag.set(OK, "waiting for subscribers")
         return TransitionCallbackReturn.SUCCESS
 
@@ -172,7 +214,11 @@ class SimulatorNode(LifecycleNode):
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Destroy publishers, subscriptions and services."""
         self._stop_timers()
-        self.out.remove(self.pub_clock, self.pub_js, self.pub_odom, self.pub_markers)
+        self.out.remove(*(p for p in (self.pub_clock, self.pub_js, self.pub_odom,
+                                      self.pub_markers) if p is not None))
+        for pub in (self.pub_description, self.pub_tf, self.pub_tf_static):
+            if pub is not None:
+                self.destroy_publisher(pub)
         self.destroy_subscription(self.sub_cmd)
         self.destroy_subscription(self.sub_desired)
         self.destroy_service(self.srv_reset)
@@ -206,22 +252,39 @@ class SimulatorNode(LifecycleNode):
         self.rt_start = 0.0
         self.run_wall = time.monotonic()
         self.latencies: list[float] = []
+        self.braking = False
 
     def _ready(self) -> bool:
         if not self.out.ready():
+            self._log_wait(f"waiting for '{self.params['wait_for_recorder']}' to subscribe "
+                           "(wait_for_recorder)")
             return False
         want = self.params["wait_for_subscribers"]
         if want <= 0:
             return True
         nodes = set()
-        pubs = {"/clock": self.pub_clock, "/joint_states": self.pub_js,
-                "/base/odom": self.pub_odom}
-        for topic, pub in pubs.items():
-            infos = self.get_subscriptions_info_by_topic(topic)
+        for pub in (self.pub_js, self.pub_odom):
+            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
             if pub.get_subscription_count() < len(infos):
                 return False  # discovered but not matched yet
             nodes.update(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
-        return len(nodes) >= want and self.sub_cmd.get_publisher_count() >= 1
+        commands = self.sub_cmd.get_publisher_count()
+        if len(nodes) >= want and commands >= 1:
+            return True
+        self._log_wait(f"waiting for {want} subscriber nodes on {self.pub_js.topic_name}/"
+                       f"{self.pub_odom.topic_name} (have {len(nodes)}: "
+                       f"{', '.join(sorted(nodes)) or 'none'}) and a publisher on "
+                       f"{self.cmd_topic} (have {commands}); wait_for_subscribers:=0 starts "
+                       "at once")
+        return False
+
+    def _log_wait(self, what: str) -> None:
+        """Log what the start waits for (every 5 s) and report it in the diagnostic."""
+        now = time.monotonic()
+        if now - self._wait_logged >= 5.0:
+            self._wait_logged = now
+            self.get_logger().info(what)
+        self.diag.set(OK, "waiting for subscribers", waiting_for=what)
 
     def _watch(self) -> None:
         """Wall-clock watchdog: start, lockstep resend/timeout, diagnostics."""
@@ -233,10 +296,9 @@ class SimulatorNode(LifecycleNode):
             self._started = True
             self.run_wall = now
             self.get_logger().info("subscribers matched: stepping")
+            self.diag.values.pop("waiting_for", None)
             self.diag.set(OK, "running")
-            if self.params["mode"] == "realtime":
-                self.rt_start = now
-                self._timers.append(self.create_timer(self.dt, self._realtime_tick))
+            self._start_realtime(now)
             self._publish_state()
         elif self.params["mode"] == "lockstep" and self.awaiting:
             # Before the first command ever (controller still starting) only re-send: the
@@ -247,6 +309,10 @@ class SimulatorNode(LifecycleNode):
                 self._report_timeout(now - self.state_wall)
                 self._advance(np.zeros(self.robot.n_arm))
             elif now - self.sent_wall > self.params["resend_period"]:
+                if self.cmd_wall == -math.inf and self.diag.level == OK:
+                    what = f"waiting for a command on {self.cmd_topic} (t={self.k * self.dt:.3f} s)"
+                    self.get_logger().info(what)
+                    self.diag.set(WARN, what)
                 self._publish_state(resend=True)
         self.diag.values.update(t=f"{self.k * self.dt:.6f}", step=self.k,
                                 missed_deadlines=self.missed_deadlines,
@@ -255,18 +321,25 @@ class SimulatorNode(LifecycleNode):
         self.diag.tick()
 
     def _report_timeout(self, age: float) -> None:
-        msg = (f"{COMMAND_TOPIC}: no command for t={self.k * self.dt:.3f} s for {age:.2f} s "
+        msg = (f"{self.cmd_topic}: no command for t={self.k * self.dt:.3f} s for {age:.2f} s "
                f"(command_timeout {self.params['command_timeout']} s): zero torque")
         self.get_logger().error(msg, throttle_duration_sec=1.0)
         self.diag.set(ERROR, "command timeout: zero torque",
                       command_timeouts=self.command_timeouts)
 
+    def _start_realtime(self, now: float) -> None:
+        if self.params["mode"] == "realtime":
+            self.rt_start = now
+            self._timers.append(self.create_timer(self.dt, self._realtime_tick, clock=STEADY))
+
     def _realtime_tick(self) -> None:
+        """One real-time step. Tick k+1 is due at rt_start + (k+1) dt; it missed its deadline
+        when it starts after the next tick is due (the step could not be done in its period)."""
         now = time.monotonic()
-        deadline = self.rt_start + (self.k + 1) * self.dt
-        if now > deadline:
+        due = self.rt_start + (self.k + 1) * self.dt
+        if now > due + self.dt:
             self.missed_deadlines += 1
-            if now > deadline + 10.0 * self.dt:
+            if now > due + 10.0 * self.dt:
                 self.rt_start = now - (self.k + 1) * self.dt  # resynchronize, keep counting
         tau = self.tau_cmd
         if now - self.cmd_wall > self.params["command_timeout"]:
@@ -274,7 +347,7 @@ class SimulatorNode(LifecycleNode):
                 self.command_timeouts += 1
                 self._report_timeout(now - self.cmd_wall)
             elif self.cmd_wall == -math.inf and self.diag.level == OK:
-                self.diag.set(WARN, f"no command on {COMMAND_TOPIC} yet: zero torque")
+                self.diag.set(WARN, f"waiting for a command on {self.cmd_topic}: zero torque")
             tau = np.zeros(self.robot.n_arm)
         self._advance(tau)
         if self.missed_deadlines and self.diag.level == OK:
@@ -283,15 +356,16 @@ class SimulatorNode(LifecycleNode):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         try:
-            tau, stamp = parse_command(msg, self.robot.n_arm, COMMAND_TOPIC)
+            tau, stamp = parse_command(msg, self.robot.n_arm, self.cmd_topic)
         except InputError as exc:
             self.bad_commands += 1
             self.get_logger().error(f"{exc}: zero torque", throttle_duration_sec=1.0)
             self.diag.set(ERROR, f"bad command: {exc}", bad_commands=self.bad_commands)
             tau, stamp = np.zeros(self.robot.n_arm), None
         else:
-            if self.diag.level != OK and self.awaiting:
-                self.diag.set(OK, "running")
+            if self._started and not self.braking and self.diag.message.startswith(
+                    ("waiting for a command", "command timeout", "bad command")):
+                self.diag.set(OK, "running")  # the command's absence or fault has ended
         self.tau_cmd = tau
         self.cmd_wall = time.monotonic()
         if (self.params["mode"] == "lockstep" and self.awaiting
@@ -302,6 +376,8 @@ class SimulatorNode(LifecycleNode):
     def _advance(self, tau: np.ndarray) -> None:
         """Step the plant by dt holding ``tau``; publish the next state or finish."""
         self.awaiting = False
+        if self.braking:
+            tau = np.zeros(self.robot.n_arm)
         tau = self.sensor.actuate(tau)
         try:
             self.plant.step(tau, self.dt)
@@ -311,9 +387,10 @@ class SimulatorNode(LifecycleNode):
         self.tau_applied = np.array(tau, dtype=float)
         self.k += 1
         stopped = self.plant.out_of_range()  # the offline closed loop's rule, same step
-        if stopped:
+        if stopped and not (self.brake and np.all(np.isfinite(self.plant.dphi))):
             self._finish(stopped)
             return
+        self._brake_status(stopped)
         period = self.params["progress_period"]
         if period > 0.0 and self.k % max(1, round(period / self.dt)) == 0:
             total = f" / {self.n_steps * self.dt:.2f}" if self.n_steps is not None else ""
@@ -322,6 +399,16 @@ class SimulatorNode(LifecycleNode):
             self._finish()
             return
         self._publish_state()
+
+    def _brake_status(self, over: str) -> None:
+        """limit_action brake: zero torque while a joint is over its velocity limit."""
+        if over and not self.braking:
+            self.get_logger().error(f"{over}: braking (zero torque until back under limits)")
+            self.diag.set(ERROR, f"braking: {over}")
+        elif self.braking and not over:
+            self.get_logger().info("joint velocities back under their limits: commands applied")
+            self.diag.set(OK, "running")
+        self.braking = bool(over)
 
     def _publish_state(self, resend: bool = False) -> None:
         stamp_ns = self.k * self.dt_ns
@@ -338,10 +425,15 @@ class SimulatorNode(LifecycleNode):
                 and np.all(np.isfinite(g_s0)) and np.all(np.isfinite(V_b))):
             self._fail("non-finite plant state")
             return
-        self.pub_clock.publish(Clock(clock=ns_to_time(stamp_ns)))
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=ns_to_time(stamp_ns)))
         self.pub_js.publish(joint_state_msg(self.names, phi[6:], dphi[6:], self.tau_applied,
                                             stamp_ns))
-        self.pub_odom.publish(odom_msg(g_s0, V_b, stamp_ns))
+        self.pub_odom.publish(odom_msg(g_s0, V_b, stamp_ns, self.world,
+                                       self.prefix + BASE_FRAME))
+        if self.pub_tf is not None:
+            self.pub_tf.publish(self.tf_type(transforms=self.tf_tree.dynamic(phi, self.world,
+                                                                             stamp_ns)))
         now = time.monotonic()
         self.sent_wall = now
         self.diag.stamp_ns = stamp_ns
@@ -352,6 +444,11 @@ class SimulatorNode(LifecycleNode):
             if period > 0.0 and stamp_ns >= self.next_marker_ns:
                 self.next_marker_ns = stamp_ns + s_to_ns(period)
                 self.pub_markers.publish(self._markers(self.plant.phi, stamp_ns))
+
+    @staticmethod
+    def _read_urdf(path: str) -> str:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
 
     def _fail(self, reason: str) -> None:
         """Stop stepping on an error; a bounded run then ends its process with status 1."""
@@ -391,7 +488,7 @@ class SimulatorNode(LifecycleNode):
 
     def _on_desired(self, msg: PoseStamped) -> None:
         try:
-            self._g_desired = pose_from_msg(msg.pose, "/ee/desired_pose", "pose")
+            self._g_desired = pose_from_msg(msg.pose, self.sub_desired.topic_name, "pose")
         except InputError as exc:
             self.get_logger().warn(str(exc), throttle_duration_sec=5.0)
 
@@ -402,7 +499,7 @@ class SimulatorNode(LifecycleNode):
         for i, name in enumerate(self.box_links):
             info = self.robot.links[name]
             m = Marker(ns="links", id=i, type=Marker.CUBE, action=Marker.ADD)
-            m.header.frame_id, m.header.stamp = WORLD_FRAME, stamp
+            m.header.frame_id, m.header.stamp = self.world, stamp
             pose_to_msg(poses[name] @ info.g_link_visual, m.pose)
             m.scale.x, m.scale.y, m.scale.z = (float(s) for s in info.box_size)
             m.color.r, m.color.g, m.color.b, m.color.a = 0.7, 0.7, 0.75, 0.8
@@ -413,7 +510,7 @@ class SimulatorNode(LifecycleNode):
         for ns, g in frames:
             for axis, colour in enumerate(TRIAD_COLOURS):
                 m = Marker(ns=ns, id=axis, type=Marker.ARROW, action=Marker.ADD)
-                m.header.frame_id, m.header.stamp = WORLD_FRAME, stamp
+                m.header.frame_id, m.header.stamp = self.world, stamp
                 m.pose.orientation.w = 1.0
                 tip = g[:3, 3] + TRIAD_LENGTH * g[:3, axis]
                 m.points = [Point(x=float(g[0, 3]), y=float(g[1, 3]), z=float(g[2, 3])),
@@ -438,10 +535,8 @@ class SimulatorNode(LifecycleNode):
         self._reset_counters()
         if self._started:
             if not running:
-                self._timers.append(self.create_timer(0.01, self._watch))
-                if self.params["mode"] == "realtime":
-                    self.rt_start = time.monotonic()
-                    self._timers.append(self.create_timer(self.dt, self._realtime_tick))
+                self._timers.append(self.create_timer(0.01, self._watch, clock=STEADY))
+                self._start_realtime(time.monotonic())
             else:
                 self.rt_start = time.monotonic()
             self._publish_state()

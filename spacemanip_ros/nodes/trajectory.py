@@ -1,7 +1,10 @@
 """
-Trajectory node: publishes the desired output state on ``/ee/reference`` (one-point
-``MultiDOFJointTrajectory``: pose, body twist, body acceleration; stamp = the time it is for)
-and ``/ee/desired_pose`` for every ``/clock`` message (simulation time).
+Trajectory node: publishes the desired output state on ``ee/reference`` (one-point
+``MultiDOFJointTrajectory``: pose, body twist, body acceleration; stamp = the time it is for),
+``ee/desired_pose`` and the TF ``world_frame -> <prefix>ee_desired`` for every new stamp of
+its robot's ``joint_states`` (``time_source: joint_states``, default: two robots in one domain
+each follow their own simulator) or of ``/clock`` (``time_source: clock``). ``ee/goal`` must be
+in ``world_frame``. Robot topics are relative (``__ns`` moves them).
 
 The trajectory is the scenario's (from the output pose at the initial state), or a hold of that
 pose. A ``/ee/goal`` pose starts a smooth feasible SE(3) move from the current reference
@@ -12,9 +15,12 @@ start of the current move restores the scenario's trajectory.
 from __future__ import annotations
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
@@ -22,13 +28,15 @@ from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pos
 
 from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
-from .convert import (WORLD_FRAME, InputError, ns_to_s, pose_from_msg, pose_stamped,
+from .convert import (InputError, check_frame, ns_to_s, pose_from_msg, pose_stamped,
                       reference_msg, time_to_ns)
+from .frames import QOS_TF, frame_params, pose_transform, tf_message_type
 from .params import Param
 from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
                           load_scenario_param, load_model, masses_param)
 
-GOAL_TOPIC = "/ee/goal"
+#: The desired output frame's TF name (after the robot's frame prefix).
+DESIRED_FRAME = "ee_desired"
 
 PARAMS = [
     *MODEL_PARAMS,
@@ -40,6 +48,11 @@ PARAMS = [
     Param("w_max", 0.2, "Goal moves: largest angular speed [rad/s]", low=1e-6, high=100.0),
     Param("alpha_max", 0.2, "Goal moves: largest angular acceleration [rad/s^2]", low=1e-6,
           high=1000.0),
+    Param("time_source", "joint_states", "Stamps to sample the trajectory at: joint_states "
+          "(this robot's states) or clock (/clock)", choices=("joint_states", "clock"),
+          read_only=True),
+    Param("publish_tf", True, "Publish world_frame -> <prefix>ee_desired on /tf",
+          read_only=True),
     WAIT_FOR_RECORDER,
 ]
 
@@ -49,7 +62,9 @@ class TrajectoryNode(Node):
 
     def __init__(self) -> None:
         super().__init__("trajectory")
-        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: trajectory")
+        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
+                                                    "spacemanip_ros: trajectory")
+        self.world, self.prefix = self.params["world_frame"], self.params["frame_prefix"]
         scen = load_scenario_param(self.params.values)
         robot = load_model(self.params.values, scen, "controller_masses", "controller")
         phi0, _ = initial_state(self.params.values, robot, scen)
@@ -57,22 +72,32 @@ class TrajectoryNode(Node):
         g_start = sm.forward_kinematics(robot, phi0)
         self.base_traj: Trajectory = scen.make_trajectory(g_start) if scen else Hold(g_start)
         self.traj, self.origin_ns, self.now_ns = self.base_traj, 0, 0
-        self.pub_ref = self.out.publisher(MultiDOFJointTrajectory, "/ee/reference", QOS_STREAM)
-        self.pub_desired = self.out.publisher(PoseStamped, "/ee/desired_pose", QOS_STREAM)
-        self.create_subscription(Clock, "/clock", self._on_clock, QOS_STREAM)
-        self.create_subscription(PoseStamped, GOAL_TOPIC, self._on_goal, QOS_STREAM)
-        self.create_timer(1.0, self.diag.tick)
-        self.diag.set(OK, "waiting for /clock", trajectory=type(self.base_traj).__name__)
+        self.pub_ref = self.out.publisher(MultiDOFJointTrajectory, "ee/reference", QOS_STREAM)
+        self.pub_desired = self.out.publisher(PoseStamped, "ee/desired_pose", QOS_STREAM)
+        tf_type = tf_message_type() if self.params["publish_tf"] else None
+        self.tf_type = tf_type
+        self.pub_tf = self.create_publisher(tf_type, "/tf", QOS_TF) if tf_type else None
+        if self.params["time_source"] == "clock":
+            src = self.create_subscription(Clock, "/clock", lambda m: self._on_time(m.clock),
+                                           QOS_STREAM)
+        else:
+            src = self.create_subscription(JointState, "joint_states",
+                                           lambda m: self._on_time(m.header.stamp), QOS_STREAM)
+        self.goal_sub = self.create_subscription(PoseStamped, "ee/goal", self._on_goal,
+                                                 QOS_STREAM)
+        self.create_timer(1.0, self.diag.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self.diag.set(OK, f"waiting for {src.topic_name}",
+                      trajectory=type(self.base_traj).__name__)
         self.get_logger().info(f"ready: {type(self.base_traj).__name__} of '{self.frame}', "
                                f"{self.base_traj.duration:.3f} s")
 
     def _sample(self, stamp_ns: int) -> Reference:
         return self.traj.sample(ns_to_s(stamp_ns - self.origin_ns))
 
-    def _on_clock(self, msg: Clock) -> None:
+    def _on_time(self, stamp: Time) -> None:
         if not self.out.ready():
             return  # the simulator re-sends an unanswered state (and its clock)
-        stamp_ns = time_to_ns(msg.clock)
+        stamp_ns = time_to_ns(stamp)
         if stamp_ns < self.origin_ns:
             self.get_logger().info("clock jumped back before the current move: scenario "
                                    "trajectory restored")
@@ -85,18 +110,21 @@ class TrajectoryNode(Node):
                                     "not published", throttle_duration_sec=1.0)
             self.diag.set(ERROR, "non-finite reference")
             return
-        self.pub_ref.publish(reference_msg(ref, self.frame, stamp_ns))
-        self.pub_desired.publish(pose_stamped(ref.pose, stamp_ns))
+        self.pub_ref.publish(reference_msg(ref, self.frame, stamp_ns, self.world))
+        desired = pose_stamped(ref.pose, stamp_ns, self.world)
+        self.pub_desired.publish(desired)
+        if self.pub_tf is not None:
+            self.pub_tf.publish(self.tf_type(transforms=[pose_transform(
+                desired, self.prefix + DESIRED_FRAME)]))
         self.diag.stamp_ns = stamp_ns
         if self.diag.level == WARN or self.diag.message.startswith("waiting"):
             self.diag.set(OK, "publishing")
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        topic = self.goal_sub.topic_name
         try:
-            if msg.header.frame_id not in ("", WORLD_FRAME):
-                raise InputError(f"{GOAL_TOPIC}: field header.frame_id '{msg.header.frame_id}'"
-                                 f" is not '{WORLD_FRAME}'")
-            g_goal = pose_from_msg(msg.pose, GOAL_TOPIC, "pose")
+            check_frame(topic, "header.frame_id", msg.header.frame_id, self.world)
+            g_goal = pose_from_msg(msg.pose, topic, "pose")
         except InputError as exc:
             self.get_logger().error(f"goal rejected: {exc}")
             self.diag.set(WARN, f"goal rejected: {exc}")

@@ -67,11 +67,14 @@ def write_params(args: argparse.Namespace, scenario_arg: str, out: str) -> str:
     if os.path.isfile(template):
         with open(template, encoding="utf-8") as f:
             doc = yaml.safe_load(f) or {}
+    # The shipped files key each node as "/**/<node>" (any namespace); keep their keys.
+    key = {n: next((k for k in doc if k.rsplit("/", 1)[-1] == n), n) for n in NODES}
     for node in NODES:
-        doc.setdefault(node, {}).setdefault("ros__parameters", {})["scenario"] = scenario_arg
+        doc.setdefault(key[node], {}).setdefault("ros__parameters", {})["scenario"] = scenario_arg
     for node in NODES:  # a recorded run publishes nothing before the recorder is matched
-        doc[node]["ros__parameters"]["wait_for_recorder"] = "" if args.no_record else "recorder"
-    sim = doc["simulator"]["ros__parameters"]
+        doc[key[node]]["ros__parameters"]["wait_for_recorder"] = (
+            "" if args.no_record else "recorder")
+    sim = doc[key["simulator"]]["ros__parameters"]
     sim["wait_for_subscribers"] = 2 if args.no_record else 3
     sim.setdefault("progress_period", 0.5)
     sim["exit_at_end"] = True
@@ -80,14 +83,14 @@ def write_params(args: argparse.Namespace, scenario_arg: str, out: str) -> str:
     if args.duration:
         sim["duration"] = float(args.duration)
     if sim.get("mode", "lockstep") == "realtime":
-        doc["controller"]["ros__parameters"]["sync"] = "latest"
+        doc[key["controller"]]["ros__parameters"]["sync"] = "latest"
     for item in args.param:
         node, sep, rest = item.partition(":")
         name, eq, value = rest.partition("=")
         if node not in NODES or not sep or not eq or not name:
             raise RuntimeError(f"--param {item!r}: expected NODE:NAME=VALUE, NODE one of "
                                f"{', '.join(NODES)}")
-        doc[node]["ros__parameters"][name] = yaml.safe_load(value)
+        doc[key[node]]["ros__parameters"][name] = yaml.safe_load(value)
     path = os.path.join(out, "params.yaml")
     with open(path, "w", encoding="utf-8") as f:
         yaml.safe_dump(doc, f, sort_keys=False)
