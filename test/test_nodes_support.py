@@ -271,7 +271,7 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
         def tf_conv(m):
             return dict(transforms=[dict(
                 stamp=time_to_ns(t.header.stamp), parent=t.header.frame_id, child=t.child_frame_id,
-                p=[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z],
+                p=[getattr(t.transform.translation, a) for a in "xyz"],
                 q=[t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
                    t.transform.rotation.w]) for t in m.transforms])
         handlers["/tf"] = (TF, tf_conv)
@@ -305,7 +305,8 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
         if isinstance(v, str):
             return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
         if all(isinstance(x, int) for x in v):
-            return ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY, integer_array_value=v)
+            return ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY,
+                                  integer_array_value=v)
         return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
                               double_array_value=[float(x) for x in v])
 

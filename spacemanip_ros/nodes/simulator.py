@@ -310,7 +310,8 @@ class SimulatorNode(LifecycleNode):
                 self._advance(np.zeros(self.robot.n_arm))
             elif now - self.sent_wall > self.params["resend_period"]:
                 if self.cmd_wall == -math.inf and self.diag.level == OK:
-                    what = f"waiting for a command on {self.cmd_topic} (t={self.k * self.dt:.3f} s)"
+                    what = (f"waiting for a command on {self.cmd_topic} "
+                            f"(t={self.k * self.dt:.3f} s)")
                     self.get_logger().info(what)
                     self.diag.set(WARN, what)
                 self._publish_state(resend=True)
