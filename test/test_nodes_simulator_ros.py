@@ -1,0 +1,121 @@
+"""
+Issue 10 items 1, 2, 4, 8 and ``limit_action`` over real DDS:
+
+- the README commands (the three nodes with ``--params-file config/params/trapezoid.yaml``)
+  run to the end without a recorder, under a namespace too (the ``/**`` keys apply), and the
+  simulator logs what its start waits for;
+- the simulator ignores ``use_sim_time:=true`` with one log line and still runs; alone in
+  lockstep it reports that it waits for a command;
+- realtime: deadline misses are not counted for ticks on time, and "waiting for a command"
+  clears once commands flow;
+- ``limit_action``: an unbounded run without scenario brakes (zero torque, ERROR, keeps
+  running) when a joint exceeds its velocity limit; ``limit_action:=stop`` ends the run.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from test_nodes_support import ROOT, Probe, log_dir, node
+
+pytestmark = pytest.mark.dds
+
+PARAMS = os.path.join(ROOT, "config", "params", "trapezoid.yaml")
+
+
+def _sim_status(ev: dict) -> dict | None:
+    if ev.get("topic") != "/diagnostics":
+        return None
+    return next((s for s in ev["status"] if s["name"].endswith("simulator")), None)
+
+
+def test_readme_commands_with_shipped_params_under_a_namespace() -> None:
+    d = log_dir("readme_params")
+    procs = []
+    try:
+        sim = node("simulator", 112, d, ns="/robot1", params_file=PARAMS)
+        procs.append(sim)
+        assert sim.wait_log("waiting for 2 subscriber nodes on /robot1/joint_states", 120.0), \
+            sim.log()
+        for name in ("controller", "trajectory"):
+            procs.append(node(name, 112, d, ns="/robot1", params_file=PARAMS))
+        assert sim.popen.wait(600.0) == 0, sim.log()
+        assert "finished: 345 steps" in sim.log(), sim.log()  # the trapezoid scenario's
+    finally:
+        for p in reversed(procs):
+            p.stop()
+
+
+def test_simulator_ignores_use_sim_time_and_says_it_waits_for_a_command() -> None:
+    d = log_dir("sim_alone")
+    probe = Probe(113, d, ["/joint_states", "/diagnostics"])
+    procs = [probe]
+    try:
+        probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+        sim = node("simulator", 113, d, scenario="trapezoid", use_sim_time=True,
+                   resend_period=0.1)
+        procs.append(sim)
+        probe.wait_for(lambda e: e.get("topic") == "/joint_states", 120.0, "a state")
+        st = probe.wait_for(lambda e: (_sim_status(e) or {}).get("message", "").startswith(
+            "waiting for a command"), 60.0, "the simulator waiting for a command")
+        assert _sim_status(st)["level"] == 1  # WARN
+        assert sim.log().count("use_sim_time:=true ignored") == 1, sim.log()
+    finally:
+        for p in reversed(procs):
+            p.stop()
+
+
+def test_realtime_diagnostics_tell_the_truth() -> None:
+    d = log_dir("rt_diag")
+    probe = Probe(114, d, ["/diagnostics", "/effort_controller/commands"])
+    procs = [probe]
+    try:
+        probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+        procs.append(node("controller", 114, d, scenario="trapezoid", sync="latest"))
+        procs.append(node("trajectory", 114, d, scenario="trapezoid"))
+        procs.append(node("simulator", 114, d, scenario="trapezoid", mode="realtime",
+                          duration=1000.0, wait_for_subscribers=2))
+        probe.wait_for(lambda e: e.get("topic") == "/effort_controller/commands", 180.0,
+                       "commands")
+        mark = probe.mark()
+        st = probe.wait_for(lambda e: (s := _sim_status(e)) is not None
+                            and int(s["values"].get("step", 0)) >= 300, 120.0, "step 300",
+                            since=mark)
+        st = _sim_status(st)
+        print("simulator status:", st)
+        assert not st["message"].startswith("waiting for a command"), st
+        assert int(st["values"]["missed_deadlines"]) < int(st["values"]["step"]), st
+    finally:
+        for p in reversed(procs):
+            p.stop()
+
+
+@pytest.mark.parametrize("action", ["", "stop"])
+def test_velocity_limit_brakes_unbounded_runs(action: str) -> None:
+    d = log_dir("limit_" + (action or "default"))
+    probe = Probe(115, d, ["/joint_states", "/diagnostics"])
+    procs = [probe]
+    try:
+        probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+        extra = {"limit_action": action} if action else {}
+        sim = node("simulator", 115, d, mode="realtime", arm_rate=[11.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                   **extra)
+        procs.append(sim)
+        if action == "stop":
+            assert sim.popen.wait(120.0) == 0, sim.log()
+            assert "stopped early: joint velocity limit exceeded" in sim.log()
+            return
+        st = probe.wait_for(lambda e: (s := _sim_status(e)) is not None and s["level"] == 2,
+                            120.0, "an ERROR diagnostic")
+        assert "braking" in _sim_status(st)["message"] and "shoulder_z" in \
+            _sim_status(st)["message"], st
+        js = probe.wait_for(lambda e: e.get("topic") == "/joint_states"
+                            and e["stamp"] >= 500_000_000, 60.0, "the run going on")
+        assert all(v == 0.0 for v in js["effort"]), "zero torque while braking"
+        assert sim.popen.poll() is None, "keeps running"
+        assert "braking" in sim.log()
+    finally:
+        for p in reversed(procs):
+            p.stop()
