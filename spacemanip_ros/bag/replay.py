@@ -7,7 +7,8 @@ Replay a bag: republish its messages' raw CDR on their topics with the recorded 
 - Messages go out in log-time order, message k at ``t0 + (log_time_k - start) / rate`` on the
   monotonic clock (``start`` = first log time + ``start_offset``); publishers offer the recorded
   reliability/durability when all offers agree (rosbag2's rule), keep_last(10).
-- ``/clock``: ``auto`` republishes a recorded ``/clock`` topic (the simulator's time) and, when the
+- ``/clock``: ``auto`` republishes a recorded ``/clock`` topic (the simulator's time, the time
+  base of the messages' stamps), also when ``--topics`` leaves it out, and, when the
   bag has none, publishes ``rosgraph_msgs/Clock`` = each message's log time just before it;
   ``log`` always does the latter (dropping a recorded ``/clock``); ``none`` publishes no clock.
 - The payload is published unchanged (``Publisher.publish(bytes)``); the type support package
@@ -174,6 +175,14 @@ def select_topics(bag: str | os.PathLike, wanted: Sequence[str] | None) -> list[
     return [i for i in infos if i.name in set(wanted)]
 
 
+def with_recorded_clock(bag: str | os.PathLike, topics: list[TopicInfo]) -> list[TopicInfo]:
+    """Return ``topics`` plus the bag's recorded ``/clock`` when it has one (``--clock auto``:
+    a filtered replay keeps the messages' own time base, e.g. simulation time)."""
+    if any(t.name == CLOCK_TOPIC for t in topics):
+        return topics
+    return topics + [i for i in bag_topics(bag) if i.name == CLOCK_TOPIC]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """
     Replay until the bag ends (or forever with ``--loop``, until SIGINT).
@@ -185,6 +194,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"replay: --rate {args.rate} must be > 0", file=sys.stderr)
         return 2
     topics = select_topics(args.bag, args.topics)
+    if args.clock == "auto":
+        topics = with_recorded_clock(args.bag, topics)
     names = [t.name for t in topics]
     rclpy.init(args=list(argv or sys.argv))
     node = None
