@@ -1,4 +1,4 @@
-"""The default topics to record: the topic contract of DESIGN.md (name -> message type)."""
+"""The default topics to record: the topic contract (README, "ROS 2 node set"): name -> type."""
 
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """
-Message conversions of the topic contract (DESIGN.md): numpy <-> ROS messages, with every
-incoming field checked. A bad message raises :class:`InputError` whose text names the topic,
-the field and (for joint states) the joint, so a node can log it and publish a diagnostic.
+Message conversions of the topic contract (README, "ROS 2 node set"): numpy <-> ROS messages,
+with every incoming field checked. A bad message raises :class:`InputError` whose text names
+the topic, the field and (for joint states) the joint, so a node can log it and publish a
+diagnostic.
 
 Poses are 4x4 matrices here and position + quaternion (x, y, z, w) on the wire; twists are
 ``[v; w]`` (linear first). Stamps are integer nanoseconds of simulation time.
