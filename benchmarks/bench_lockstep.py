@@ -1,9 +1,11 @@
 """
 Lockstep loop rate over DDS (simulator, trajectory and controller: three processes) and the
-latency from state publication to command receipt (median, p99), as measured by the simulator.
+latency from state publication to command receipt (median, p99), as measured by the simulator;
+then the loop rate with TF on and off (``/tf`` from the simulator and the trajectory node),
+alternating runs so that a change of machine load hits both alike.
 
-``python benchmarks/bench_lockstep.py [scenario] [--duration S]`` prints the figures and the
-machine; nothing is asserted.
+``python benchmarks/bench_lockstep.py [scenario] [--duration S] [--tf-runs N]`` prints the
+figures and the machine; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -12,9 +14,43 @@ import argparse
 import os
 import platform
 import re
+import statistics
+import subprocess
+import sys
 import tempfile
 
 from spacemanip_ros.tools.run_scenario import run
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _timing(log: str) -> str:
+    found = re.search(r"timing: (.*)", log)
+    return found.group(1) if found else "no timing line"
+
+
+def loop_rate(scenario: str, tf: bool, duration: float | None) -> float:
+    """Run the three nodes in lockstep (no recorder); return the simulator's loop rate [Hz]."""
+    def start(name: str, *params: str) -> subprocess.Popen:
+        args = [sys.executable, "-m", f"spacemanip_ros.nodes.{name}", "--ros-args",
+                "-p", f"scenario:={scenario}", "-p", f"publish_tf:={str(tf).lower()}"]
+        for p in params:
+            args += ["-p", p]
+        return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE if name == "simulator" else
+                                subprocess.DEVNULL, text=True, start_new_session=True)
+
+    others = [start("controller"), start("trajectory")]
+    extra = [f"duration:={duration}"] if duration else []
+    sim = start("simulator", "wait_for_subscribers:=2", "command_timeout:=120.0", *extra)
+    try:
+        _, err = sim.communicate(timeout=600)
+    finally:
+        for p in others:
+            p.send_signal(2)
+            p.wait(30)
+    rate = re.search(r"loop_rate_hz ([0-9.]+)", err)
+    return float(rate.group(1)) if rate else float("nan")
 
 
 def main() -> None:
@@ -22,6 +58,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", nargs="?", default="trapezoid")
     ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--tf-runs", type=int, default=3, help="runs each with TF on and off")
     args = ap.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", "149")
@@ -32,11 +69,19 @@ def main() -> None:
     out = run(argv)
     with open(os.path.join(out, "simulator.log"), encoding="utf-8") as f:
         log = f.read()
-    timing = re.search(r"timing: (.*)", log)
     rmw = os.environ.get("RMW_IMPLEMENTATION", "default rmw")
     print(f"machine: {platform.node()} {platform.machine()} {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}, {rmw}")
-    print(f"scenario {args.scenario}: " + (timing.group(1) if timing else "no timing line"))
+    print(f"scenario {args.scenario}: " + _timing(log))
+    rates: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(args.tf_runs):
+        for tf in (True, False):
+            rates[tf].append(loop_rate(args.scenario, tf, args.duration))
+    on, off = statistics.median(rates[True]), statistics.median(rates[False])
+    for tf, median in ((True, on), (False, off)):
+        runs = ", ".join(f"{r:.0f}" for r in rates[tf])
+        print(f"loop rate with TF {'on' if tf else 'off'}: {median:.1f} Hz (runs {runs})")
+    print(f"TF costs {100.0 * (1.0 - on / off):.1f} % of the loop rate (target <= 10 %)")
 
 
 if __name__ == "__main__":

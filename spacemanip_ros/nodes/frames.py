@@ -5,11 +5,13 @@ robot_state_publisher would publish, which cannot place a floating base from /jo
 
 ``world_frame -> <prefix>base_link`` is the base link's pose, then one transform per URDF joint
 (parent link -> child link); fixed joints go on ``/tf_static`` once, the others on ``/tf`` with
-every state, stamped with the state's time.
+every state, stamped with the state's time. The transforms are reused between states (only
+their values change): building messages is most of what TF costs.
 """
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -17,10 +19,10 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-import spacemanip_ros as sm
+from spacemanip_ros.core.lie import quat_from_rot, rot_from_rpy
 from spacemanip_ros.core.robot import RobotModel
 
-from .convert import pose_stamped
+from .convert import ns_to_time
 from .params import Param
 
 #: tf2's broadcaster profiles (tf2_ros::DynamicBroadcasterQoS / StaticBroadcasterQoS).
@@ -48,47 +50,104 @@ def frame_params(node: Node) -> list[Param]:
     ]
 
 
+def _quat_mul(a: tuple, b: tuple) -> tuple:
+    """Hamilton product of quaternions (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def _vec(text: str | None, default: str) -> np.ndarray:
+    return np.array([float(v) for v in (text or default).split()])
+
+
 class TfTree:
     """
-    The URDF chain as TF edges.
+    The URDF chain as TF edges, computed as robot_state_publisher does: each joint's transform
+    is its ``<origin>`` followed by the motion about (along) its axis by the joint value.
 
-    :param robot: The model (its links are the tree's nodes).
-    :param urdf_xml: The URDF text the model was loaded from (for the joint tree).
+    :param robot: The model (its links are the tree's nodes; it was loaded from ``urdf_xml``,
+        so the URDF is valid).
+    :param urdf_xml: The URDF text (joint origins and axes).
     :param prefix: Prepended to every link name.
+    :param world: The TF root (``world_frame``), parent of ``<prefix><base link>``.
+    :raises ValueError: For a moving joint type TF does not support here (planar, floating).
     """
 
-    def __init__(self, robot: RobotModel, urdf_xml: str, prefix: str) -> None:
-        self.robot, self.prefix = robot, prefix
-        self.edges: list[tuple[str, str]] = []  # moving joints: (parent, child)
-        self.fixed: list[tuple[str, str]] = []
+    def __init__(self, robot: RobotModel, urdf_xml: str, prefix: str, world: str) -> None:
+        index = {n: i for i, n in enumerate(robot.arm_joint_names)}
+        self.moving: list[tuple] = []  # (transform, joint index, prismatic, axis, p, quat)
+        self.fixed: list[TransformStamped] = []
         has_parent = set()
         for joint in ET.fromstring(urdf_xml).findall("joint"):
             parent = joint.find("parent").get("link")
             child = joint.find("child").get("link")
-            if parent in robot.links and child in robot.links:
-                has_parent.add(child)
-                (self.fixed if joint.get("type") == "fixed" else self.edges).append(
-                    (parent, child))
-        roots = [n for n in robot.links if n not in has_parent]
-        self.base = roots[0]
+            if parent not in robot.links or child not in robot.links:
+                continue
+            has_parent.add(child)
+            origin = joint.find("origin")
+            p = _vec(None if origin is None else origin.get("xyz"), "0 0 0")
+            R = rot_from_rpy(_vec(None if origin is None else origin.get("rpy"), "0 0 0"))
+            quat = tuple(float(v) for v in quat_from_rot(R))
+            t = TransformStamped()
+            t.header.frame_id, t.child_frame_id = prefix + parent, prefix + child
+            kind = joint.get("type")
+            if kind == "fixed":
+                _set(t, p, quat)
+                self.fixed.append(t)
+            elif kind in ("revolute", "continuous", "prismatic"):
+                axis = _vec(None if joint.find("axis") is None else joint.find("axis").get("xyz"),
+                            "1 0 0")
+                axis = axis / np.linalg.norm(axis)
+                if kind == "prismatic":
+                    axis = R @ axis  # translation along the axis, in the parent frame
+                self.moving.append((t, index[joint.get("name")], kind == "prismatic", axis, p,
+                                    quat))
+            else:
+                raise ValueError(f"joint '{joint.get('name')}' of type '{kind}': TF is "
+                                 "published for revolute, continuous, prismatic and fixed joints")
+        self.base = next(n for n in robot.links if n not in has_parent)
+        self.g_body_base = robot.links[self.base].g_body_link
+        self.base_tf = TransformStamped()
+        self.base_tf.header.frame_id = world
+        self.base_tf.child_frame_id = prefix + self.base
 
-    def _relative(self, poses: dict, edges: list[tuple[str, str]], stamp_ns: int
-                  ) -> list[TransformStamped]:
-        p = self.prefix
-        return [pose_transform(pose_stamped(np.linalg.solve(poses[a], poses[b]), stamp_ns, p + a),
-                               p + b) for a, b in edges]
+    def dynamic(self, g_s0: np.ndarray, q: np.ndarray, stamp_ns: int) -> list[TransformStamped]:
+        """
+        Return ``world -> base`` and every moving joint's transform.
 
-    def dynamic(self, phi: np.ndarray, world: str, stamp_ns: int) -> list[TransformStamped]:
-        """Return ``world -> base`` and every moving joint's transform at ``phi``."""
-        poses = sm.link_poses(self.robot, phi)
-        base = pose_stamped(poses[self.base], stamp_ns, world)
-        return [pose_transform(base, self.prefix + self.base),
-                *self._relative(poses, self.edges, stamp_ns)]
+        :param g_s0: Pose of the base body (its centre of mass), as on ``base/odom``.
+        :param q: Arm joint values (model order).
+        """
+        stamp = ns_to_time(stamp_ns)
+        g = g_s0 @ self.g_body_base
+        _set(self.base_tf, g[:3, 3], tuple(float(v) for v in quat_from_rot(g[:3, :3])))
+        self.base_tf.header.stamp = stamp
+        out = [self.base_tf]
+        for t, j, prismatic, axis, p, quat in self.moving:
+            v = float(q[j])
+            if prismatic:
+                _set(t, p + v * axis, quat)
+            else:
+                s = math.sin(0.5 * v)
+                _set(t, p, _quat_mul(quat, (axis[0] * s, axis[1] * s, axis[2] * s,
+                                            math.cos(0.5 * v))))
+            t.header.stamp = stamp
+            out.append(t)
+        return out
 
     def static(self, stamp_ns: int) -> list[TransformStamped]:
         """Return every fixed joint's transform (constant)."""
-        return self._relative(sm.link_poses(self.robot, np.zeros(self.robot.n_dof)), self.fixed,
-                              stamp_ns)
+        for t in self.fixed:
+            t.header.stamp = ns_to_time(stamp_ns)
+        return list(self.fixed)
+
+
+def _set(t: TransformStamped, p: np.ndarray, quat: tuple) -> None:
+    tr, rot = t.transform.translation, t.transform.rotation
+    tr.x, tr.y, tr.z = float(p[0]), float(p[1]), float(p[2])
+    rot.x, rot.y, rot.z, rot.w = quat
 
 
 def pose_transform(pose: PoseStamped, child: str) -> TransformStamped:

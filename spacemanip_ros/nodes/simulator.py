@@ -44,7 +44,7 @@ from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, Sensor
 
 from .common import (AUTOSTART, ERROR, OK, QOS_LATCHED, QOS_STREAM, WAIT_FOR_RECORDER, WARN,
                      plumbing, run_node)
-from .convert import (BASE_FRAME, InputError, joint_state_msg, ns_to_time,
+from .convert import (InputError, joint_state_msg, ns_to_time,
                       odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
 from .frames import QOS_TF, QOS_TF_STATIC, TfTree, frame_params, tf_message_type
 from .params import Param, finite_list
@@ -172,16 +172,7 @@ class SimulatorNode(LifecycleNode):
         # Latched and static outputs: not gated on a recorder (a late subscriber gets them).
         self.pub_description = self.create_publisher(String, "robot_description", QOS_LATCHED)
         self.pub_description.publish(String(data=self.urdf))
-        tf_type = tf_message_type() if p["publish_tf"] else None
-        self.tf_type, self.pub_tf, self.pub_tf_static = tf_type, None, None
-        if tf_type is not None:
-            self.tf_tree = TfTree(self.robot, self.urdf, self.prefix)
-            self.pub_tf = self.create_publisher(tf_type, "/tf", QOS_TF)
-            self.pub_tf_static = self.create_publisher(tf_type, "/tf_static", QOS_TF_STATIC)
-            self.pub_tf_static.publish(tf_type(transforms=self.tf_tree.static(0)))
-        elif p["publish_tf"]:
-            self.get_logger().warn("tf2_msgs not importable: no /tf (run "
-                                   "scripts/build_interfaces.sh, or install ros-jazzy-tf2-msgs)")
+        self._make_tf()
         self.sub_cmd = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
                                                 self._on_command, QOS_STREAM)
         self.cmd_topic = self.sub_cmd.topic_name
@@ -191,10 +182,29 @@ class SimulatorNode(LifecycleNode):
         self.get_logger().info(
             f"configured: {self.robot.n_arm}-joint arm, dt={self.dt} s, mode={p['mode']}, "
             f"steps={self.n_steps if self.n_steps is not None else 'unbounded'}, frames "
-            f"'{self.world}' -> '{self.prefix}{self.tf_tree.base if tf_type else BASE_FRAME}'"
-            f", velocity limit: {'brake' if self.brake else 'stop'}")
+            f"'{self.world}' -> '{self.base_frame}', TF {'on' if self.pub_tf else 'off'}, "
+            f"velocity limit: {'brake' if self.brake else 'stop'}")
         self.diag.set(OK, "configured")
         return TransitionCallbackReturn.SUCCESS
+
+    def _make_tf(self) -> None:
+        """Create /tf and /tf_static publishers (and publish the static part), if possible."""
+        self.pub_tf = self.pub_tf_static = None
+        self.base_frame = self.prefix + self.robot.body_groups[0][0]
+        self.tf_type = tf_message_type() if self.params["publish_tf"] else None
+        if self.tf_type is None:
+            if self.params["publish_tf"]:
+                self.get_logger().warn("tf2_msgs not importable: no /tf (run scripts/"
+                                       "build_interfaces.sh, or install ros-jazzy-tf2-msgs)")
+            return
+        try:
+            self.tf_tree = TfTree(self.robot, self.urdf, self.prefix, self.world)
+        except ValueError as exc:
+            self.get_logger().warn(f"no /tf: {exc}")
+            return
+        self.pub_tf = self.create_publisher(self.tf_type, "/tf", QOS_TF)
+        self.pub_tf_static = self.create_publisher(self.tf_type, "/tf_static", QOS_TF_STATIC)
+        self.pub_tf_static.publish(self.tf_type(transforms=self.tf_tree.static(0)))
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Start the loop (after the subscribers are matched, if asked to wait)."""
@@ -430,10 +440,9 @@ class SimulatorNode(LifecycleNode):
             self.pub_clock.publish(Clock(clock=ns_to_time(stamp_ns)))
         self.pub_js.publish(joint_state_msg(self.names, phi[6:], dphi[6:], self.tau_applied,
                                             stamp_ns))
-        self.pub_odom.publish(odom_msg(g_s0, V_b, stamp_ns, self.world,
-                                       self.prefix + BASE_FRAME))
+        self.pub_odom.publish(odom_msg(g_s0, V_b, stamp_ns, self.world, self.base_frame))
         if self.pub_tf is not None:
-            self.pub_tf.publish(self.tf_type(transforms=self.tf_tree.dynamic(phi, self.world,
+            self.pub_tf.publish(self.tf_type(transforms=self.tf_tree.dynamic(g_s0, phi[6:],
                                                                              stamp_ns)))
         now = time.monotonic()
         self.sent_wall = now
