@@ -18,6 +18,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 from spacemanip_ros.tools.run_scenario import run
 
@@ -53,6 +54,37 @@ def loop_rate(scenario: str, tf: bool, duration: float | None) -> float:
     return float(rate.group(1)) if rate else float("nan")
 
 
+def tf_cost_us(scenario: str, n: int = 2000) -> float:
+    """Return the simulator's TF work per state [us]: build the transforms and publish them
+    (in this process, one rclpy node, no subscriber): the CPU share TF adds to a step."""
+    import numpy as np
+    import rclpy
+
+    import spacemanip_ros as sm
+    from spacemanip_ros.nodes.frames import QOS_TF, TfTree, tf_message_type
+
+    scen = sm.load_scenario(scenario)
+    robot = scen.plant_robot()
+    with open(robot.urdf_path, encoding="utf-8") as f:
+        tree = TfTree(robot, f.read(), "", "world")
+    tf_type = tf_message_type()
+    rclpy.init()
+    try:
+        node = rclpy.create_node("bench_tf")
+        pub = node.create_publisher(tf_type, "/tf", QOS_TF)
+        phi = scen.phi0
+        g_s0 = sm.base_pose(robot, phi[:6])
+        t0 = time.perf_counter()
+        for k in range(n):
+            pub.publish(tf_type(transforms=tree.dynamic(g_s0, phi[6:] + 1e-6 * k, k)))
+        per = (time.perf_counter() - t0) / n * 1e6
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert np.isfinite(per)
+    return per
+
+
 def main() -> None:
     """Run the scenario in lockstep without the recorder and print the simulator's timing."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -81,7 +113,11 @@ def main() -> None:
     for tf, median in ((True, on), (False, off)):
         runs = ", ".join(f"{r:.0f}" for r in rates[tf])
         print(f"loop rate with TF {'on' if tf else 'off'}: {median:.1f} Hz (runs {runs})")
-    print(f"TF costs {100.0 * (1.0 - on / off):.1f} % of the loop rate (target <= 10 %)")
+    print(f"TF costs {100.0 * (1.0 - on / off):.1f} % of the loop rate (target <= 10 %; the "
+          "runs' spread on a shared machine is larger than that)")
+    per = tf_cost_us(args.scenario)
+    print(f"TF work per state (build + publish): {per:.0f} us = {per * off / 1e4:.1f} % of a "
+          f"step at {off:.0f} Hz")
 
 
 if __name__ == "__main__":
