@@ -39,7 +39,7 @@ CLIENT = textwrap.dedent("""
     cli = n.create_client(Trigger, "/simulator/reset")
     print("client ready", flush=True)  # subscribed: the test starts the simulator now
     end = time.monotonic() + 60
-    while time.monotonic() < end and (not seen["clock"] or seen["clock"][-1][1] < 1.0
+    while time.monotonic() < end and (len(seen["clock"]) < 50 or seen["clock"][-1][1] < 1.0
                                       or not seen["errors"]):  # until the first WARN arrives
         rclpy.spin_once(n, timeout_sec=0.05)
     before = seen["clock"][-1][1] if seen["clock"] else None

@@ -100,8 +100,8 @@ def test_velocity_limit_brakes_unbounded_runs(action: str) -> None:
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         extra = {"limit_action": action} if action else {}
-        sim = node("simulator", 115, d, mode="realtime", arm_rate=[11.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                   **extra)
+        sim = node("simulator", 115, d, mode="realtime",
+                   arm_rate=[11.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], **extra)
         procs.append(sim)
         if action == "stop":
             assert sim.popen.wait(120.0) == 0, sim.log()

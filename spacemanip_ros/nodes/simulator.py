@@ -256,6 +256,7 @@ class SimulatorNode(LifecycleNode):
         self.awaiting = False
         self.finished = False
         self.missed_deadlines = 0
+        self.miss_wall = -math.inf
         self.command_timeouts = 0
         self.bad_commands = 0
         self.next_marker_ns = 0
@@ -350,6 +351,7 @@ class SimulatorNode(LifecycleNode):
         due = self.rt_start + (self.k + 1) * self.dt
         if now > due + self.dt:
             self.missed_deadlines += 1
+            self.miss_wall = now
             if now > due + 10.0 * self.dt:
                 self.rt_start = now - (self.k + 1) * self.dt  # resynchronize, keep counting
         tau = self.tau_cmd
@@ -361,9 +363,11 @@ class SimulatorNode(LifecycleNode):
                 self.diag.set(WARN, f"waiting for a command on {self.cmd_topic}: zero torque")
             tau = np.zeros(self.robot.n_arm)
         self._advance(tau)
-        if self.missed_deadlines and self.diag.level == OK:
+        if self.miss_wall == now and self.diag.level == OK:
             self.diag.set(WARN, "missed real-time deadlines",
                           missed_deadlines=self.missed_deadlines)
+        elif self.diag.message == "missed real-time deadlines" and now - self.miss_wall > 1.0:
+            self.diag.set(OK, "running")  # on time again for a second
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         try:
