@@ -109,8 +109,8 @@ def test_velocity_limit_brakes_unbounded_runs(action: str) -> None:
             return
         st = probe.wait_for(lambda e: (s := _sim_status(e)) is not None and s["level"] == 2,
                             120.0, "an ERROR diagnostic")
-        assert "braking" in _sim_status(st)["message"] and "shoulder_z" in \
-            _sim_status(st)["message"], st
+        assert _sim_status(st)["message"].startswith("braking: joint velocity limit"), st
+        assert sim.wait_log("shoulder_z: braking", 10.0), sim.log()  # the joint started at 11
         js = probe.wait_for(lambda e: e.get("topic") == "/joint_states"
                             and e["stamp"] >= 500_000_000, 60.0, "the run going on")
         assert all(v == 0.0 for v in js["effort"]), "zero torque while braking"

@@ -154,11 +154,12 @@ class ControllerNode(LifecycleNode):
         """Why the run-time parameters ``v`` are refused (Theorem 1, limits), or None."""
         if self.ctrl is None:
             return None  # unconfigured: checked with the whole model at configure
+        unset = [k for k in ("kp", "kd", "ki", "effort_limits") if not v[k]]
+        if unset:
+            return f"{', '.join(unset)}: a value is needed while configured (no unset)"
         try:
-            gains = [as_gain(v[k][0] if len(v[k] or []) == 1 else v[k], k)
-                     if v[k] else getattr(self.ctrl, k) for k in ("kp", "kd", "ki")]
-            if v["effort_limits"]:
-                self._limits(v["effort_limits"])
+            gains = [as_gain(v[k][0] if len(v[k]) == 1 else v[k], k) for k in ("kp", "kd", "ki")]
+            self._limits(v["effort_limits"])
         except ValueError as exc:  # GainError is a ValueError
             return str(exc)
         problems = check_gains(*gains)
