@@ -110,7 +110,9 @@ def test_velocity_limit_brakes_unbounded_runs(action: str) -> None:
         st = probe.wait_for(lambda e: (s := _sim_status(e)) is not None and s["level"] == 2,
                             120.0, "an ERROR diagnostic")
         assert _sim_status(st)["message"].startswith("braking: joint velocity limit"), st
-        assert sim.wait_log("shoulder_z: braking", 10.0), sim.log()  # the joint started at 11
+        assert sim.wait_log("braking (zero torque", 10.0), sim.log()
+        first = next(ln for ln in sim.log().splitlines() if "braking (zero torque" in ln)
+        assert "shoulder_z" in first, first  # the joint that started at 11 rad/s
         js = probe.wait_for(lambda e: e.get("topic") == "/joint_states"
                             and e["stamp"] >= 500_000_000, 60.0, "the run going on")
         assert all(v == 0.0 for v in js["effort"]), "zero torque while braking"
