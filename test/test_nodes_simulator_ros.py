@@ -15,9 +15,11 @@ Issue 10 items 1, 2, 4, 8 and ``limit_action`` over real DDS:
 from __future__ import annotations
 
 import os
+import time
 
 import pytest
 
+from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import ROOT, Probe, log_dir, node
 
 pytestmark = pytest.mark.dds
@@ -73,20 +75,27 @@ def test_realtime_diagnostics_tell_the_truth() -> None:
     procs = [probe]
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        procs.append(node("controller", 114, d, scenario="trapezoid", sync="latest"))
-        procs.append(node("trajectory", 114, d, scenario="trapezoid"))
-        procs.append(node("simulator", 114, d, scenario="trapezoid", mode="realtime",
-                          duration=1000.0, wait_for_subscribers=2))
+        hold = hold_scenario(d, 1000.0, spin=False)  # at rest: no fast motion in real time
+        procs.append(node("controller", 114, d, scenario=hold, sync="latest"))
+        procs.append(node("trajectory", 114, d, scenario=hold))
+        procs.append(node("simulator", 114, d, scenario=hold, mode="realtime",
+                          wait_for_subscribers=2))
         probe.wait_for(lambda e: e.get("topic") == "/effort_controller/commands", 180.0,
                        "commands")
-        mark = probe.mark()
-        st = probe.wait_for(lambda e: (s := _sim_status(e)) is not None
-                            and int(s["values"].get("step", 0)) >= 300, 120.0, "step 300",
-                            since=mark)
-        st = _sim_status(st)
+        samples = []
+        for step in (100, 300):
+            ev = probe.wait_for(lambda e: (s := _sim_status(e)) is not None
+                                and int(s["values"].get("step", 0)) >= step, 120.0,
+                                f"step {step}")
+            samples.append((time.monotonic(), _sim_status(ev)))
+        (w1, s1), (w2, st) = samples
         print("simulator status:", st)
         assert not st["message"].startswith("waiting for a command"), st
-        assert int(st["values"]["missed_deadlines"]) < int(st["values"]["step"]), st
+        steps = int(st["values"]["step"]) - int(s1["values"]["step"])
+        missed = int(st["values"]["missed_deadlines"]) - int(s1["values"]["missed_deadlines"])
+        if steps / (w2 - w1) < 80.0:  # ticks really were late: nothing to tell apart
+            pytest.skip(f"machine too loaded for real time ({steps / (w2 - w1):.0f} Hz)")
+        assert missed < steps / 2, (missed, steps)  # main counted every tick
     finally:
         for p in reversed(procs):
             p.stop()

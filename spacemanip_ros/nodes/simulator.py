@@ -260,7 +260,7 @@ class SimulatorNode(LifecycleNode):
         self.command_timeouts = 0
         self.bad_commands = 0
         self.next_marker_ns = 0
-        self.rt_start = 0.0
+        self.last_tick = math.inf
         self.run_wall = time.monotonic()
         self.latencies: list[float] = []
         self.braking = False
@@ -309,7 +309,7 @@ class SimulatorNode(LifecycleNode):
             self.get_logger().info("subscribers matched: stepping")
             self.diag.values.pop("waiting_for", None)
             self.diag.set(OK, "running")
-            self._start_realtime(now)
+            self._start_realtime()
             self._publish_state()
         elif self.params["mode"] == "lockstep" and self.awaiting:
             # Before the first command ever (controller still starting) only re-send: the
@@ -339,21 +339,23 @@ class SimulatorNode(LifecycleNode):
         self.diag.set(ERROR, "command timeout: zero torque",
                       command_timeouts=self.command_timeouts)
 
-    def _start_realtime(self, now: float) -> None:
+    def _start_realtime(self) -> None:
         if self.params["mode"] == "realtime":
-            self.rt_start = now
+            self.last_tick = math.inf
             self._timers.append(self.create_timer(self.dt, self._realtime_tick, clock=STEADY))
 
     def _realtime_tick(self) -> None:
-        """One real-time step. Tick k+1 is due at rt_start + (k+1) dt; it missed its deadline
-        when it starts after the next tick is due (the step could not be done in its period)."""
+        """
+        One real-time step. Deadlines missed = periods without a step: a tick that comes
+        ``n dt`` after the previous one (n >= 2, rounded) missed ``n - 1`` (the timer drops the
+        periods it could not serve; the ticks after it are on their new schedule).
+        """
         now = time.monotonic()
-        due = self.rt_start + (self.k + 1) * self.dt
-        if now > due + self.dt:
-            self.missed_deadlines += 1
+        missed = round((now - self.last_tick) / self.dt) - 1 if self.last_tick < now else 0
+        self.last_tick = now
+        if missed > 0:
+            self.missed_deadlines += missed
             self.miss_wall = now
-            if now > due + 10.0 * self.dt:
-                self.rt_start = now - (self.k + 1) * self.dt  # resynchronize, keep counting
         tau = self.tau_cmd
         if now - self.cmd_wall > self.params["command_timeout"]:
             if self.k > 0 and self.cmd_wall > -math.inf:
@@ -550,9 +552,7 @@ class SimulatorNode(LifecycleNode):
         if self._started:
             if not running:
                 self._timers.append(self.create_timer(0.01, self._watch, clock=STEADY))
-                self._start_realtime(time.monotonic())
-            else:
-                self.rt_start = time.monotonic()
+                self._start_realtime()
             self._publish_state()
         self.get_logger().info("reset to the initial state, t = 0")
         response.success, response.message = True, "reset to the initial state, t = 0"
