@@ -72,8 +72,9 @@ PARAMS = [
     Param("resend_period", 0.25, "Lockstep: wall seconds before an unanswered state is "
           "published again", low=1e-3, high=3600.0),
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
-          "subscribe to joint_states or base/odom and a command publisher is matched (0: start "
-          "at once; the wait is logged)", low=0, high=1000, read_only=True),
+          "subscribe to joint_states, every subscription of joint_states and base/odom is "
+          "matched and a command publisher is (0: start at once; the wait is logged)", low=0,
+          high=1000, read_only=True),
     Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
           "domain)", read_only=True),
     Param("publish_tf", True, "Publish /tf and /tf_static (needs tf2_msgs)", read_only=True),
@@ -278,12 +279,13 @@ class SimulatorNode(LifecycleNode):
             infos = self.get_subscriptions_info_by_topic(pub.topic_name)
             if pub.get_subscription_count() < len(infos):
                 return False  # discovered but not matched yet
-            nodes.update(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+            if pub is self.pub_js:  # every consumer of the state reads joint_states
+                nodes.update(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         commands = self.sub_cmd.get_publisher_count()
         if len(nodes) >= want and commands >= 1:
             return True
-        self._log_wait(f"waiting for {want} subscriber nodes on {self.pub_js.topic_name}/"
-                       f"{self.pub_odom.topic_name} (have {len(nodes)}: "
+        self._log_wait(f"waiting for {want} subscriber nodes on {self.pub_js.topic_name} "
+                       f"(have {len(nodes)}: "
                        f"{', '.join(sorted(nodes)) or 'none'}) and a publisher on "
                        f"{self.cmd_topic} (have {commands}); wait_for_subscribers:=0 starts "
                        "at once")
