@@ -75,7 +75,7 @@ def session():
             probe.wait_for(lambda e: e.get("event") == "matched", 120.0, f"{ns}/ee/goal matched")
         for ns in probes:
             sims[ns] = node("simulator", DOMAIN, d, ns=ns, scenario=scen_path,
-                            wait_for_subscribers=2, command_timeout=120.0,
+                            wait_for_subscribers=3, command_timeout=120.0,  # + the probe
                             publish_clock=ns == "/robot1", exit_at_end=False)
             procs.append(sims[ns])
         for ns, probe in probes.items():
