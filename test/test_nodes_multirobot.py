@@ -63,16 +63,21 @@ def session():
         "/robot2": Probe(DOMAIN, d, ["/robot2/joint_states", "/robot2/ee/pose"], ns="/robot2"),
     }
     procs = list(probes.values())
-    ctrls, sims = {}, {}
+    ctrls, trajs, sims = {}, {}, {}
     try:
         for p in procs:
             p.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         for ns in probes:
             ctrls[ns] = node("controller", DOMAIN, d, ns=ns, scenario=scen_path)
-            procs += [ctrls[ns], node("trajectory", DOMAIN, d, ns=ns, scenario=scen_path)]
+            trajs[ns] = node("trajectory", DOMAIN, d, ns=ns, scenario=scen_path)
+            procs += [ctrls[ns], trajs[ns]]
         for ns, probe in probes.items():
             probe.send({"op": "wait_matched", "pubs": ["goal"]})
             probe.wait_for(lambda e: e.get("event") == "matched", 120.0, f"{ns}/ee/goal matched")
+            g = goals[ns]  # before the run: a lockstep robot may finish before the test looks
+            probe.send({"op": "goal", "p": list(g[:3, 3]), "q": list(quat_from_rot(g[:3, :3]))})
+        for ns, traj in trajs.items():
+            assert traj.wait_log("goal accepted", 60.0), traj.log()
         for ns in probes:
             sims[ns] = node("simulator", DOMAIN, d, ns=ns, scenario=scen_path,
                             wait_for_subscribers=3, command_timeout=120.0,  # + the probe
@@ -81,8 +86,6 @@ def session():
         for ns, probe in probes.items():
             probe.wait_for(lambda e: e.get("topic") == f"{ns}/joint_states"
                            and e["stamp"] >= 200_000_000, 300.0, f"{ns} at t = 0.2 s")
-            g = goals[ns]
-            probe.send({"op": "goal", "p": list(g[:3, 3]), "q": list(quat_from_rot(g[:3, :3]))})
         probes["/robot1"].send({"op": "graph"})
         graph = probes["/robot1"].wait_for(lambda e: e.get("event") == "graph", 30.0, "graph")
         late = Probe(DOMAIN, d, ["/robot1/robot_description"])  # long after its publication
