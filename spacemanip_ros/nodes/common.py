@@ -36,6 +36,12 @@ from .params import Param, ParamTable
 QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+#: Inputs of a consumer that answers only the newest sample (the controller with
+#: ``sync: latest``): a reader queue of one, so a slow step skips stale states instead of
+#: working through a backlog whose latency grows without bound (compatible with QOS_STREAM).
+QOS_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 #: Goals and viewers' latched topics: a late subscriber still gets the last one.
 QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,

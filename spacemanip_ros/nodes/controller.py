@@ -19,7 +19,9 @@ Input synchronization (``sync``):
 * ``exact`` (lockstep): compute once the joint state, odometry and reference of the same stamp
   are all held; a state already answered is answered again with the cached command (the
   simulator re-sends a state whose answer it did not get).
-* ``latest``: compute at every joint state with the latest odometry and reference.
+* ``latest``: compute at every joint state with the latest odometry and reference; the
+  inputs are read with a queue of one, so a step that takes longer than a period skips to the
+  newest state (no backlog, bounded latency).
 
 Bad input (unknown/missing joints, wrong lengths, NaN/Inf, non-unit quaternion, an Euler-
 singular base pose) and stale input (``input_timeout``) give a log naming topic and field, an
@@ -45,7 +47,7 @@ import spacemanip_ros as sm
 from spacemanip_ros.core.control import (TELEMETRY_FIELDS, WorkspaceController, as_gain,
                                          check_gains)
 
-from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
+from .common import (AUTOSTART, ERROR, OK, QOS_NEWEST, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
 from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
                       parse_odom, parse_reference, pose_stamped, time_to_ns)
@@ -223,11 +225,12 @@ class ControllerNode(LifecycleNode):
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
         self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
         self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
+        qos = QOS_NEWEST if p["sync"] == "latest" else QOS_STREAM  # lockstep: every state
         self._subs = [
-            self.create_subscription(JointState, "joint_states", self._on_js, QOS_STREAM),
-            self.create_subscription(Odometry, "base/odom", self._on_odom, QOS_STREAM),
+            self.create_subscription(JointState, "joint_states", self._on_js, qos),
+            self.create_subscription(Odometry, "base/odom", self._on_odom, qos),
             self.create_subscription(MultiDOFJointTrajectory, "ee/reference", self._on_ref,
-                                     QOS_STREAM),
+                                     qos),
         ]
         self.js_topic, self.odom_topic, self.ref_topic = (s.topic_name for s in self._subs)
         self.get_logger().info(f"configured: {self.robot.n_arm}-joint arm, output "

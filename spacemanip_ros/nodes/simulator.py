@@ -18,7 +18,7 @@ Modes:
   an answer is published again every ``resend_period``; after ``command_timeout`` the step is
   taken with zero torque and reported.
 * ``realtime``: a wall-clock timer at ``dt``; the latest command is held, zero torque once it is
-  older than ``command_timeout``; ticks that start later than their deadline are counted.
+  older than ``command_timeout`` (by arrival, or by the stamp of the state it answers); ticks that start later than their deadline are counted.
 """
 
 from __future__ import annotations
@@ -252,6 +252,7 @@ class SimulatorNode(LifecycleNode):
         self.tau_applied = np.zeros(self.robot.n_arm)
         self.tau_cmd = np.zeros(self.robot.n_arm)
         self.cmd_wall = -math.inf
+        self.cmd_stamp: int | None = None
         self.state_wall = 0.0
         self.sent_wall = 0.0
         self.awaiting = False
@@ -359,10 +360,16 @@ class SimulatorNode(LifecycleNode):
             self.missed_deadlines += missed
             self.miss_wall = now
         tau = self.tau_cmd
-        if now - self.cmd_wall > self.params["command_timeout"]:
+        # A command is as old as the later of its arrival and the state it answers: one that
+        # answers a state older than the timeout (a controller working through a backlog) is
+        # as missing as one that never came.
+        age = now - self.cmd_wall
+        if self.cmd_stamp is not None:
+            age = max(age, (self.k * self.dt_ns - self.cmd_stamp) * 1e-9)
+        if age > self.params["command_timeout"]:
             if self.k > 0 and self.cmd_wall > -math.inf:
                 self.command_timeouts += 1
-                self._report_timeout(now - self.cmd_wall)
+                self._report_timeout(age)
             elif self.cmd_wall == -math.inf and self.diag.level == OK:
                 self.diag.set(WARN, f"waiting for a command on {self.cmd_topic}: zero torque")
             tau = np.zeros(self.robot.n_arm)
@@ -385,7 +392,7 @@ class SimulatorNode(LifecycleNode):
             if self._started and not self.braking and self.diag.message.startswith(
                     ("waiting for a command", "command timeout", "bad command")):
                 self.diag.set(OK, "running")  # the command's absence or fault has ended
-        self.tau_cmd = tau
+        self.tau_cmd, self.cmd_stamp = tau, stamp
         self.cmd_wall = time.monotonic()
         if (self.params["mode"] == "lockstep" and self.awaiting
                 and (stamp is None or stamp == self.k * self.dt_ns)):
