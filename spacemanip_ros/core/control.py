@@ -13,6 +13,7 @@ Errata applied by default (``feedforward="corrected"``; ``"paper"`` keeps (107)/
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 import warnings
@@ -20,7 +21,11 @@ from typing import Callable
 
 import numpy as np
 
+from . import control_layout as L
+from . import control_defaults as D
+from .control_defaults import Guards, guards_from
 from .errors import GainError, SingularBaseError
+from .kinematics import Kinematics
 from .lie import Ad_inv, ad, inv_se3, vee3
 from .momentum import spatial_momentum
 from .reduction import ControlTerms, control_terms_paper
@@ -31,7 +36,12 @@ from .trajectory import Reference
 TELEMETRY_FIELDS = (
     "psi", "lyapunov", "manipulability", "damping", "position_error", "rotation_error",
     "ve_vx", "ve_vy", "ve_vz", "ve_wx", "ve_wy", "ve_wz", "torque_demand_max", "saturated_count",
+    "sigma_min", "self_motion_speed", "error_clamped", "joint_damping", "integral_frozen",
+    "out_of_reach",
 )
+#: Telemetry fields that are 1 while a guard of the safe law is active (0 otherwise).
+GUARD_FLAGS = ("error_clamped", "integral_frozen", "out_of_reach")
+_VE_FIELDS = TELEMETRY_FIELDS[6:12]
 
 
 def pose_error(g_ref: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -143,29 +153,97 @@ def check_gains(kp: np.ndarray, kd: np.ndarray, ki: np.ndarray) -> list[str]:
     return problems
 
 
-def control_law(T: ControlTerms, ref: Reference, F_i: np.ndarray, kp: np.ndarray,
-                kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float,
-                literal: bool, out: np.ndarray) -> None:
+def manipulability_gradient(J_b: np.ndarray) -> np.ndarray:
+    """
+    Return ``d w / d q`` of the arm's own manipulability ``w_a = sqrt(det(J_b J_b^T))`` (eq. S4).
+
+    ``J_b`` is the arm part of the output body Jacobian (6, n). With ``P = (J_b J_b^T)^-1 J_b``
+    and the partials of a body Jacobian ``d J_j / d q_i = ad_{J_j} J_i`` for ``j < i`` (eqs.
+    44–46): ``d w_a / d q_i = w_a sum_{j<i} P_j . ad_{J_j} J_i``.
+    """
+    G = J_b @ J_b.T
+    P = np.linalg.solve(G, J_b)
+    w_a = np.sqrt(max(np.linalg.det(G), 0.0))
+    n = J_b.shape[1]
+    out = np.zeros(n)
+    for i in range(n):
+        for j in range(i):
+            out[i] += P[:, j] @ (ad(J_b[:, j]) @ J_b[:, i])
+    return w_a * out
+
+
+def clamp_factors(grad: np.ndarray, guards: Guards) -> tuple[float, float]:
+    """
+    Return the limits ``(c_p, c_r)`` of the error clamp (eq. S1); the law scales the whole
+    ``grad psi`` by ``min(c_p, c_r)``, which keeps its direction.
+
+    ``c_p = min(1, e_p / |grad_p|)`` with ``|grad_p| = |p_e|`` and ``c_r = min(1, e_r /
+    |grad_r|)`` with ``|grad_r| = sin(angle(R_e))``.
+    """
+    n_p, n_r = float(np.linalg.norm(grad[:3])), float(np.linalg.norm(grad[3:]))
+    return (min(1.0, guards.clamp_position / n_p) if n_p > 0.0 else 1.0,
+            min(1.0, guards.clamp_rotation / n_r) if n_r > 0.0 else 1.0)
+
+
+def self_motion(J: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
+    """
+    Return ``(sigma_min(J), |(1 - J^+ J) dq|)``: the smallest singular value of ``J`` and the
+    speed of the self-motion (the part of ``dq`` in the null space of ``J``).
+    """
+    e, Q = np.linalg.eigh(J @ J.T)
+    proj = Q.T @ (J @ dq)
+    keep = e > 1e-12 * max(float(e[-1]), 1e-300)
+    row = float(np.sum(proj[keep] ** 2 / e[keep]))
+    return float(np.sqrt(max(e[0], 0.0))), float(np.sqrt(max(float(dq @ dq) - row, 0.0)))
+
+
+def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
+                F_i: np.ndarray,
+                kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float,
+                lambda0: float, literal: bool, guards: Guards | None, out: np.ndarray) -> None:
     """
     Evaluate the control law at one state into ``out`` (the numpy reference).
 
-    ``out`` = [psi, V_L, w, lambda, |p_e|, angle(R_e), V_e (6), U (6), grad psi (6),
-    tau_demand (n)]: eqs. (97)–(111) for U, (127)–(128) for the damping, (126) and (95) for
-    the torque. :mod:`~spacemanip_ros.core.control_numba` computes the same in one call.
+    ``out`` is laid out as :mod:`~spacemanip_ros.core.control_layout` names it. The paper's
+    law (``guards=None``): eqs. (97)–(111) for U, (127)–(128) for the damping, (126) and (95)
+    for the torque. The safe law (``guards`` given) adds the error clamp (S1) and the joint
+    damping and manipulability ascent through the damped null-space projector (S3–S4).
+    :mod:`~spacemanip_ros.core.control_numba` computes the same in one call.
     """
     g_e = pose_error(ref.pose, T.g_out)
     psi = error_function(g_e)
     grad = error_gradient(g_e, literal)
     V_e = velocity_error(g_e, T.V_out, ref.twist)
-    U = (-kp @ grad - ki @ F_i - kd @ V_e
+    clamped = 0.0
+    grad_u = grad
+    if guards is not None:
+        c = min(clamp_factors(grad, guards))
+        if c < 1.0:
+            clamped, grad_u = 1.0, c * grad
+    U = (-kp @ grad_u - ki @ F_i - kd @ V_e
          + feedforward(g_e, T.V_out, ref.twist, ref.accel, literal))
-    w = manipulability(T.J_star)
+    J = T.J_star
+    w = manipulability(J)
     lam = damping_factor(w, w_t, lambda0)
+    ddq = sr_inverse_apply(J, lam, U - T.out_bias)
+    k_q = 0.0
+    if guards is not None:  # eqs. (S3)-(S4): z through N_lambda = 1 - J^diamond J
+        ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
+        k_q = guards.joint_damping + (guards.joint_damping_max - guards.joint_damping) * ramp
+        z = -k_q * dq
+        if guards.manipulability_gain > 0.0:
+            z = z + guards.manipulability_gain * ramp * manipulability_gradient(J_arm)
+        ddq = ddq + z - sr_inverse_apply(J, lam, J @ z)
     R_e = g_e[:3, :3]
-    out[:6] = (psi, lyapunov(psi, V_e, F_i, kp_inv), w, lam, np.linalg.norm(g_e[:3, 3]),
-               np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0)))
-    out[6:12], out[12:18], out[18:24] = V_e, U, grad
-    out[24:] = T.M @ sr_inverse_apply(T.J_star, lam, U - T.out_bias) + T.h
+    s_min, v_self = self_motion(J, dq)
+    out[L.PSI], out[L.LYAPUNOV] = psi, lyapunov(psi, V_e, F_i, kp_inv)
+    out[L.MANIPULABILITY], out[L.DAMPING] = w, lam
+    out[L.POSITION_ERROR] = np.linalg.norm(g_e[:3, 3])
+    out[L.ROTATION_ERROR] = np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0))
+    out[L.SIGMA_MIN], out[L.SELF_MOTION_SPEED] = s_min, v_self
+    out[L.ERROR_CLAMPED], out[L.JOINT_DAMPING] = clamped, k_q
+    out[L.V_E:L.V_E + 6], out[L.U:L.U + 6], out[L.GRAD:L.GRAD + 6] = V_e, U, grad_u
+    out[L.TAU:] = T.M @ ddq + T.h
 
 
 def _numba_law() -> Callable | None:
@@ -174,18 +252,27 @@ def _numba_law() -> Callable | None:
         return None
     from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
 
-    def law(T: ControlTerms, ref: Reference, F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray,
-            ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float, literal: bool,
-            out: np.ndarray) -> None:
-        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, ref.pose,
+    def law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
+            F_i: np.ndarray, kp: np.ndarray,
+            kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float,
+            literal: bool, guards: Guards | None, out: np.ndarray) -> None:
+        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm, ref.pose,
                            ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
-                           out)
+                           guards is not None, _guard_vector(guards), out)
 
     return law
 
 
-#: Order of the first twelve entries of the control law's output vector.
-_HEAD_FIELDS = TELEMETRY_FIELDS[:12]
+@functools.lru_cache(maxsize=16)
+def _guard_vector(guards: Guards | None) -> np.ndarray:
+    """Return the guards as the compiled kernel's parameter vector (zeros for the paper's law)."""
+    if guards is None:
+        return _NO_GUARDS
+    return np.array([guards.joint_damping, guards.joint_damping_max, guards.manipulability_gain,
+                     guards.clamp_position, guards.clamp_rotation])
+
+
+_NO_GUARDS = np.zeros(5)
 
 
 class WorkspaceController:
@@ -205,17 +292,24 @@ class WorkspaceController:
     :param dynamics: ``"fast"`` (recursive algorithms, default) or ``"paper"`` (explicit
         tensors). With ``"fast"`` and numba installed the control law itself runs compiled
         (:mod:`~spacemanip_ros.core.control_numba`); ``"paper"`` keeps it in numpy.
+    :param safety: ``"on"`` (default): the paper's law with the guards of README "Safety
+        beyond the envelope" (error clamp S1, integral freeze S2, joint damping and
+        manipulability ascent through the damped null-space projector S3–S4); ``"off"``: the
+        paper's law exactly (eqs. 95–128 with the errata), for reproduction.
+    :param guards: Guard gains (:class:`~spacemanip_ros.core.control_defaults.Guards` or a
+        partial mapping of them); None: the defaults. Ignored with ``safety="off"``.
     :param integral_hold: Not in the paper: hold ``F_i`` while the SR-inverse damps
         (``lambda > 0``), so tracking errors the damping accepts on purpose do not wind up the
-        integral (default False: the paper's law).
+        integral (default False: the paper's law; ``safety="on"`` includes it).
     :param allow_unsafe_gains: Accept gains that violate Theorem 1 (with a warning).
     :raises GainError: For gains that violate Theorem 1, naming the condition.
     """
 
     def __init__(self, robot: RobotModel, kp: float | np.ndarray, kd: float | np.ndarray,
-                 ki: float | np.ndarray, dt: float = 0.01, w_t: float = 10 ** 0.5,
-                 lambda0: float = 200.0, feedforward: str = "corrected",
-                 momentum: np.ndarray | None = None, dynamics: str = "fast",
+                 ki: float | np.ndarray, dt: float = D.DT, w_t: float = D.W_T,
+                 lambda0: float = D.LAMBDA0, feedforward: str = D.FEEDFORWARD,
+                 momentum: np.ndarray | None = None, dynamics: str = D.DYNAMICS,
+                 safety: str = D.SAFETY, guards: Guards | dict | None = None,
                  integral_hold: bool = False, allow_unsafe_gains: bool = False) -> None:
         if robot.n_arm < 6:
             raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "
@@ -234,7 +328,12 @@ class WorkspaceController:
             raise GainError(f"lambda0 must be >= 0 and finite, got {lambda0}")
         if feedforward not in ("corrected", "paper"):
             raise GainError(f"feedforward must be 'corrected' or 'paper', got '{feedforward}'")
+        if safety not in D.SAFETY_CHOICES:
+            raise GainError(f"safety must be 'on' or 'off', got {safety!r}")
         self.robot = robot
+        self.safety = safety
+        self.guards = (None if safety == "off" else
+                       guards if isinstance(guards, Guards) else guards_from(guards))
         self.dt, self.w_t, self.lambda0 = float(dt), float(w_t), float(lambda0)
         self.literal = feedforward == "paper"
         self.integral_hold = bool(integral_hold)
@@ -242,23 +341,29 @@ class WorkspaceController:
         self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
             raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
-        self.terms, self.momentum, self.terms_measured = self._routes(robot, dynamics)
+        (self.terms, self.momentum, self.terms_measured,
+         self.output_jacobian) = self._routes(robot, dynamics)
         self.law = (_numba_law() if dynamics == "fast" else None) or control_law
         self.tau_max = np.asarray(robot.effort_limits, dtype=float)
-        self._out = np.empty(24 + robot.n_arm)
+        self._out = np.empty(L.size(robot.n_arm))
+        self._no_jacobian = np.zeros((6, robot.n_arm))
         self.reset()
 
     @staticmethod
     def _routes(robot: RobotModel, dynamics: str) -> tuple:
-        """Return (terms(phi, dq, mu), momentum(phi, dphi), measured(phi, dphi) or None)."""
+        """
+        Return (terms(phi, dq, mu), momentum(phi, dphi), measured(phi, dphi) or None,
+        output_jacobian(phi)).
+        """
         if dynamics == "paper":
             return (lambda phi, dq, mu: control_terms_paper(robot, phi, dq, mu),
-                    lambda phi, dphi: spatial_momentum(robot, phi, dphi), None)
+                    lambda phi, dphi: spatial_momentum(robot, phi, dphi), None,
+                    lambda phi: Kinematics(robot, phi).J_out)
         if dynamics == "fast":
             from .fast import FastModel  # noqa: PLC0415 - optional route
 
             fm = FastModel(robot)
-            return fm.control_terms, fm.momentum, fm.control_terms_measured
+            return fm.control_terms, fm.momentum, fm.control_terms_measured, fm.output_jacobian
         raise GainError(f"dynamics must be 'paper' or 'fast', got '{dynamics}'")
 
     def reset(self) -> None:
@@ -302,22 +407,32 @@ class WorkspaceController:
         except (np.linalg.LinAlgError, SingularBaseError) as exc:
             return self._safe(f"model evaluation failed: {exc}")
         out = self._out
-        self.law(T, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
-                 self.lambda0, self.literal, out)
+        # The arm's body Jacobian feeds the manipulability ascent (S4) only.
+        J_arm = (self.output_jacobian(phi)[:, 6:] if self.guards is not None
+                 and self.guards.manipulability_gain > 0.0 else self._no_jacobian)
+        self.law(T, dphi[6:], J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
+                 self.lambda0, self.literal, self.guards, out)
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
-        tau_demand = out[24:].copy()
+        tau_demand = out[L.TAU:].copy()
         tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)
-        lam = out[3]
-        if not (self.integral_hold and lam > 0.0):
-            self.F_i = self.F_i + self.dt * (self.kp @ out[18:24] + self.kd @ out[6:12])
         over = np.abs(tau_demand) > self.tau_max
+        damped, clamped = out[L.DAMPING] > 0.0, out[L.ERROR_CLAMPED] > 0.0
+        # eq. (S2): the safe law integrates only where the paper's law runs unmodified.
+        frozen = ((self.integral_hold and damped)
+                  or (self.guards is not None and (damped or clamped or bool(over.any()))))
+        if not frozen:
+            self.F_i = self.F_i + self.dt * (self.kp @ out[L.GRAD:L.GRAD + 6]
+                                             + self.kd @ out[L.V_E:L.V_E + 6])
         sat = [n for n, o in zip(self.robot.arm_joint_names, over) if o] if over.any() else []
-        info = dict(zip(_HEAD_FIELDS, out[:12].tolist()))
+        info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist()))
+        info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist()))
         info["torque_demand_max"] = float(np.abs(tau_demand).max())
         info["saturated_count"] = float(len(sat))
-        info.update(saturated=sat, U=out[12:18].copy(), V_e=out[6:12].copy(), g_out=T.g_out,
-                    V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
+        info["integral_frozen"] = float(frozen)
+        info["out_of_reach"] = float(damped and clamped)
+        info.update(saturated=sat, U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(),
+                    g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return tau, info
 
     def _safe(self, fault: str) -> tuple[np.ndarray, dict]:

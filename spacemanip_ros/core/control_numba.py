@@ -14,6 +14,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from . import control_layout as L
+
 _jit = numba.njit(cache=True, nogil=True)
 
 
@@ -24,9 +26,42 @@ def _cross(a, b):  # pragma: no cover - compiled
 
 
 @_jit
-def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, g_ref, V_ref, dV_ref, F_i, kp, kd,
-                       ki, kp_inv, w_t, lambda0, literal, out):  # pragma: no cover - compiled
-    """Fill ``out`` = [psi, V_L, w, lambda, |p_e|, angle(R_e), V_e, U, grad, tau_demand]."""
+def _manipulability_gradient(J_b, out):  # pragma: no cover - compiled
+    """``d w_a / d q`` into ``out``, as :func:`~spacemanip_ros.core.control.manipulability_gradient`."""
+    G = J_b @ J_b.T
+    det = np.linalg.det(G)
+    if det <= 0.0:
+        out[:] = 0.0
+        return
+    P = np.linalg.solve(G, J_b)
+    w_a = np.sqrt(det)
+    n = J_b.shape[1]
+    for i in range(n):
+        acc = 0.0
+        Ji = J_b[:, i]
+        for j in range(i):
+            Jj = J_b[:, j]  # ad_{J_j} J_i = [w_j x v_i + v_j x w_i; w_j x w_i]
+            lin = _cross(Jj[3:], Ji[:3]) + _cross(Jj[:3], Ji[3:])
+            ang = _cross(Jj[3:], Ji[3:])
+            acc += P[0, j] * lin[0] + P[1, j] * lin[1] + P[2, j] * lin[2]
+            acc += P[3, j] * ang[0] + P[4, j] * ang[1] + P[5, j] * ang[2]
+        out[i] = w_a * acc
+
+
+@_jit
+def _sr_apply(J, JJt_damped, x):  # pragma: no cover - compiled
+    """``J^T (J J^T + lambda 1)^-1 x`` with the damped Gram matrix given (eq. 126)."""
+    return J.T @ np.linalg.solve(JJt_damped, x)
+
+
+@_jit
+def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref, F_i, kp,
+                       kd, ki, kp_inv, w_t, lambda0, literal, safe, guards,
+                       out):  # pragma: no cover - compiled
+    """
+    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`); ``safe`` adds the
+    guards ``[k_q0, k_q1, k_w, e_p, e_r]`` (README eqs. S1, S3, S4).
+    """
     Rr, pr = g_ref[:3, :3], g_ref[:3, 3]
     R, p = g_out[:3, :3], g_out[:3, 3]
     Re = Rr.T @ R  # eq. (98)
@@ -39,6 +74,17 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, g_ref, V_ref, dV_re
     grad[3] = 0.5 * (Re[2, 1] - Re[1, 2])
     grad[4] = 0.5 * (Re[0, 2] - Re[2, 0])
     grad[5] = 0.5 * (Re[1, 0] - Re[0, 1])
+    clamped = 0.0
+    if safe:  # eq. (S1): scale the position and rotation parts to at most e_p, e_r
+        n_p = np.sqrt(grad[0] ** 2 + grad[1] ** 2 + grad[2] ** 2)
+        n_r = np.sqrt(grad[3] ** 2 + grad[4] ** 2 + grad[5] ** 2)
+        c_p = min(1.0, guards[3] / n_p) if n_p > 0.0 else 1.0
+        c_r = min(1.0, guards[4] / n_r) if n_r > 0.0 else 1.0
+        if c_p < 1.0 or c_r < 1.0:
+            clamped = 1.0
+            c_u = min(c_p, c_r)
+            for i in range(6):
+                grad[i] *= c_u
     # Ad_{g_e^-1} with g_e^-1 = (Re^T, -Re^T pe): [v; w] -> [Re^T v + q x Re^T w; Re^T w]
     Rt = Re.T
     q = -(Rt @ pe)
@@ -58,19 +104,38 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, g_ref, V_ref, dV_re
     sign = 1.0 if literal else -1.0
     U = -(kp @ grad) - (ki @ F_i) - (kd @ Ve) + sign * adW + A  # eqs. (105)-(110)
     JJt = J_star @ J_star.T
+    eig, Q = np.linalg.eigh(JJt)  # telemetry: sigma_min and the self-motion speed
     det = np.linalg.det(JJt)
     wm = np.sqrt(det) if det > 0.0 else 0.0  # eq. (127)
     lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
     x = U - out_bias
+    k_q = 0.0
     if lam == 0.0 and J_star.shape[0] == J_star.shape[1]:
         ddq = np.linalg.solve(J_star, x)
     else:
         for i in range(6):
             JJt[i, i] += lam
-        ddq = J_star.T @ np.linalg.solve(JJt, x)  # eq. (126), plus sign
+        ddq = _sr_apply(J_star, JJt, x)  # eq. (126), plus sign
+        if safe:  # eqs. (S3)-(S4): z through the damped null-space projector 1 - J^diamond J
+            ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
+            k_q = guards[0] + (guards[1] - guards[0]) * ramp
+            z = -k_q * dq
+            if guards[2] > 0.0:  # eq. (S4): manipulability ascent, scaled like the damping
+                gw = np.empty(dq.shape[0])
+                _manipulability_gradient(J_arm, gw)
+                z += (guards[2] * ramp) * gw
+            ddq += z - _sr_apply(J_star, JJt, J_star @ z)
     tau = M @ ddq + h  # eq. (95)
+    proj = Q.T @ (J_star @ dq)
+    row = 0.0
+    for i in range(6):
+        if eig[i] > 1e-12 * max(eig[5], 1e-300):
+            row += proj[i] ** 2 / eig[i]
     c = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
-    out[0], out[1], out[2], out[3] = psi, VL, wm, lam
-    out[4], out[5] = np.sqrt(pe @ pe), np.arccos(c)
-    out[6:12], out[12:18], out[18:24] = Ve, U, grad
-    out[24:] = tau
+    out[L.PSI], out[L.LYAPUNOV], out[L.MANIPULABILITY], out[L.DAMPING] = psi, VL, wm, lam
+    out[L.POSITION_ERROR], out[L.ROTATION_ERROR] = np.sqrt(pe @ pe), np.arccos(c)
+    out[L.SIGMA_MIN] = np.sqrt(max(eig[0], 0.0))
+    out[L.SELF_MOTION_SPEED] = np.sqrt(max(dq @ dq - row, 0.0))
+    out[L.ERROR_CLAMPED], out[L.JOINT_DAMPING] = clamped, k_q
+    out[L.V_E:L.V_E + 6], out[L.U:L.U + 6], out[L.GRAD:L.GRAD + 6] = Ve, U, grad
+    out[L.TAU:] = tau

@@ -12,8 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
+from . import control_defaults as D
 from .control import WorkspaceController, as_gain, check_gains
-from .errors import ScenarioError, SpacemanipError
+from .control_defaults import Guards, guards_from
+from .errors import GainError, ScenarioError, SpacemanipError
 from .robot import MASS_VARIANTS, RobotModel, config_path, load_robot
 from .trajectory import Hold, Trajectory, Trapezoid
 
@@ -44,6 +46,8 @@ class Scenario:
     duration: float
     description: str = ""
     allow_unsafe_gains: bool = False
+    safety: str = D.SAFETY
+    guards: Guards = field(default_factory=Guards)
     _robots: dict = field(default_factory=dict, repr=False)
 
     def _robot(self, masses: str | dict | None) -> RobotModel:
@@ -65,15 +69,18 @@ class Scenario:
         spec = self.trajectory
         if spec["type"] == "hold":
             return Hold(g_start)
-        return Trapezoid(g_start, spec["linear_accel"], spec["angular_accel"],
-                         spec["accel_time"], spec["blend_time"], spec["cruise_time"])
+        c = spec.get("time_scale", 1.0)  # s(c t): times / c, accelerations * c^2
+        back = spec.get("return_time")
+        return Trapezoid(g_start, spec["linear_accel"] * c * c, spec["angular_accel"] * c * c,
+                         spec["accel_time"] / c, spec["blend_time"] / c, spec["cruise_time"] / c,
+                         None if back is None else back / c)
 
     def make_controller(self, **overrides: object) -> WorkspaceController:
         """Return a fresh controller with the scenario's gains (keyword overrides allowed)."""
         kwargs = dict(kp=self.kp, kd=self.kd, ki=self.ki, dt=self.dt, w_t=self.w_t,
                       lambda0=self.lambda0, feedforward=self.feedforward,
-                      momentum=self.momentum, dynamics=self.dynamics,
-                      allow_unsafe_gains=self.allow_unsafe_gains)
+                      momentum=self.momentum, dynamics=self.dynamics, safety=self.safety,
+                      guards=self.guards, allow_unsafe_gains=self.allow_unsafe_gains)
         kwargs.update(overrides)
         return WorkspaceController(self.controller_robot(), **kwargs)
 
@@ -189,10 +196,12 @@ def load_scenario(name_or_path: str) -> Scenario:
         substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
         dt=_positive(_get(ctrl_d, "dt", path, "controller"), path, "controller.dt"),
         kp=kp, kd=kd, ki=ki,
-        w_t=_positive(ctrl_d.get("w_t", 10 ** 0.5), path, "controller.w_t"),
-        lambda0=_positive(ctrl_d.get("lambda0", 200.0), path, "controller.lambda0", True),
-        feedforward=str(ctrl_d.get("feedforward", "corrected")),
-        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", "fast")),
+        w_t=_positive(ctrl_d.get("w_t", D.W_T), path, "controller.w_t"),
+        lambda0=_positive(ctrl_d.get("lambda0", D.LAMBDA0), path, "controller.lambda0", True),
+        feedforward=str(ctrl_d.get("feedforward", D.FEEDFORWARD)),
+        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", D.DYNAMICS)),
+        safety=_safety(ctrl_d.get("safety", D.SAFETY), path),
+        guards=_guards(ctrl_d.get("guards"), path),
         phi0=np.concatenate([translation, rotation, np.zeros(0)]),
         dphi0=np.concatenate([translation_rate, rotation_rate]),
         trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"),
@@ -212,6 +221,23 @@ def load_scenario(name_or_path: str) -> Scenario:
     return scen
 
 
+def _safety(val: object, path: str) -> str:
+    # YAML 1.1 reads a bare on/off as a boolean: accept both spellings.
+    val = {True: "on", False: "off"}.get(val, val) if isinstance(val, bool) else val
+    if val not in D.SAFETY_CHOICES:
+        raise ScenarioError(path, "controller.safety", f"must be 'on' or 'off', got {val!r}")
+    return str(val)
+
+
+def _guards(val: object, path: str) -> Guards:
+    if val is not None and not isinstance(val, dict):
+        raise ScenarioError(path, "controller.guards", "must be a mapping name -> value")
+    try:
+        return guards_from(val)
+    except (GainError, TypeError) as exc:
+        raise ScenarioError(path, "controller.guards", str(exc)) from exc
+
+
 def _trajectory_spec(d: dict, path: str) -> dict:
     kind = _get(d, "type", path, "trajectory")
     if kind == "hold":
@@ -229,4 +255,7 @@ def _trajectory_spec(d: dict, path: str) -> dict:
         "blend_time": _positive(d.get("blend_time", 0.0), path, "trajectory.blend_time", True),
         "cruise_time": _positive(d.get("cruise_time", 0.0), path, "trajectory.cruise_time",
                                  True),
+        "return_time": (None if d.get("return_time") is None else
+                        _positive(d["return_time"], path, "trajectory.return_time")),
+        "time_scale": _positive(d.get("time_scale", 1.0), path, "trajectory.time_scale"),
     }

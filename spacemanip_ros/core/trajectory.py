@@ -130,23 +130,41 @@ class Trapezoid(Trajectory):
 
     Position ``p(t) = p_0 + a_lin s(t)`` along the spatial axes and orientation
     ``R(t) = exp((a_ang s(t))~) R_0`` about the spatial axes, ``s`` a :class:`BlendedTrapezoid`.
+    With ``return_time`` the same path is then run backwards to the start, beginning at
+    ``return_time``: ``s(t) - s(t - return_time)`` (``s`` is 0 before 0 and its end value after
+    its duration), so it ends at rest at ``p_0, R_0`` at ``return_time + duration``.
 
     :param start: Initial output pose ``bar g(0)``, shape (4, 4).
     :param linear_accel: Per-axis linear acceleration of the first phase, m/s², shape (3,).
     :param angular_accel: Per-axis angular acceleration, rad/s², shape (3,).
+    :param return_time: Start of the way back [s] (>= the out-bound duration), or None.
     """
 
     def __init__(self, start: np.ndarray, linear_accel: np.ndarray, angular_accel: np.ndarray,
-                 accel_time: float, blend_time: float, cruise_time: float) -> None:
+                 accel_time: float, blend_time: float, cruise_time: float,
+                 return_time: float | None = None) -> None:
         self.start = np.array(start, dtype=float)
         self.a_lin = np.asarray(linear_accel, dtype=float).reshape(3)
         self.a_ang = np.asarray(angular_accel, dtype=float).reshape(3)
         self.profile = BlendedTrapezoid(accel_time, blend_time, cruise_time)
         self.duration = self.profile.duration
+        self.return_time = return_time
+        if return_time is not None:
+            if not (np.isfinite(return_time) and return_time >= self.profile.duration):
+                raise ValueError(f"return_time must be >= the out-bound duration "
+                                 f"{self.profile.duration}, got {return_time}")
+            self.duration = return_time + self.profile.duration
+
+    def _s(self, t: float) -> tuple[float, float, float]:
+        s = self.profile(t)
+        if self.return_time is None or t < self.return_time:
+            return s
+        back = self.profile(t - self.return_time)
+        return s[0] - back[0], s[1] - back[1], s[2] - back[2]
 
     def sample(self, t: float) -> Reference:
         """Return pose, body twist and body acceleration at ``t``, eqs. of the module doc."""
-        s = self.profile(t)
+        s = self._s(t)
         dp = (self.a_lin * s[0], self.a_lin * s[1], self.a_lin * s[2])
         return _reference(self.start[:3, 3], self.start[:3, :3], dp, self.a_ang, s)
 

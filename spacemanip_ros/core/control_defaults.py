@@ -1,0 +1,72 @@
+"""
+Defaults of the workspace controller in one place, and the guard parameters of the safe law.
+
+Every default used by the controller class, the scenario loader, the controller node and the
+report comes from here: the paper's gains (section 10: Kp = 60, Kd = 15, Ki = 10), its damping
+(eq. 128: ``w_t = sqrt(10)``, ``lambda0 = 200``) and the guards of ``safety="on"`` (README,
+"Safety beyond the envelope").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+from .errors import GainError
+
+KP, KD, KI = 60.0, 15.0, 10.0
+DT = 0.01
+W_T = math.sqrt(10.0)
+LAMBDA0 = 200.0
+FEEDFORWARD = "corrected"
+DYNAMICS = "fast"
+SAFETY = "on"
+SAFETY_CHOICES = ("on", "off")
+
+
+@dataclass(frozen=True)
+class Guards:
+    """
+    Gains of the guards that ``safety="on"`` adds to the paper's law (README equations S1–S5).
+
+    :param joint_damping: ``k_q0`` [1/s], joint-speed damping always applied through the damped
+        null-space projector (S3); with ``lambda = 0`` it acts on self-motion only.
+    :param joint_damping_max: ``k_q1`` [1/s], the joint damping reached at ``lambda = lambda0``
+        (linear in ``lambda / lambda0`` between, S3).
+    :param manipulability_gain: ``k_w`` [1/s^2], ascent of the manipulability gradient while
+        damped, scaled by ``lambda / lambda0`` (S4).
+    :param clamp_position: ``e_p`` [m], largest position error the law acts on (S1).
+    :param clamp_rotation: ``e_r`` [rad], largest rotation error (sine of the angle) (S1).
+    """
+
+    joint_damping: float = 0.5
+    joint_damping_max: float = 40.0
+    manipulability_gain: float = 1.0
+    clamp_position: float = 0.05
+    clamp_rotation: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if not (isinstance(val, (int, float)) and math.isfinite(val)):
+                raise GainError(f"guard {f.name} must be a finite number, got {val!r}")
+            if val < 0.0 or (f.name.startswith("clamp") and val == 0.0):
+                raise GainError(f"guard {f.name} must be {'> 0' if f.name.startswith('clamp') else '>= 0'}, got {val}")
+        if self.joint_damping_max < self.joint_damping:
+            raise GainError(f"guard joint_damping_max ({self.joint_damping_max}) must be >= "
+                            f"joint_damping ({self.joint_damping})")
+
+    def as_dict(self) -> dict:
+        """Return the guard parameters as a name -> value mapping."""
+        return asdict(self)
+
+
+def guards_from(values: dict | None) -> Guards:
+    """Return :class:`Guards` from a (possibly partial) mapping; unknown names are refused."""
+    values = dict(values or {})
+    known = {f.name for f in fields(Guards)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise GainError(f"unknown guard parameter(s) {unknown} (known: {sorted(known)})")
+    return Guards(**{k: float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                     else v for k, v in values.items()})
