@@ -334,6 +334,9 @@ class WorkspaceController:
         self.safety = safety
         self.guards = (None if safety == "off" else
                        guards if isinstance(guards, Guards) else guards_from(guards))
+        if self.guards is not None and not dt * self.guards.integral_leak <= 1.0:
+            raise GainError(f"guard integral_leak * dt must be <= 1, got "
+                            f"{self.guards.integral_leak} * {dt}")
         self.dt, self.w_t, self.lambda0 = float(dt), float(w_t), float(lambda0)
         self.literal = feedforward == "paper"
         self.integral_hold = bool(integral_hold)
@@ -424,6 +427,8 @@ class WorkspaceController:
         if not frozen:
             self.F_i = self.F_i + self.dt * (self.kp @ out[L.GRAD:L.GRAD + 6]
                                              + self.kd @ out[L.V_E:L.V_E + 6])
+        elif self.guards is not None:  # eq. (S2): a frozen integral bleeds off
+            self.F_i = self.F_i * (1.0 - self.dt * self.guards.integral_leak)
         sat = [n for n, o in zip(self.robot.arm_joint_names, over) if o] if over.any() else []
         info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist()))
         info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist()))

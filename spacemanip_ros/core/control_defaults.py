@@ -37,6 +37,7 @@ class Guards:
         damped, scaled by ``lambda / lambda0`` (S4).
     :param clamp_position: ``e_p`` [m], largest position error the law acts on (S1).
     :param clamp_rotation: ``e_r`` [rad], largest rotation error (sine of the angle) (S1).
+    :param integral_leak: ``k_i`` [1/s], decay rate of the integral while it is frozen (S2).
     """
 
     joint_damping: float = 0.5
@@ -44,6 +45,7 @@ class Guards:
     manipulability_gain: float = 1.0
     clamp_position: float = 0.05
     clamp_rotation: float = 0.1
+    integral_leak: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
