@@ -186,11 +186,14 @@ def test_saturation_and_non_finite_input(robot):
     assert np.all(tau == 0.0) and info["fault"]
 
 
+@pytest.mark.parametrize("safe", [False, True])
 @pytest.mark.parametrize("literal", [False, True])
 @pytest.mark.parametrize("seed", range(3))
-def test_compiled_law_equals_numpy_law(robot, seed, literal):
-    """control_numba's kernel and the numpy reference give the same output vector."""
+def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
+    """control_numba's kernel and the numpy reference fill the same output vector."""
     pytest.importorskip("numba")
+    from spacemanip_ros.core import control_layout as L
+    from spacemanip_ros.core.control_defaults import Guards
     from spacemanip_ros.core.control_numba import control_law_kernel
     from spacemanip_ros.core.reduction import control_terms_paper
 
@@ -198,16 +201,20 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal):
     phi = rng.uniform(-0.5, 0.5, 13)
     dphi = rng.normal(0.0, 0.3, 13)
     T = control_terms_paper(robot, phi, dphi[6:], rng.normal(size=6))
+    J_arm = Kinematics(robot, phi).J_out[:, 6:]
     g = T.g_out @ exp_se3_general(rng.normal(0.0, 0.3, 6))
     ref = sm.Reference(g, rng.normal(size=6), rng.normal(size=6))
     F_i = rng.normal(size=6)
     kp = np.diag(rng.uniform(30, 60, 6))
     kd, ki = np.diag(rng.uniform(15, 20, 6)), np.diag(rng.uniform(1, 10, 6))
+    guards = Guards() if safe else None
     for lambda0, w_t in ((200.0, 10 ** 0.5), (200.0, 50.0)):  # undamped, then damped
-        a, b = np.empty(31), np.empty(31)
-        C.control_law(T, ref, F_i, kp, kd, ki, np.linalg.inv(kp), w_t, lambda0, literal, a)
-        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, ref.pose,
-                           ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp), w_t,
-                           lambda0, literal, b)
+        a, b = np.empty(L.size(7)), np.empty(L.size(7))
+        C.control_law(T, dphi[6:], J_arm, ref, F_i, kp, kd, ki, np.linalg.inv(kp), w_t,
+                      lambda0, literal, guards, a)
+        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
+                           ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp),
+                           w_t, lambda0, literal, safe, C._guard_vector(guards), b)
         assert np.allclose(a, b, rtol=1e-11, atol=1e-11)
-    assert b[3] > 0.0  # the second case is damped
+    assert b[L.DAMPING] > 0.0  # the second case is damped
+    assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp

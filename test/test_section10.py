@@ -18,7 +18,7 @@ def trapezoid():
 
 @pytest.fixture(scope="module")
 def singularity():
-    return sm.run_scenario(sm.load_scenario("singularity"))
+    return sm.run_scenario(sm.load_scenario("singularity"), safety="off")  # the paper's law
 
 
 def test_10_2_1_converges_with_nonzero_momentum_and_wrong_masses(trapezoid):
@@ -57,7 +57,7 @@ def test_10_2_2_damping_limits_torques_near_the_singularity(singularity):
 
 
 def test_10_2_2_plain_pseudo_inverse_demands_far_larger_torques(singularity):
-    pinv = sm.run_scenario(sm.load_scenario("singularity"), lambda0=0.0)
+    pinv = sm.run_scenario(sm.load_scenario("singularity"), lambda0=0.0, safety="off")
     k_sr = int(singularity.telemetry["manipulability"].argmin())
     sr_peak = np.abs(singularity.tau_demand[:k_sr + 1]).max()
     assert np.all(pinv.telemetry["damping"] == 0.0)

@@ -1,0 +1,196 @@
+"""
+The safe law (``safety="on"``, README "Safety beyond the envelope"): each guard term against an
+independent computation, the reduction to the paper's law where nothing is guarded, the guard
+parameters' validation, and the out-and-back trajectory of ``singularity_return``.
+"""
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core import control as C
+from spacemanip_ros.core import control_layout as L
+from spacemanip_ros.core.control_defaults import Guards, guards_from
+from spacemanip_ros.core.kinematics import Kinematics
+from spacemanip_ros.core.lie import exp_se3_general
+from spacemanip_ros.core.reduction import control_terms_paper
+
+from conftest import central_difference
+
+GAINS = dict(kp=60.0, kd=15.0, ki=10.0)
+
+
+def _state(seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-0.8, 0.8, 13), rng.normal(0.0, 0.3, 13)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_manipulability_gradient_equals_finite_differences(robot, seed):
+    """d w_a / d q of eq. (S4) from the bracket formula equals central differences of w_a."""
+    phi, _ = _state(seed)
+
+    def w_arm(q):
+        p = phi.copy()
+        p[6:] = q
+        return C.manipulability(Kinematics(robot, p).J_out[:, 6:])
+
+    fd = np.array([central_difference(w_arm, phi[6:], e) for e in np.eye(7)])
+    grad = C.manipulability_gradient(Kinematics(robot, phi).J_out[:, 6:])
+    assert np.allclose(grad, fd, rtol=1e-6, atol=1e-6)
+    assert np.abs(grad).max() > 1e-2  # not trivially zero
+
+
+def test_self_motion_speed_and_sigma_min(robot):
+    """sigma_min equals the SVD's; the self-motion speed is |dq| for a null-space dq, 0 in the
+    row space."""
+    phi, _ = _state(4)
+    J = control_terms_paper(robot, phi, np.zeros(7), np.zeros(6)).J_star
+    U, s, Vt = np.linalg.svd(J)
+    null = Vt[-1]
+    s_min, v = C.self_motion(J, 0.7 * null)
+    assert np.isclose(s_min, s[-1], rtol=1e-10) and np.isclose(v, 0.7, rtol=1e-9)
+    assert C.self_motion(J, J.T @ np.ones(6))[1] < 1e-6
+
+
+def _step_pair(robot, phi, dphi, ref):
+    on = sm.WorkspaceController(robot, **GAINS)
+    off = sm.WorkspaceController(robot, **GAINS, safety="off")
+    return on.step(phi, dphi, ref), off.step(phi, dphi, ref)
+
+
+def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot):
+    """lambda = 0, error below the clamp: tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J;
+    the output acceleration J* ddq is the paper's."""
+    phi = np.zeros(13)
+    phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+    dphi = np.random.default_rng(2).normal(0.0, 0.2, 13)
+    g = sm.forward_kinematics(robot, phi)
+    ref = sm.Reference(g @ exp_se3_general(np.full(6, 0.005)), np.full(6, 0.02), np.zeros(6))
+    (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref)
+    assert i_on["damping"] == 0.0 and i_on["error_clamped"] == 0.0 and not i_on["saturated"]
+    T = sm.WorkspaceController(robot, **GAINS).terms_measured(phi, dphi)[1]
+    N = np.eye(7) - np.linalg.pinv(T.J_star) @ T.J_star
+    expected = T.M @ N @ (-Guards().joint_damping * dphi[6:])
+    assert np.abs(expected).max() > 1e-4  # the always-on term is not nothing
+    assert np.allclose(tau_on - tau_off, expected, atol=1e-10)
+    ddq = np.linalg.solve(T.M, tau_on - T.h)
+    assert np.allclose(T.J_star @ ddq + T.out_bias, i_off["U"], atol=1e-9)
+    assert i_on["joint_damping"] == Guards().joint_damping and i_off["joint_damping"] == 0.0
+
+
+def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
+    """A 0.5 m error: the P term acts on e_p = 5 cm along the same direction (S1); F_i is
+    frozen (S2) and bleeds off at the leak rate; the paper's law integrates."""
+    phi = np.zeros(13)
+    phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+    dphi = np.zeros(13)
+    g = sm.forward_kinematics(robot, phi)
+    off_pose = g.copy()
+    off_pose[:3, 3] += np.array([0.3, -0.4, 0.0])
+    ref = sm.Reference(off_pose, np.zeros(6), np.zeros(6))
+    on = sm.WorkspaceController(robot, **GAINS)
+    on.F_i = np.full(6, 0.1)
+    tau, info = on.step(phi, dphi, ref)
+    assert info["error_clamped"] == 1.0 and info["integral_frozen"] == 1.0
+    assert np.allclose(on.F_i, 0.1 * (1.0 - 0.01 * Guards().integral_leak))
+    # U = -Kp c grad - Ki F_i(before) + 0 (at rest, reference at rest): c grad has |.| = e_p
+    c_grad = -(info["U"] + GAINS["ki"] * 0.1) / GAINS["kp"]
+    grad = C.error_gradient(C.pose_error(off_pose, g))
+    assert np.isclose(np.linalg.norm(c_grad[:3]), Guards().clamp_position, rtol=1e-9)
+    assert np.allclose(np.cross(c_grad[:3], grad[:3]), 0.0, atol=1e-12)
+    off = sm.WorkspaceController(robot, **GAINS, safety="off")
+    off.step(phi, dphi, ref)
+    assert off.F_i[0] != 0.0
+
+
+def test_damped_step_damps_joint_speed_and_flags_out_of_reach(robot):
+    """Near the straight elbow with a far target: lambda > 0, the joint damping has ramped up,
+    and out_of_reach = damped and clamped."""
+    phi = np.zeros(13)
+    phi[8], phi[9] = np.deg2rad(10.0), np.deg2rad(-3.0)
+    dphi = np.zeros(13)
+    dphi[6:] = 0.5
+    g = sm.forward_kinematics(robot, phi)
+    far = g.copy()
+    far[:3, 3] *= 1.5
+    tau, info = sm.WorkspaceController(robot, **GAINS).step(phi, dphi, sm.Reference(
+        far, np.zeros(6), np.zeros(6)))
+    lam = info["damping"]
+    assert lam > 0.0 and info["out_of_reach"] == 1.0 and info["integral_frozen"] == 1.0
+    gd = Guards()
+    assert np.isclose(info["joint_damping"], gd.joint_damping + (gd.joint_damping_max
+                                                                 - gd.joint_damping) * lam / 200.0)
+
+
+@pytest.mark.parametrize("values, pattern", [
+    (dict(joint_damping=-1.0), "joint_damping must be >= 0"),
+    (dict(clamp_position=0.0), "clamp_position must be > 0"),
+    (dict(joint_damping=5.0, joint_damping_max=1.0), "joint_damping_max"),
+    (dict(integral_leak=float("nan")), "finite"),
+    (dict(nonsense=1.0), "unknown guard"),
+])
+def test_bad_guards_are_refused(values, pattern):
+    with pytest.raises(sm.GainError, match=pattern):
+        guards_from(values)
+
+
+def test_bad_safety_and_leak_refused(robot):
+    with pytest.raises(sm.GainError, match="safety must be"):
+        sm.WorkspaceController(robot, **GAINS, safety="maybe")
+    with pytest.raises(sm.GainError, match="integral_leak"):
+        sm.WorkspaceController(robot, **GAINS, dt=0.5, guards={"integral_leak": 3.0})
+
+
+def test_scenario_safety_and_guards_fields(tmp_path):
+    src = open(sm.load_scenario("singularity_return").source_path).read()
+    scen = sm.load_scenario("singularity_return")
+    assert scen.safety == "on" and scen.guards == Guards()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(src.replace('safety: "on"', 'safety: sometimes'))
+    with pytest.raises(sm.ScenarioError, match="controller.safety"):
+        sm.load_scenario(str(bad))
+    bad.write_text(src.replace('safety: "on"', 'safety: off\n  guards: {clamp_position: -1}'))
+    with pytest.raises(sm.ScenarioError, match="controller.guards.*clamp_position"):
+        sm.load_scenario(str(bad))
+    ok = tmp_path / "ok.yaml"
+    ok.write_text(src.replace('safety: "on"', 'safety: off\n  guards: {joint_damping: 0.25}'))
+    scen = sm.load_scenario(str(ok))
+    assert scen.safety == "off" and scen.guards.joint_damping == 0.25
+    assert scen.make_controller().guards is None
+
+
+def test_out_and_back_trajectory_returns_exactly_and_is_consistent():
+    """The reversed path: back at the start pose at rest at return_time + duration; its twist
+    and acceleration are the derivatives of its pose (numerical differentiation)."""
+    scen = sm.load_scenario("singularity_return")
+    g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
+    traj = scen.make_trajectory(g0)
+    assert np.isclose(traj.duration, 5.75)
+    end = traj.sample(5.75)
+    assert np.array_equal(end.pose, g0) and not end.twist.any() and not end.accel.any()
+    mid = traj.sample(2.9).pose[:3, 3] - g0[:3, 3]
+    assert np.allclose(mid, -0.4 * 1.5 * 1.25 * np.ones(3))  # at rest at the far end
+    for t in (0.6, 3.6, 4.4, 5.2):  # out, then back through accelerate / cruise / decelerate
+        h = 1e-6
+        p = lambda s: traj.sample(s).pose[:3, 3]  # noqa: E731
+        v_s = (p(t + h) - p(t - h)) / (2 * h)
+        ref = traj.sample(t)
+        assert np.allclose(ref.pose[:3, :3] @ ref.twist[:3], v_s, atol=1e-6)
+        a_s = (traj.sample(t + h).twist[:3] - traj.sample(t - h).twist[:3]) / (2 * h)
+        assert np.allclose(ref.accel[:3], a_s, atol=1e-5)
+    assert traj.sample(3.6).twist[:3] @ traj.sample(0.6).twist[:3] < 0.0  # going back
+
+
+def test_time_scale_scales_times_and_accelerations():
+    scen = sm.load_scenario("singularity_return")
+    g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
+    base = scen.make_trajectory(g0)
+    scen.trajectory["time_scale"] = 1.5
+    fast = scen.make_trajectory(g0)
+    assert np.isclose(fast.duration, base.duration / 1.5)
+    for t in (0.3, 1.1, 2.5, 4.0):
+        assert np.allclose(fast.sample(t / 1.5).pose, base.sample(t).pose, atol=1e-12)
+        assert np.allclose(fast.sample(t / 1.5).accel, 2.25 * base.sample(t).accel, atol=1e-12)
+    with pytest.raises(ValueError, match="return_time"):
+        sm.Trapezoid(g0, [0.1] * 3, [0.0] * 3, 1.0, 0.0, 0.5, return_time=1.0)
