@@ -41,9 +41,9 @@ class Guards:
     """
 
     joint_damping: float = 0.5
-    joint_damping_max: float = 40.0
+    joint_damping_max: float = 20.0
     manipulability_gain: float = 1.0
-    clamp_position: float = 0.05
+    clamp_position: float = 0.08
     clamp_rotation: float = 0.1
     integral_leak: float = 1.0
 
