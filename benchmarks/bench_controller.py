@@ -1,8 +1,9 @@
 """
 Cost of the controller step and of the offline closed loops (figures, not assertions).
 
-Prints: one ``WorkspaceController.step`` on the paper's robot for both dynamics routes
-(median and p99 of single calls); one RK4 plant sub-step; the real-time factor of the offline
+Prints: one ``WorkspaceController.step`` on the paper's robot for both dynamics routes and both
+laws (``safety="off"``: the paper's; ``"on"``: the safe law), in a generic and in a damped
+state (median and p99 of single calls), and the heap blocks a law call leaves behind; one RK4 plant sub-step; the real-time factor of the offline
 10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
 sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56).
 
@@ -16,6 +17,7 @@ import os
 import sys
 import tempfile
 import time
+import tracemalloc
 
 import numpy as np
 
@@ -40,10 +42,21 @@ def start_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference
     return phi, dphi, sm.Reference(g, np.full(6, 0.01), np.zeros(6))
 
 
-def step_timings(robot: RobotModel, dynamics: str, n: int) -> np.ndarray:
+def damped_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference]:
+    """A state near the straight elbow (damped inverse active) with a target beyond reach."""
+    phi = np.zeros(robot.n_dof)
+    phi[8], phi[9] = np.deg2rad(10.0), np.deg2rad(-3.0)
+    dphi = np.full(robot.n_dof, 0.1)
+    g = sm.forward_kinematics(robot, phi)
+    g[:3, 3] *= 1.5
+    return phi, dphi, sm.Reference(g, np.zeros(6), np.zeros(6))
+
+
+def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
+                 state: tuple | None = None) -> np.ndarray:
     """Wall time of ``n`` single controller steps (after a warm-up), seconds."""
-    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=dynamics)
-    phi, dphi, ref = start_state(robot)
+    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=dynamics, safety=safety)
+    phi, dphi, ref = state or start_state(robot)
     for _ in range(5):
         ctrl.step(phi, dphi, ref)
     out = np.empty(n)
@@ -54,17 +67,48 @@ def step_timings(robot: RobotModel, dynamics: str, n: int) -> np.ndarray:
     return out
 
 
+def law_allocations(robot: RobotModel, safety: str, n: int = 1000) -> float:
+    """Python heap blocks allocated per call of the control law (kernel and its wrapper)."""
+    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, safety=safety)
+    phi, dphi, ref = damped_state(robot)
+    mu, T = ctrl.terms_measured(phi, dphi)
+    J_arm, dq = ctrl.output_jacobian(phi)[:, 6:].copy(), dphi[6:].copy()
+
+    def call() -> None:
+        ctrl.law(T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,
+                 ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
+
+    call()
+    tracemalloc.start()
+    before = tracemalloc.take_snapshot()
+    for _ in range(n):
+        call()
+    after = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    return sum(s.count_diff for s in after.compare_to(before, "filename")) / n
+
+
 def controller_table() -> None:
-    """Controller step on the paper's robot, both routes: median and p99."""
+    """Controller step on the paper's robot: both routes, both laws, undamped and damped."""
     robot = sm.load_robot()
     print("\nController step on the paper's robot (13 DOF), single calls")
-    print(f"{'route':<8}{'median':>12}{'p99':>12}{'calls':>8}")
+    print(f"{'route':<8}{'law':<12}{'state':<10}{'median':>10}{'p99':>10}{'calls':>8}")
     med = {}
-    for route, n in (("fast", 5000), ("paper", 200)):
-        t = step_timings(robot, route, n)
-        med[route] = np.median(t)
-        print(f"{route:<8}{us(np.median(t)):>12}{us(np.percentile(t, 99)):>12}{n:>8}")
-    print(f"speed-up fast vs paper: {med['paper'] / med['fast']:.0f}x")
+    cases = [("fast", "off", "generic", 5000), ("fast", "on", "generic", 5000),
+             ("fast", "off", "damped", 5000), ("fast", "on", "damped", 5000),
+             ("paper", "on", "generic", 200)]
+    for route, safety, kind, n in cases:
+        state = damped_state(robot) if kind == "damped" else None
+        t = step_timings(robot, route, n, safety, state)
+        med[route, safety, kind] = np.median(t)
+        law = "paper" if safety == "off" else "safe"
+        print(f"{route:<8}{law:<12}{kind:<10}{us(np.median(t)):>10}"
+              f"{us(np.percentile(t, 99)):>10}{n:>8}")
+    print(f"speed-up fast vs paper route: "
+          f"{med['paper', 'on', 'generic'] / med['fast', 'on', 'generic']:.0f}x")
+    for safety in ("off", "on"):
+        print(f"net Python heap blocks per law call (safety={safety}, damped): "
+              f"{law_allocations(robot, safety):.3f}")
 
 
 def public_api_table(budget: float) -> None:

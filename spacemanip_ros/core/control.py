@@ -44,6 +44,11 @@ GUARD_FLAGS = ("error_clamped", "integral_frozen", "out_of_reach")
 _VE_FIELDS = TELEMETRY_FIELDS[6:12]
 
 
+def active_guards(info: dict) -> list[str]:
+    """Return the names of the guard flags set in a step's telemetry (empty: none active)."""
+    return [f for f in GUARD_FLAGS if info.get(f, 0.0) > 0.0]
+
+
 def pose_error(g_ref: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Return ``g_e = bar g^-1 g`` (eqs. 97–99), shape (4, 4)."""
     return inv_se3(g_ref) @ g

@@ -34,7 +34,8 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController
+from spacemanip_ros.core import control_defaults as D
+from spacemanip_ros.core.control import TELEMETRY_FIELDS, WorkspaceController, active_guards
 
 from .common import (AUTOSTART, ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
                      run_node)
@@ -64,13 +65,19 @@ PARAMS = [
     Param("dt", 0.0, "Control period [s] for the integral term (0: the scenario's, else 0.01)",
           low=0.0, high=10.0, read_only=True),
     Param("w_t", 0.0, "Manipulability threshold of the damping (eq. 127) (0: the scenario's, "
-          "else sqrt(10))", low=0.0, high=1e9, read_only=True),
+          f"else {D.W_T:.6g})", low=0.0, high=1e9, read_only=True),
     Param("lambda0", -1.0, "Largest damping factor (eq. 127) (negative: the scenario's, else "
-          "200)", low=-1.0, high=1e9, read_only=True),
+          f"{D.LAMBDA0:g})", low=-1.0, high=1e9, read_only=True),
     Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
           "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
     Param("dynamics", "", "Dynamics route: fast or paper (empty: the scenario's, else fast)",
           choices=("", "paper", "fast"), read_only=True),
+    Param("safety", "", "Safe law: on (the paper's law with the guards of README 'Safety beyond "
+          "the envelope') or off (the paper's law exactly) (empty: the scenario's, else on)",
+          choices=("", *D.SAFETY_CHOICES), read_only=True),
+    *(Param(f"guards.{name}", -1.0, f"Guard {name} of the safe law (negative: the scenario's, "
+            f"else {default})", low=-1.0, high=1e9, read_only=True)
+      for name, default in D.Guards().as_dict().items()),
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
           validator=finite_list(6), read_only=True),
@@ -107,12 +114,16 @@ class ControllerNode(LifecycleNode):
             return val[0] if isinstance(val, list) and len(val) == 1 else val
 
         momentum = v["momentum"] or (scen.momentum if scen is not None else None)
+        guards = (scen.guards if scen is not None else D.Guards()).as_dict()
+        guards.update({k: v[f"guards.{k}"] for k in guards if v[f"guards.{k}"] >= 0.0})
         return WorkspaceController(
-            self.robot, kp=pick("kp", None, 60.0), kd=pick("kd", None, 15.0),
-            ki=pick("ki", None, 10.0), dt=pick("dt", 0.0, 0.01), w_t=pick("w_t", 0.0, 10 ** 0.5),
-            lambda0=pick("lambda0", -1.0, 200.0), feedforward=pick("feedforward", "", "corrected"),
+            self.robot, kp=pick("kp", None, D.KP), kd=pick("kd", None, D.KD),
+            ki=pick("ki", None, D.KI), dt=pick("dt", 0.0, D.DT), w_t=pick("w_t", 0.0, D.W_T),
+            lambda0=pick("lambda0", -1.0, D.LAMBDA0),
+            feedforward=pick("feedforward", "", D.FEEDFORWARD),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
-            dynamics=pick("dynamics", "", "fast"))
+            dynamics=pick("dynamics", "", D.DYNAMICS), safety=pick("safety", "", D.SAFETY),
+            guards=guards)
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the model and gains; create publishers and subscriptions."""
@@ -301,6 +312,8 @@ class ControllerNode(LifecycleNode):
             self.diag.set(ERROR, f"controller fault: {info['fault']}: zero torque")
         elif info["saturated"]:
             self.diag.set(WARN, "saturated: " + ", ".join(info["saturated"]))
+        elif active_guards(info):
+            self.diag.set(WARN, "safety guard active: " + ", ".join(active_guards(info)))
         elif info["damping"] > 0.0:
             self.diag.set(WARN, "near singularity: damped inverse")
         else:
