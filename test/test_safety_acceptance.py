@@ -91,3 +91,19 @@ def test_safety_off_is_the_papers_law_as_before():
     on = _run("trapezoid")
     # the always-on null-space damping changes 10.2.1 by little (README: quantified)
     assert 0.0 < np.abs(on.tau - r.tau).max() < 0.5
+
+
+def test_report_compares_both_laws(tmp_path):
+    """The report's safety table: the paper's law stops on 10.2.2 and the return, the safe law
+    completes both and re-converges on the return; numbers are those of the runs."""
+    from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
+
+    runs = comparison_runs()
+    text = "\n".join(safety_section(str(tmp_path), runs))
+    stop = runs["singularity", "off"]
+    assert f"no: stops at {stop.t[-1] + 0.01:.2f} of 3 s" in text
+    back = runs["singularity_return", "on"]
+    t_back = reconverge_time(back)
+    assert 5.75 < t_back < 8.0 and f"| {t_back:.2f} |" in text
+    assert np.isnan(reconverge_time(runs["singularity_return", "off"]))
+    assert text.count("| yes | yes |") == 1 and text.count("| yes |") == 3  # on: all three

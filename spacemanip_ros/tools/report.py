@@ -18,8 +18,10 @@ import numpy as np
 
 from ..core.closed_loop import run_scenario
 from ..core.control import TELEMETRY_FIELDS
+from ..core.control_defaults import W_T
 from ..core.scenario import load_scenario
 from .run_data import RunData
+from .safety_report import safety_section
 
 
 def settle_time(t: np.ndarray, x: np.ndarray, band: float) -> float:
@@ -94,8 +96,7 @@ def trapezoid_rows(run: RunData) -> list[Row]:
 def singularity_rows(run: RunData, pinv: RunData | None = None) -> list[Row]:
     """Section 10.2.2's stated numbers beside this run's (Figs. 5–6)."""
     t, w, lam = run.t, run.telemetry["manipulability"], run.telemetry["damping"]
-    w_t = 10 ** 0.5
-    below = np.nonzero(w < w_t)[0]
+    below = np.nonzero(w < W_T)[0]
     k_min = int(np.nanargmin(w))
     tau = run.tau_demand if run.tau_demand is not None else run.tau
     pe = np.linalg.norm(run.position_error, axis=1)
@@ -115,8 +116,8 @@ def singularity_rows(run: RunData, pinv: RunData | None = None) -> list[Row]:
         Row("max |torque| shoulder / elbow while leaving the damped region", "≈ 50 / 10 Nm",
             f"{np.abs(tau[window, :3]).max():.3g} / {np.abs(tau[window, 3]).max():.3g} Nm"),
         Row("run", "completes, damping rises again",
-            run.stopped or "completed", "see README: not reproduced after the singular passage"
-            if run.stopped else ""),
+            run.stopped or "completed", "the paper's law stops here; the safe law completes "
+            "(README: Safety beyond the envelope)" if run.stopped else ""),
     ]
     if pinv is not None:
         tau_p = pinv.tau_demand if pinv.tau_demand is not None else pinv.tau
@@ -206,7 +207,7 @@ def figures(tr: RunData, sg: RunData, sg_pinv: RunData | None, out_dir: str) -> 
 
     fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     ax[0].plot(sg.t, sg.telemetry["manipulability"], label="SR-inverse")
-    ax[0].axhline(10 ** 0.5, ls=":", color="k", label="w_t")
+    ax[0].axhline(W_T, ls=":", color="k", label="w_t")
     ax[1].plot(sg.t, sg.telemetry["damping"])
     tau = sg.tau_demand if sg.tau_demand is not None else sg.tau
     for j in range(4):
@@ -236,20 +237,31 @@ def figures(tr: RunData, sg: RunData, sg_pinv: RunData | None, out_dir: str) -> 
 
 
 def offline_runs() -> dict:
-    """Run the section-10 scenarios offline: 10.2.1 (both laws) and 10.2.2 (λ0 = 200 and 0)."""
+    """
+    Run the section-10 scenarios offline with the paper's law (``safety="off"``): 10.2.1 (both
+    feedforward laws) and 10.2.2 (λ0 = 200 and 0). The safe law is compared separately
+    (:mod:`~spacemanip_ros.tools.safety_report`).
+    """
     tr = load_scenario("trapezoid")
     sg = load_scenario("singularity")
     names = tr.controller_robot().arm_joint_names
     return {
-        "trapezoid": RunData.from_result(run_scenario(tr), names),
-        "trapezoid_printed": RunData.from_result(run_scenario(tr, feedforward="paper"), names),
-        "singularity": RunData.from_result(run_scenario(sg), names),
-        "singularity_pinv": RunData.from_result(run_scenario(sg, lambda0=0.0), names),
+        "trapezoid": RunData.from_result(run_scenario(tr, safety="off"), names),
+        "trapezoid_printed": RunData.from_result(
+            run_scenario(tr, feedforward="paper", safety="off"), names),
+        "singularity": RunData.from_result(run_scenario(sg, safety="off"), names),
+        "singularity_pinv": RunData.from_result(
+            run_scenario(sg, lambda0=0.0, safety="off"), names),
     }
 
 
-def write_report(runs: dict, out_dir: str) -> str:
-    """Write ``report.md`` (tables) and the figures into ``out_dir``; return the report path."""
+def write_report(runs: dict, out_dir: str, safety: list[str] | None = None) -> str:
+    """
+    Write ``report.md`` (tables) and the figures into ``out_dir``; return the report path.
+
+    :param safety: Lines of the safety comparison section
+        (:func:`~spacemanip_ros.tools.safety_report.safety_section`), or None to leave it out.
+    """
     os.makedirs(out_dir, exist_ok=True)
     tr, sg = runs["trapezoid"], runs["singularity"]
     parts = [f"# Section 10 reproduction ({tr.source})", "",
@@ -260,6 +272,7 @@ def write_report(runs: dict, out_dir: str) -> str:
                   markdown_table(feedforward_rows(tr, runs["trapezoid_printed"])), ""]
     parts += ["## 10.2.2 singularity accommodation", "",
               markdown_table(singularity_rows(sg, runs.get("singularity_pinv"))), ""]
+    parts += safety or []
     figs = figures(tr, sg, runs.get("singularity_pinv"), out_dir)
     parts += ["## Figures", ""] + [f"![{os.path.basename(p)}]({os.path.basename(p)})"
                                    for p in figs]
@@ -287,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
                 "singularity": run_from_bag(args.bag_singularity, "singularity")}
     else:
         runs = offline_runs()
-    path = write_report(runs, args.out)
+    path = write_report(runs, args.out, safety_section(args.out))
     with open(path, encoding="utf-8") as f:
         print(f.read())
     print(f"report written to {path}")
