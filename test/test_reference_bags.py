@@ -61,6 +61,22 @@ def test_reference_bag_resimulates_exactly_and_equals_offline(name):
     assert np.abs(rec.tau - offline.tau).max() < 1e-9
 
 
+def test_singularity_return_bag_shows_the_guard_warnings():
+    """The controller node reported WARN naming the active guards, then OK again (returned)."""
+    from pathlib import Path
+
+    statuses = []
+    with AnyReader([Path(os.path.join(BAGS, "singularity_return"))]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, _, raw in reader.messages(connections=conns):
+            statuses += [(int(st.level[0] if isinstance(st.level, bytes) else st.level),
+                          st.message) for st in reader.deserialize(raw, conn.msgtype).status
+                         if "controller" in st.name]
+    warn = [m for lvl, m in statuses if lvl == 1 and m.startswith("safety guard active")]
+    assert any("out_of_reach" in m and "integral_frozen" in m for m in warn), statuses
+    assert statuses[-1] == (0, "running")
+
+
 def _fresh_run(scenario: str, domain_id: int):
     out = os.path.join(log_dir(f"reference_bag_{scenario}"), "run")
     proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", scenario,

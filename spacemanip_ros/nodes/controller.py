@@ -73,7 +73,8 @@ PARAMS = [
     Param("dynamics", "", "Dynamics route: fast or paper (empty: the scenario's, else fast)",
           choices=("", "paper", "fast"), read_only=True),
     Param("safety", "", "Safe law: on (the paper's law with the guards of README 'Safety beyond "
-          "the envelope') or off (the paper's law exactly) (empty: the scenario's, else on)",
+          "the envelope') or off (the paper's law exactly) (empty: the scenario's, else on; quote "
+          "it on the command line: safety:=\"'off'\")",
           choices=("", *D.SAFETY_CHOICES), read_only=True),
     *(Param(f"guards.{name}", -1.0, f"Guard {name} of the safe law (negative: the scenario's, "
             f"else {default})", low=-1.0, high=1e9, read_only=True)
@@ -149,7 +150,8 @@ class ControllerNode(LifecycleNode):
                                      QOS_STREAM),
         ]
         self.get_logger().info(f"configured: {self.robot.n_arm}-joint arm, output "
-                               f"'{self.robot.output_frame}', sync={self.params['sync']}")
+                               f"'{self.robot.output_frame}', sync={self.params['sync']}, "
+                               f"safety={self.ctrl.safety}")
         self.diag.set(OK, "configured")
         return TransitionCallbackReturn.SUCCESS
 

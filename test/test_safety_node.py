@@ -1,0 +1,31 @@
+"""The controller node's ``safety`` and ``guards.*`` parameters (issue 11), over DDS."""
+
+from __future__ import annotations
+
+import pytest
+
+from test_nodes_support import log_dir, node
+
+pytestmark = pytest.mark.dds
+
+
+def _configure_log(domain_id: int, **params: object) -> str:
+    proc = node("controller", domain_id, log_dir("safety_node"), scenario="singularity_return",
+                **params)
+    try:
+        proc.wait_log("configure", 60.0)
+        proc.wait_log("safety=", 5.0)
+        return proc.log()
+    finally:
+        proc.stop()
+
+
+def test_safety_parameter_selects_the_law():
+    assert "safety=on" in _configure_log(118)  # the scenario's (and the default)
+    # YAML reads a bare off as a boolean: a string parameter needs the quotes on the command line
+    assert "safety=off" in _configure_log(118, safety="'off'")
+
+
+def test_bad_guard_parameter_is_refused_naming_it():
+    log = _configure_log(119, **{"guards.joint_damping_max": 0.1})
+    assert "configure failed" in log and "joint_damping_max" in log
