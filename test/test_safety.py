@@ -194,3 +194,11 @@ def test_time_scale_scales_times_and_accelerations():
         assert np.allclose(fast.sample(t / 1.5).accel, 2.25 * base.sample(t).accel, atol=1e-12)
     with pytest.raises(ValueError, match="return_time"):
         sm.Trapezoid(g0, [0.1] * 3, [0.0] * 3, 1.0, 0.0, 0.5, return_time=1.0)
+
+
+def test_return_time_before_the_end_of_the_path_is_refused(tmp_path):
+    src = open(sm.load_scenario("singularity_return").source_path).read()
+    bad = tmp_path / "early.yaml"
+    bad.write_text(src.replace("return_time: 3.0", "return_time: 2.5"))
+    with pytest.raises(sm.ScenarioError, match="trajectory.return_time.*2.75"):
+        sm.load_scenario(str(bad))

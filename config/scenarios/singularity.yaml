@@ -17,6 +17,7 @@ controller:
   w_t: 3.1622776601683795
   lambda0: 200.0
   feedforward: corrected
+  safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
   momentum: estimate
   dynamics: fast                     # or: paper (the explicit-tensor route, slower)
 initial_state:

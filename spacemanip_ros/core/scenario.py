@@ -244,7 +244,7 @@ def _trajectory_spec(d: dict, path: str) -> dict:
         return {"type": "hold"}
     if kind != "trapezoid":
         raise ScenarioError(path, "trajectory.type", f"unknown type {kind!r} (trapezoid, hold)")
-    return {
+    spec = {
         "type": "trapezoid",
         "linear_accel": _vec(_get(d, "linear_accel", path, "trajectory"), 3, path,
                              "trajectory.linear_accel"),
@@ -259,3 +259,8 @@ def _trajectory_spec(d: dict, path: str) -> dict:
                         _positive(d["return_time"], path, "trajectory.return_time")),
         "time_scale": _positive(d.get("time_scale", 1.0), path, "trajectory.time_scale"),
     }
+    out_bound = 2.0 * (spec["accel_time"] + spec["blend_time"]) + spec["cruise_time"]
+    if spec["return_time"] is not None and spec["return_time"] < out_bound:
+        raise ScenarioError(path, "trajectory.return_time", f"must be >= the out-bound duration "
+                            f"{out_bound:g} s, got {spec['return_time']:g}")
+    return spec
