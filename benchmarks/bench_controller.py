@@ -3,7 +3,8 @@ Cost of the controller step and of the offline closed loops (figures, not assert
 
 Prints: one ``WorkspaceController.step`` on the paper's robot for both dynamics routes and both
 laws (``safety="off"``: the paper's; ``"on"``: the safe law), in a generic and in a damped
-state (median and p99 of single calls), and the heap blocks a law call leaves behind; one RK4 plant sub-step; the real-time factor of the offline
+state (median and p99 of single calls), and the heap blocks a law call leaves behind; one RK4
+plant sub-step; the real-time factor of the offline
 10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
 sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56).
 

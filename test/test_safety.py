@@ -9,7 +9,6 @@ import pytest
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
-from spacemanip_ros.core import control_layout as L
 from spacemanip_ros.core.control_defaults import Guards, guards_from
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general

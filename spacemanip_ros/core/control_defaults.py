@@ -52,8 +52,10 @@ class Guards:
             val = getattr(self, f.name)
             if not (isinstance(val, (int, float)) and math.isfinite(val)):
                 raise GainError(f"guard {f.name} must be a finite number, got {val!r}")
-            if val < 0.0 or (f.name.startswith("clamp") and val == 0.0):
-                raise GainError(f"guard {f.name} must be {'> 0' if f.name.startswith('clamp') else '>= 0'}, got {val}")
+            positive = f.name.startswith("clamp")
+            if val < 0.0 or (positive and val == 0.0):
+                raise GainError(f"guard {f.name} must be {'> 0' if positive else '>= 0'}, "
+                                f"got {val}")
         if self.joint_damping_max < self.joint_damping:
             raise GainError(f"guard joint_damping_max ({self.joint_damping_max}) must be >= "
                             f"joint_damping ({self.joint_damping})")

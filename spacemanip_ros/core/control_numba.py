@@ -4,8 +4,10 @@ The control law of :mod:`~spacemanip_ros.core.control` as one compiled (numba) k
 Same equations as :func:`~spacemanip_ros.core.control.control_law` — pose error (97–99),
 psi (103), its gradient (107, exact or printed), velocity error (104), Lyapunov function (111),
 feedforward (110, corrected or printed), PID (105–109), manipulability (127), damping (128),
-SR-inverse (126, plus sign) and the feedback linearization (95) — written as scalar loops: the
-numpy version spends ~200 µs in the overhead of ~80 small array calls, this one ~5 µs.
+SR-inverse (126, plus sign) and the feedback linearization (95), and with ``safe`` the guards of
+the safe law (error clamp S1, joint damping and manipulability ascent through the damped
+null-space projector S3–S4; README "Safety beyond the envelope") — in one compiled call: the
+numpy version spends ~200 µs in the overhead of ~80 small array calls, this one ~10–17 µs.
 Tested against the numpy version (``test/test_control.py``).
 """
 
@@ -27,7 +29,7 @@ def _cross(a, b):  # pragma: no cover - compiled
 
 @_jit
 def _manipulability_gradient(J_b, out):  # pragma: no cover - compiled
-    """``d w_a / d q`` into ``out``, as :func:`~spacemanip_ros.core.control.manipulability_gradient`."""
+    """``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``)."""
     G = J_b @ J_b.T
     det = np.linalg.det(G)
     if det <= 0.0:
@@ -55,8 +57,8 @@ def _sr_apply(J, JJt_damped, x):  # pragma: no cover - compiled
 
 
 @_jit
-def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref, F_i, kp,
-                       kd, ki, kp_inv, w_t, lambda0, literal, safe, guards,
+def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref,
+                       F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, safe, guards,
                        out):  # pragma: no cover - compiled
     """
     Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`); ``safe`` adds the
