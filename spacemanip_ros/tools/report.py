@@ -20,6 +20,8 @@ from ..core.closed_loop import run_scenario
 from ..core.control import TELEMETRY_FIELDS
 from ..core.control_defaults import W_T
 from ..core.scenario import load_scenario
+from .plotting import pyplot
+from .plotting import save as save_figure
 from .run_data import RunData
 from .safety_report import safety_section
 
@@ -154,23 +156,15 @@ def markdown_table(rows: list[Row]) -> str:
 
 def figures(tr: RunData, sg: RunData, sg_pinv: RunData | None, out_dir: str) -> list[str]:
     """Write PNGs like the paper's Figs. 2–6; return their paths (none without matplotlib)."""
-    try:
-        import matplotlib  # noqa: PLC0415 - optional extra "plots"
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # noqa: PLC0415
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return []
     os.makedirs(out_dir, exist_ok=True)
-    paths = []
+    paths: list[str] = []
     axes = ("x", "y", "z")
 
     def save(fig, name):
-        path = os.path.join(out_dir, name)
-        fig.tight_layout()
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        paths.append(path)
+        save_figure(fig, out_dir, name, paths)
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for j in range(tr.tau.shape[1]):

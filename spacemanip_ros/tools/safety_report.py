@@ -15,6 +15,7 @@ import numpy as np
 from ..core.closed_loop import ClosedLoopResult, run_scenario
 from ..core.control_defaults import W_T
 from ..core.scenario import load_scenario
+from .plotting import pyplot, save
 
 #: Scenarios compared and what the paper says of each (the return scenario is not in it).
 SCENARIOS = {
@@ -78,15 +79,11 @@ def safety_table(runs: dict) -> str:
 
 def safety_figures(runs: dict, out_dir: str) -> list[str]:
     """One PNG per scenario: w, λ, σ_min(J*) and max |τ| over time, both laws."""
-    try:
-        import matplotlib  # noqa: PLC0415 - optional extra "plots"
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # noqa: PLC0415
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return []
     os.makedirs(out_dir, exist_ok=True)
-    paths = []
+    paths: list[str] = []
     for name in SCENARIOS:
         fig, ax = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
         for safety, style in (("off", "--"), ("on", "-")):
@@ -102,11 +99,7 @@ def safety_figures(runs: dict, out_dir: str) -> list[str]:
         ax[2].set(ylabel="σ_min(J*)", title="(c) smallest singular value of J*")
         ax[3].set(ylabel="max |τ| [Nm]", xlabel="t [s]", title="(d) largest applied torque")
         ax[0].legend(fontsize=8)
-        fig.tight_layout()
-        path = os.path.join(out_dir, f"safety_{name}.png")
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        paths.append(path)
+        save(fig, out_dir, f"safety_{name}.png", paths)
     return paths
 
 
