@@ -235,6 +235,7 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
     if guards is not None:  # eqs. (S3)-(S4): z through N_lambda = 1 - J^diamond J
         ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
         k_q = guards.joint_damping + (guards.joint_damping_max - guards.joint_damping) * ramp
+    if guards is not None and not (lam == 0.0 and J.shape[0] == J.shape[1]):  # else N = 0
         z = -k_q * dq
         if guards.manipulability_gain > 0.0:
             z = z + guards.manipulability_gain * ramp * manipulability_gradient(J_arm)

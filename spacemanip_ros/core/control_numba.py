@@ -111,16 +111,15 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V
     wm = np.sqrt(det) if det > 0.0 else 0.0  # eq. (127)
     lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
     x = U - out_bias
-    k_q = 0.0
+    ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
+    k_q = guards[0] + (guards[1] - guards[0]) * ramp if safe else 0.0
     if lam == 0.0 and J_star.shape[0] == J_star.shape[1]:
-        ddq = np.linalg.solve(J_star, x)
+        ddq = np.linalg.solve(J_star, x)  # square and undamped: 1 - J^-1 J = 0, no z
     else:
         for i in range(6):
             JJt[i, i] += lam
         ddq = _sr_apply(J_star, JJt, x)  # eq. (126), plus sign
         if safe:  # eqs. (S3)-(S4): z through the damped null-space projector 1 - J^diamond J
-            ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
-            k_q = guards[0] + (guards[1] - guards[0]) * ramp
             z = -k_q * dq
             if guards[2] > 0.0:  # eq. (S4): manipulability ascent, scaled like the damping
                 gw = np.empty(dq.shape[0])
