@@ -29,6 +29,7 @@ from bench_dynamics import machine, median_seconds, us  # noqa: E402
 from chain_urdf import load_chain  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
+from spacemanip_ros.core import control_defaults as D  # noqa: E402
 from spacemanip_ros.core.robot import RobotModel  # noqa: E402
 
 CHAIN_DOFS = (7, 14, 28, 56)
@@ -56,7 +57,7 @@ def damped_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Referenc
 def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
                  state: tuple | None = None) -> np.ndarray:
     """Wall time of ``n`` single controller steps (after a warm-up), seconds."""
-    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=dynamics, safety=safety)
+    ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, dynamics=dynamics, safety=safety)
     phi, dphi, ref = state or start_state(robot)
     for _ in range(5):
         ctrl.step(phi, dphi, ref)
@@ -70,7 +71,7 @@ def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
 
 def law_allocations(robot: RobotModel, safety: str, n: int = 1000) -> float:
     """Python heap blocks allocated per call of the control law (kernel and its wrapper)."""
-    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, safety=safety)
+    ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
     mu, T = ctrl.terms_measured(phi, dphi)
     J_arm, dq = ctrl.output_jacobian(phi)[:, 6:].copy(), dphi[6:].copy()
@@ -156,7 +157,7 @@ def chain_table(budget: float) -> None:
                 robot = load_chain(tmp, dof)
                 phi, dphi, ref = start_state(robot)
                 if what == "controller":
-                    ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0, dynamics=route)
+                    ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, dynamics=route)
                     f = lambda c=ctrl: c.step(phi, dphi, ref)  # noqa: E731
                 else:
                     plant = sm.Plant(robot, phi, dphi, substep=1e-3, dynamics=route)
