@@ -3,7 +3,7 @@ Cost of the controller step and of the offline closed loops (figures, not assert
 
 Prints: one ``WorkspaceController.step`` on the paper's robot for both dynamics routes and both
 laws (``safety="off"``: the paper's; ``"on"``: the safe law), in a generic and in a damped
-state (median and p99 of single calls), and the heap blocks a law call leaves behind; one RK4
+state (median and p99 of single calls), and the allocations of one compiled law call; one RK4
 plant sub-step; the real-time factor of the offline
 10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
 sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56).
@@ -18,10 +18,10 @@ import os
 import sys
 import tempfile
 import time
-import tracemalloc
 
 import numpy as np
 
+os.environ.setdefault("NUMBA_NRT_STATS", "1")  # before numba is imported: allocation counts
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -69,8 +69,10 @@ def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
     return out
 
 
-def law_allocations(robot: RobotModel, safety: str, n: int = 1000) -> float:
-    """Python heap blocks allocated per call of the control law (kernel and its wrapper)."""
+def law_allocations(robot: RobotModel, safety: str) -> int:
+    """Allocations of numba's runtime in one call of the compiled control law (damped state)."""
+    from numba.core.runtime import rtsys
+
     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
     mu, T = ctrl.terms_measured(phi, dphi)
@@ -81,13 +83,9 @@ def law_allocations(robot: RobotModel, safety: str, n: int = 1000) -> float:
                  ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
 
     call()
-    tracemalloc.start()
-    before = tracemalloc.take_snapshot()
-    for _ in range(n):
-        call()
-    after = tracemalloc.take_snapshot()
-    tracemalloc.stop()
-    return sum(s.count_diff for s in after.compare_to(before, "filename")) / n
+    before = rtsys.get_allocation_stats().alloc
+    call()
+    return rtsys.get_allocation_stats().alloc - before
 
 
 def controller_table() -> None:
@@ -109,8 +107,8 @@ def controller_table() -> None:
     print(f"speed-up fast vs paper route: "
           f"{med['paper', 'on', 'generic'] / med['fast', 'on', 'generic']:.0f}x")
     for safety in ("off", "on"):
-        print(f"net Python heap blocks per law call (safety={safety}, damped): "
-              f"{law_allocations(robot, safety):.3f}")
+        print(f"numba runtime allocations per compiled law call (safety={safety}, damped): "
+              f"{law_allocations(robot, safety)}")
 
 
 def public_api_table(budget: float) -> None:

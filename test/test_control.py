@@ -214,7 +214,8 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
                       lambda0, literal, guards, a)
         control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
                            ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp),
-                           w_t, lambda0, literal, safe, C._guard_vector(guards), b)
+                           w_t, lambda0, literal, safe, C._guard_vector(guards), np.zeros((8, 7)),
+                           b)
         assert np.allclose(a, b, rtol=1e-11, atol=1e-11)
     assert b[L.DAMPING] > 0.0  # the second case is damped
     assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp

@@ -264,7 +264,7 @@ def _numba_law() -> Callable | None:
             literal: bool, guards: Guards | None, out: np.ndarray) -> None:
         control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm, ref.pose,
                            ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
-                           guards is not None, _guard_vector(guards), out)
+                           guards is not None, _guard_vector(guards), _work(dq.shape[0]), out)
 
     return law
 
@@ -279,6 +279,12 @@ def _guard_vector(guards: Guards | None) -> np.ndarray:
 
 
 _NO_GUARDS = np.zeros(5)
+
+
+@functools.lru_cache(maxsize=8)
+def _work(n: int) -> np.ndarray:
+    """Scratch space of the compiled guards for an ``n``-joint arm (one per size, reused)."""
+    return np.zeros((8, n))
 
 
 class WorkspaceController:

@@ -28,25 +28,31 @@ def _cross(a, b):  # pragma: no cover - compiled
 
 
 @_jit
-def _manipulability_gradient(J_b, out):  # pragma: no cover - compiled
-    """``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``)."""
+def _manipulability_gradient(J_b, P, out):  # pragma: no cover - compiled
+    """
+    ``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``), scalar loops
+    only; ``P`` (6, n) is work space for ``(J_b J_b^T)^-1 J_b``.
+    """
     G = J_b @ J_b.T
     det = np.linalg.det(G)
     if det <= 0.0:
         out[:] = 0.0
         return
-    P = np.linalg.solve(G, J_b)
+    P[:, :] = np.linalg.solve(G, J_b)
     w_a = np.sqrt(det)
-    n = J_b.shape[1]
-    for i in range(n):
+    for i in range(J_b.shape[1]):
+        vi0, vi1, vi2, wi0, wi1, wi2 = J_b[0, i], J_b[1, i], J_b[2, i], J_b[3, i], J_b[4, i], \
+            J_b[5, i]
         acc = 0.0
-        Ji = J_b[:, i]
-        for j in range(i):
-            Jj = J_b[:, j]  # ad_{J_j} J_i = [w_j x v_i + v_j x w_i; w_j x w_i]
-            lin = _cross(Jj[3:], Ji[:3]) + _cross(Jj[:3], Ji[3:])
-            ang = _cross(Jj[3:], Ji[3:])
-            acc += P[0, j] * lin[0] + P[1, j] * lin[1] + P[2, j] * lin[2]
-            acc += P[3, j] * ang[0] + P[4, j] * ang[1] + P[5, j] * ang[2]
+        for j in range(i):  # ad_{J_j} J_i = [w_j x v_i + v_j x w_i; w_j x w_i]
+            vj0, vj1, vj2, wj0, wj1, wj2 = J_b[0, j], J_b[1, j], J_b[2, j], J_b[3, j], \
+                J_b[4, j], J_b[5, j]
+            acc += P[0, j] * (wj1 * vi2 - wj2 * vi1 + vj1 * wi2 - vj2 * wi1)
+            acc += P[1, j] * (wj2 * vi0 - wj0 * vi2 + vj2 * wi0 - vj0 * wi2)
+            acc += P[2, j] * (wj0 * vi1 - wj1 * vi0 + vj0 * wi1 - vj1 * wi0)
+            acc += P[3, j] * (wj1 * wi2 - wj2 * wi1)
+            acc += P[4, j] * (wj2 * wi0 - wj0 * wi2)
+            acc += P[5, j] * (wj0 * wi1 - wj1 * wi0)
         out[i] = w_a * acc
 
 
@@ -58,11 +64,12 @@ def _sr_apply(J, JJt_damped, x):  # pragma: no cover - compiled
 
 @_jit
 def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref,
-                       F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, safe, guards,
+                       F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, safe, guards, work,
                        out):  # pragma: no cover - compiled
     """
     Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`); ``safe`` adds the
-    guards ``[k_q0, k_q1, k_w, e_p, e_r]`` (README eqs. S1, S3, S4).
+    guards ``[k_q0, k_q1, k_w, e_p, e_r]`` (README eqs. S1, S3, S4); ``work`` (8, n) is
+    scratch space of the guards.
     """
     Rr, pr = g_ref[:3, :3], g_ref[:3, 3]
     R, p = g_out[:3, :3], g_out[:3, 3]
@@ -120,11 +127,14 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V
             JJt[i, i] += lam
         ddq = _sr_apply(J_star, JJt, x)  # eq. (126), plus sign
         if safe:  # eqs. (S3)-(S4): z through the damped null-space projector 1 - J^diamond J
-            z = -k_q * dq
+            z = work[0]
+            for i in range(z.shape[0]):
+                z[i] = -k_q * dq[i]
             if guards[2] > 0.0:  # eq. (S4): manipulability ascent, scaled like the damping
-                gw = np.empty(dq.shape[0])
-                _manipulability_gradient(J_arm, gw)
-                z += (guards[2] * ramp) * gw
+                gw = work[1]
+                _manipulability_gradient(J_arm, work[2:8], gw)
+                for i in range(z.shape[0]):
+                    z[i] += (guards[2] * ramp) * gw[i]
             ddq += z - _sr_apply(J_star, JJt, J_star @ z)
     tau = M @ ddq + h  # eq. (95)
     proj = Q.T @ (J_star @ dq)
