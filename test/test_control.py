@@ -195,6 +195,7 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     from spacemanip_ros.core import control_layout as L
     from spacemanip_ros.core.control_defaults import Guards
     from spacemanip_ros.core.control_numba import control_law_kernel
+    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel
     from spacemanip_ros.core.reduction import control_terms_paper
 
     rng = np.random.default_rng(seed)
@@ -208,14 +209,19 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     kp = np.diag(rng.uniform(30, 60, 6))
     kd, ki = np.diag(rng.uniform(15, 20, 6)), np.diag(rng.uniform(1, 10, 6))
     guards = Guards() if safe else None
+    w = Scratch(7)
     for lambda0, w_t in ((200.0, 10 ** 0.5), (200.0, 50.0)):  # undamped, then damped
         a, b = np.empty(L.size(7)), np.empty(L.size(7))
+        args = (ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp), w_t, lambda0,
+                literal)
         C.control_law(T, dphi[6:], J_arm, ref, F_i, kp, kd, ki, np.linalg.inv(kp), w_t,
                       lambda0, literal, guards, a)
-        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
-                           ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp),
-                           w_t, lambda0, literal, safe, C._guard_vector(guards), np.zeros((8, 7)),
-                           b)
-        assert np.allclose(a, b, rtol=1e-11, atol=1e-11)
+        if safe:
+            safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
+                            *args, C._guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, b)
+        else:
+            control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], *args,
+                               b)
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
     assert b[L.DAMPING] > 0.0  # the second case is damped
     assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp

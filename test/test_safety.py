@@ -4,6 +4,11 @@ independent computation, the reduction to the paper's law where nothing is guard
 parameters' validation, and the out-and-back trajectory of ``singularity_return``.
 """
 
+import inspect
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -201,3 +206,28 @@ def test_return_time_before_the_end_of_the_path_is_refused(tmp_path):
     bad.write_text(src.replace("return_time: 3.0", "return_time: 2.5"))
     with pytest.raises(sm.ScenarioError, match="trajectory.return_time.*2.75"):
         sm.load_scenario(str(bad))
+
+
+ALLOCATIONS = """
+import sys
+sys.path.insert(0, "benchmarks")
+import spacemanip_ros as sm
+from bench_controller import damped_state, law_allocations
+robot = sm.load_robot()
+print(law_allocations(robot, "on"))
+"""
+
+
+def test_safe_kernel_body_allocates_nothing():
+    """numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
+    and nothing more: the safe law's hot path allocates no memory per step."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    out = subprocess.run([sys.executable, "-c", ALLOCATIONS], cwd=root, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    from spacemanip_ros.core.control_safe_numba import safe_law_kernel
+
+    n_args = len(inspect.signature(safe_law_kernel.py_func).parameters)
+    n_scalars = 3  # w_t, lambda0, literal
+    assert int(out.stdout.split()[-1]) == n_args - n_scalars

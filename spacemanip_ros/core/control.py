@@ -253,38 +253,37 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
 
 
 def _numba_law() -> Callable | None:
-    """Return the compiled control law, or None where numba is not installed."""
+    """Return the compiled control law (paper's or safe kernel), or None without numba."""
     if importlib.util.find_spec("numba") is None:
         return None
     from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
+    from .control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415
+
+    scratch: dict[int, Scratch] = {}
 
     def law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
-            F_i: np.ndarray, kp: np.ndarray,
-            kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float, lambda0: float,
-            literal: bool, guards: Guards | None, out: np.ndarray) -> None:
-        control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm, ref.pose,
-                           ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
-                           guards is not None, _guard_vector(guards), _work(dq.shape[0]), out)
+            F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray,
+            w_t: float, lambda0: float, literal: bool, guards: Guards | None,
+            out: np.ndarray) -> None:
+        if guards is None:
+            control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, ref.pose,
+                               ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0,
+                               literal, out)
+            return
+        n = dq.shape[0]
+        w = scratch.get(n) or scratch.setdefault(n, Scratch(n))
+        safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm, ref.pose,
+                        ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
+                        _guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, out)
 
     return law
 
 
 @functools.lru_cache(maxsize=16)
-def _guard_vector(guards: Guards | None) -> np.ndarray:
-    """Return the guards as the compiled kernel's parameter vector (zeros for the paper's law)."""
-    if guards is None:
-        return _NO_GUARDS
+def _guard_vector(guards: Guards) -> np.ndarray:
+    """Return the guards as the compiled kernel's parameter vector."""
     return np.array([guards.joint_damping, guards.joint_damping_max, guards.manipulability_gain,
                      guards.clamp_position, guards.clamp_rotation])
-
-
-_NO_GUARDS = np.zeros(5)
-
-
-@functools.lru_cache(maxsize=8)
-def _work(n: int) -> np.ndarray:
-    """Scratch space of the compiled guards for an ``n``-joint arm (one per size, reused)."""
-    return np.zeros((8, n))
 
 
 class WorkspaceController:

@@ -4,10 +4,10 @@ The control law of :mod:`~spacemanip_ros.core.control` as one compiled (numba) k
 Same equations as :func:`~spacemanip_ros.core.control.control_law` — pose error (97–99),
 psi (103), its gradient (107, exact or printed), velocity error (104), Lyapunov function (111),
 feedforward (110, corrected or printed), PID (105–109), manipulability (127), damping (128),
-SR-inverse (126, plus sign) and the feedback linearization (95), and with ``safe`` the guards of
-the safe law (error clamp S1, joint damping and manipulability ascent through the damped
-null-space projector S3–S4; README "Safety beyond the envelope") — in one compiled call: the
-numpy version spends ~200 µs in the overhead of ~80 small array calls, this one ~10–17 µs.
+SR-inverse (126, plus sign) and the feedback linearization (95) — in one compiled call: the
+numpy version spends ~200 µs in the overhead of ~80 small array calls, this one ~10 µs. Its
+arithmetic is that of the earlier releases (``safety="off"`` reproduces them bit for bit); the
+safe law has its own allocation-free kernel (:mod:`~spacemanip_ros.core.control_safe_numba`).
 Tested against the numpy version (``test/test_control.py``).
 """
 
@@ -28,49 +28,15 @@ def _cross(a, b):  # pragma: no cover - compiled
 
 
 @_jit
-def _manipulability_gradient(J_b, P, out):  # pragma: no cover - compiled
-    """
-    ``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``), scalar loops
-    only; ``P`` (6, n) is work space for ``(J_b J_b^T)^-1 J_b``.
-    """
-    G = J_b @ J_b.T
-    det = np.linalg.det(G)
-    if det <= 0.0:
-        out[:] = 0.0
-        return
-    P[:, :] = np.linalg.solve(G, J_b)
-    w_a = np.sqrt(det)
-    for i in range(J_b.shape[1]):
-        vi0, vi1, vi2, wi0, wi1, wi2 = J_b[0, i], J_b[1, i], J_b[2, i], J_b[3, i], J_b[4, i], \
-            J_b[5, i]
-        acc = 0.0
-        for j in range(i):  # ad_{J_j} J_i = [w_j x v_i + v_j x w_i; w_j x w_i]
-            vj0, vj1, vj2, wj0, wj1, wj2 = J_b[0, j], J_b[1, j], J_b[2, j], J_b[3, j], \
-                J_b[4, j], J_b[5, j]
-            acc += P[0, j] * (wj1 * vi2 - wj2 * vi1 + vj1 * wi2 - vj2 * wi1)
-            acc += P[1, j] * (wj2 * vi0 - wj0 * vi2 + vj2 * wi0 - vj0 * wi2)
-            acc += P[2, j] * (wj0 * vi1 - wj1 * vi0 + vj0 * wi1 - vj1 * wi0)
-            acc += P[3, j] * (wj1 * wi2 - wj2 * wi1)
-            acc += P[4, j] * (wj2 * wi0 - wj0 * wi2)
-            acc += P[5, j] * (wj0 * wi1 - wj1 * wi0)
-        out[i] = w_a * acc
-
-
-@_jit
 def _sr_apply(J, JJt_damped, x):  # pragma: no cover - compiled
     """``J^T (J J^T + lambda 1)^-1 x`` with the damped Gram matrix given (eq. 126)."""
     return J.T @ np.linalg.solve(JJt_damped, x)
 
 
 @_jit
-def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref,
-                       F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, safe, guards, work,
-                       out):  # pragma: no cover - compiled
-    """
-    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`); ``safe`` adds the
-    guards ``[k_q0, k_q1, k_w, e_p, e_r]`` (README eqs. S1, S3, S4); ``work`` (8, n) is
-    scratch space of the guards.
-    """
+def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, g_ref, V_ref, dV_ref, F_i, kp,
+                       kd, ki, kp_inv, w_t, lambda0, literal, out):  # pragma: no cover - compiled
+    """Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`): the paper's law."""
     Rr, pr = g_ref[:3, :3], g_ref[:3, 3]
     R, p = g_out[:3, :3], g_out[:3, 3]
     Re = Rr.T @ R  # eq. (98)
@@ -83,17 +49,6 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V
     grad[3] = 0.5 * (Re[2, 1] - Re[1, 2])
     grad[4] = 0.5 * (Re[0, 2] - Re[2, 0])
     grad[5] = 0.5 * (Re[1, 0] - Re[0, 1])
-    clamped = 0.0
-    if safe:  # eq. (S1): scale the position and rotation parts to at most e_p, e_r
-        n_p = np.sqrt(grad[0] ** 2 + grad[1] ** 2 + grad[2] ** 2)
-        n_r = np.sqrt(grad[3] ** 2 + grad[4] ** 2 + grad[5] ** 2)
-        c_p = min(1.0, guards[3] / n_p) if n_p > 0.0 else 1.0
-        c_r = min(1.0, guards[4] / n_r) if n_r > 0.0 else 1.0
-        if c_p < 1.0 or c_r < 1.0:
-            clamped = 1.0
-            c_u = min(c_p, c_r)
-            for i in range(6):
-                grad[i] *= c_u
     # Ad_{g_e^-1} with g_e^-1 = (Re^T, -Re^T pe): [v; w] -> [Re^T v + q x Re^T w; Re^T w]
     Rt = Re.T
     q = -(Rt @ pe)
@@ -118,24 +73,12 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V
     wm = np.sqrt(det) if det > 0.0 else 0.0  # eq. (127)
     lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
     x = U - out_bias
-    ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
-    k_q = guards[0] + (guards[1] - guards[0]) * ramp if safe else 0.0
     if lam == 0.0 and J_star.shape[0] == J_star.shape[1]:
-        ddq = np.linalg.solve(J_star, x)  # square and undamped: 1 - J^-1 J = 0, no z
+        ddq = np.linalg.solve(J_star, x)
     else:
         for i in range(6):
             JJt[i, i] += lam
         ddq = _sr_apply(J_star, JJt, x)  # eq. (126), plus sign
-        if safe:  # eqs. (S3)-(S4): z through the damped null-space projector 1 - J^diamond J
-            z = work[0]
-            for i in range(z.shape[0]):
-                z[i] = -k_q * dq[i]
-            if guards[2] > 0.0:  # eq. (S4): manipulability ascent, scaled like the damping
-                gw = work[1]
-                _manipulability_gradient(J_arm, work[2:8], gw)
-                for i in range(z.shape[0]):
-                    z[i] += (guards[2] * ramp) * gw[i]
-            ddq += z - _sr_apply(J_star, JJt, J_star @ z)
     tau = M @ ddq + h  # eq. (95)
     proj = Q.T @ (J_star @ dq)
     row = 0.0
@@ -147,6 +90,6 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V
     out[L.POSITION_ERROR], out[L.ROTATION_ERROR] = np.sqrt(pe @ pe), np.arccos(c)
     out[L.SIGMA_MIN] = np.sqrt(max(eig[0], 0.0))
     out[L.SELF_MOTION_SPEED] = np.sqrt(max(dq @ dq - row, 0.0))
-    out[L.ERROR_CLAMPED], out[L.JOINT_DAMPING] = clamped, k_q
+    out[L.ERROR_CLAMPED], out[L.JOINT_DAMPING] = 0.0, 0.0
     out[L.V_E:L.V_E + 6], out[L.U:L.U + 6], out[L.GRAD:L.GRAD + 6] = Ve, U, grad
     out[L.TAU:] = tau
