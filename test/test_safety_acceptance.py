@@ -107,3 +107,12 @@ def test_report_compares_both_laws(tmp_path):
     assert 5.75 < t_back < 8.0 and f"| {t_back:.2f} |" in text
     assert np.isnan(reconverge_time(runs["singularity_return", "off"]))
     assert text.count("| yes | yes |") == 1 and text.count("| yes |") == 3  # on: all three
+
+
+def test_numpy_reference_and_compiled_safe_law_agree_on_the_whole_return():
+    """Paper route + numpy safe law against fast route + allocation-free compiled kernel:
+    two independent computations of the same closed loop through the singular region."""
+    fast = _run("singularity_return")
+    paper = _run("singularity_return", dynamics="paper")
+    assert np.abs(fast.tau - paper.tau).max() < 1e-8
+    assert np.abs(fast.ee_pose - paper.ee_pose).max() < 1e-10
