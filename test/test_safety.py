@@ -11,6 +11,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
@@ -231,3 +233,32 @@ def test_safe_kernel_body_allocates_nothing():
     n_args = len(inspect.signature(safe_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
     assert int(out.stdout.split()[-1]) == n_args - n_scalars
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.floats(-0.3, 0.3), st.floats(0.0, 2.0))
+def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elbow, reach):
+    """Random states around the straight elbow (w -> 0) and targets up to 2 m away: the
+    allocation-free kernel (Jacobi decomposition) equals the numpy reference (LAPACK)."""
+    from spacemanip_ros.core import control_layout as L
+    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel
+
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-0.5, 0.5, 13)
+    phi[9] = elbow
+    dphi = rng.normal(0.0, 0.5, 13)
+    T = control_terms_paper(robot, phi, dphi[6:], rng.normal(size=6))
+    J_arm = Kinematics(robot, phi).J_out[:, 6:]
+    g = T.g_out @ exp_se3_general(np.concatenate([reach * rng.normal(size=3),
+                                                  rng.normal(0.0, 0.5, 3)]))
+    ref = sm.Reference(g, rng.normal(size=6), rng.normal(size=6))
+    F_i, kp = rng.normal(size=6), 60.0 * np.eye(6)
+    kd, ki = 15.0 * np.eye(6), 10.0 * np.eye(6)
+    a, b, w = np.empty(L.size(7)), np.empty(L.size(7)), Scratch(7)
+    C.control_law(T, dphi[6:], J_arm, ref, F_i, kp, kd, ki, np.linalg.inv(kp), 10 ** 0.5,
+                  200.0, False, Guards(), a)
+    safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm, ref.pose,
+                    ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp), 10 ** 0.5, 200.0,
+                    False, C._guard_vector(Guards()), w.m6, w.v6, w.vn, w.m6n, b)
+    assert np.all(np.isfinite(b))
+    assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a).max()))
