@@ -228,18 +228,17 @@ def test_fuzzed_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> N
         assert parsed[1] is None or isinstance(parsed[1], int)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes "
-    "parse_joint_state) makes the compiled law raise numpy LinAlgError instead of returning a "
-    "fault; the controller node now catches it and publishes zero torque (core/control.py: i11)"))
-def test_law_on_huge_finite_joint_velocity() -> None:
+@pytest.mark.parametrize("safety", ["on", "off"])
+def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
+    """Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
+    parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque."""
     from spacemanip_ros.core.trajectory import Reference
 
     dphi = np.zeros(6 + N)
     dphi[8] = 1e200
-    tau, info = SCEN.make_controller().step(np.zeros(6 + N), dphi,
-                                            Reference(np.eye(4), np.zeros(6), np.zeros(6)))
-    assert np.isfinite(tau).all()
+    tau, info = SCEN.make_controller(safety=safety).step(
+        np.zeros(6 + N), dphi, Reference(np.eye(4), np.zeros(6), np.zeros(6)))
+    assert np.isfinite(tau).all() and not tau.any() and info["fault"]
 
 
 def test_print_case_counts() -> None:

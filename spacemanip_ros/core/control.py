@@ -424,8 +424,11 @@ class WorkspaceController:
         # The arm's body Jacobian feeds the manipulability ascent (S4) only.
         J_arm = (self.output_jacobian(phi)[:, 6:] if self.guards is not None
                  and self.guards.manipulability_gain > 0.0 else self._no_jacobian)
-        self.law(T, dphi[6:], J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
-                 self.w_t, self.lambda0, self.literal, self.guards, out)
+        try:
+            self.law(T, dphi[6:], J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
+                     self.w_t, self.lambda0, self.literal, self.guards, out)
+        except np.linalg.LinAlgError as exc:  # e.g. a huge finite velocity overflows a solve
+            return self._safe(f"control law evaluation failed: {exc}")
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()
