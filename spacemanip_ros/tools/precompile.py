@@ -30,9 +30,11 @@ def precompile(scenario: str = "trapezoid") -> float:
     """Run :data:`STEPS` closed-loop steps of ``scenario``; return the wall seconds taken."""
     t0 = time.monotonic()
     scen = load_scenario(scenario)
-    plant = Plant(scen.plant_robot(), scen.phi0, scen.dphi0, scen.substep)
     traj = scen.make_trajectory(forward_kinematics(scen.controller_robot(), scen.phi0))
-    run_closed_loop(plant, scen.make_controller(), traj, scen.dt, STEPS, scen.name)
+    for safety in ("on", "off"):  # the safe law and the paper's law have their own kernels
+        plant = Plant(scen.plant_robot(), scen.phi0, scen.dphi0, scen.substep)
+        run_closed_loop(plant, scen.make_controller(safety=safety), traj, scen.dt, STEPS,
+                        scen.name)
     return time.monotonic() - t0
 
 
