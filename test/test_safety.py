@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import central_difference
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,8 +21,6 @@ from spacemanip_ros.core.control_defaults import Guards, guards_from
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
-
-from conftest import central_difference
 
 GAINS = dict(kp=60.0, kd=15.0, ki=10.0)
 

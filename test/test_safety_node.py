@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from test_nodes_support import log_dir, node
 
 pytestmark = pytest.mark.dds

@@ -21,15 +21,16 @@ from typing import Callable
 
 import numpy as np
 
-from . import control_layout as L
 from . import control_defaults as D
+from . import control_layout as L
 from .control_defaults import Guards, guards_from
 from .errors import GainError, SingularBaseError
 from .kinematics import Kinematics
 from .lie import Ad_inv, ad, inv_se3, vee3
 from .momentum import spatial_momentum
-from .reduction import ControlTerms, control_terms_paper
+from .reduction import control_terms_paper
 from .robot import RobotModel
+from .terms import ControlTerms
 from .trajectory import Reference
 
 #: Scalar telemetry of every step, in this order (``info`` keys and the ROS telemetry labels).
