@@ -18,7 +18,8 @@ Modes:
   an answer is published again every ``resend_period``; after ``command_timeout`` the step is
   taken with zero torque and reported.
 * ``realtime``: a wall-clock timer at ``dt``; the latest command is held, zero torque once it is
-  older than ``command_timeout`` (by arrival, or by the stamp of the state it answers); ticks that start later than their deadline are counted.
+  older than ``command_timeout`` (by arrival, or by the stamp of the state it answers);
+  ticks that start later than their deadline are counted.
 """
 
 from __future__ import annotations
