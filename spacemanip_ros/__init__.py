@@ -16,7 +16,6 @@ from .core.reduction import reduced_dynamics
 from .core.robot import TABLE3_TRUE_MASSES, load_robot
 from .core.scenario import Scenario, load_scenario
 from .core.trajectory import Hold, PoseMove, Reference, Trajectory, Trapezoid, plan_pose_move
-from .tools.campaign import run_campaign
 
 __all__ = [
     "base_body_twist", "base_coordinates_from_pose", "base_pose", "base_rates_from_body_twist",
@@ -28,3 +27,14 @@ __all__ = [
     "SpacemanipError", "spatial_jacobian", "spatial_momentum", "TABLE3_TRUE_MASSES",
     "TELEMETRY_FIELDS", "Trajectory", "Trapezoid", "URDFError", "WorkspaceController",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Load ``run_campaign`` on first use: importing the package (every node does) must not
+    import the campaign tool, and ``python -m spacemanip_ros.tools.campaign`` must not find it
+    imported already (runpy warns)."""
+    if name == "run_campaign":
+        from .tools.campaign import run_campaign  # noqa: PLC0415 - tools layer, on demand
+
+        return run_campaign
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
