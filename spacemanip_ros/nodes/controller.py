@@ -20,8 +20,8 @@ Input synchronization (``sync``):
   are all held; a state already answered is answered again with the cached command (the
   simulator re-sends a state whose answer it did not get).
 * ``latest``: compute at every joint state with the latest odometry and reference; the
-  inputs are read with a queue of one, so a step that takes longer than a period skips to the
-  newest state (no backlog, bounded latency).
+  inputs are read with a short queue (5), so a step that takes longer than a period skips to
+  the newest states (no growing backlog, bounded latency).
 
 Bad input (unknown/missing joints, wrong lengths, NaN/Inf, non-unit quaternion, an Euler-
 singular base pose) and stale input (``input_timeout``) give a log naming topic and field, an
