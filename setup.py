@@ -35,6 +35,7 @@ class InstallPrecompiled(install):
     """
 
     def run(self) -> None:
+        """Install, then precompile the installed kernels (see the class docstring)."""
         super().run()
         if self.root or os.environ.get("SPACEMANIP_NO_PRECOMPILE") == "1":
             return

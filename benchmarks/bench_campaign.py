@@ -21,12 +21,12 @@ from collections import defaultdict
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_dynamics import machine  # noqa: E402
+from bench_dynamics import machine
 
-from spacemanip_ros.core import closed_loop, dispersion  # noqa: E402
-from spacemanip_ros.core.control import WorkspaceController  # noqa: E402
-from spacemanip_ros.core.plant import Plant  # noqa: E402
-from spacemanip_ros.tools import campaign, campaign_report  # noqa: E402
+from spacemanip_ros.core import closed_loop, dispersion
+from spacemanip_ros.core.control import WorkspaceController
+from spacemanip_ros.core.plant import Plant
+from spacemanip_ros.tools import campaign, campaign_report
 
 SCENARIO, DISPERSIONS = "trapezoid", "table3_masses"
 
@@ -83,7 +83,7 @@ def campaign_figures(runs: int, workers: int, dask: bool) -> None:
           f"{runs / wall:.1f} runs/s (1000 runs: ~{1000 * wall / runs:.0f} s)")
     if not dask:
         return
-    from dask.distributed import LocalCluster  # noqa: PLC0415
+    from dask.distributed import LocalCluster
 
     t0 = time.monotonic()
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -14,6 +14,7 @@ Run: ``.venv/bin/python benchmarks/bench_controller.py [--budget SECONDS]``.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import tempfile
@@ -25,12 +26,12 @@ os.environ.setdefault("NUMBA_NRT_STATS", "1")  # before numba is imported: alloc
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_dynamics import machine, median_seconds, us  # noqa: E402
-from chain_urdf import load_chain  # noqa: E402
+from bench_dynamics import machine, median_seconds, us
+from chain_urdf import load_chain
 
-import spacemanip_ros as sm  # noqa: E402
-from spacemanip_ros.core import control_defaults as D  # noqa: E402
-from spacemanip_ros.core.robot import RobotModel  # noqa: E402
+import spacemanip_ros as sm
+from spacemanip_ros.core import control_defaults as D
+from spacemanip_ros.core.robot import RobotModel
 
 CHAIN_DOFS = (7, 14, 28, 56)
 
@@ -156,11 +157,11 @@ def chain_table(budget: float) -> None:
                 phi, dphi, ref = start_state(robot)
                 if what == "controller":
                     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, dynamics=route)
-                    f = lambda c=ctrl: c.step(phi, dphi, ref)  # noqa: E731
+                    f = functools.partial(ctrl.step, phi, dphi, ref)
                 else:
                     plant = sm.Plant(robot, phi, dphi, substep=1e-3, dynamics=route)
                     tau = np.zeros(robot.n_arm)
-                    f = lambda p=plant: p.step(tau, 1e-3)  # noqa: E731
+                    f = functools.partial(plant.step, tau, 1e-3)
                 row.append(median_seconds(f, budget if route == "fast" else budget / 2,
                                           batches=3 if route == "paper" else 7))
             slope = np.polyfit(np.log(CHAIN_DOFS[1:]), np.log(row[1:]), 1)[0]

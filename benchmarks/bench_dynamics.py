@@ -19,7 +19,7 @@ import statistics
 import sys
 import tempfile
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import scipy
@@ -27,15 +27,15 @@ import scipy
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from chain_urdf import load_chain  # noqa: E402
+from chain_urdf import load_chain
 
-from spacemanip_ros.core.dynamics import Dynamics, mass_matrix  # noqa: E402
-from spacemanip_ros.core.fast import BACKENDS, FastModel  # noqa: E402
-from spacemanip_ros.core.kinematics import Kinematics  # noqa: E402
-from spacemanip_ros.core.momentum import spatial_momentum  # noqa: E402
-from spacemanip_ros.core.plant import Plant, paper_forward_dynamics  # noqa: E402
-from spacemanip_ros.core.reduction import control_terms_paper  # noqa: E402
-from spacemanip_ros.core.robot import RobotModel, load_robot  # noqa: E402
+from spacemanip_ros.core.dynamics import Dynamics, mass_matrix
+from spacemanip_ros.core.fast import BACKENDS, FastModel
+from spacemanip_ros.core.kinematics import Kinematics
+from spacemanip_ros.core.momentum import spatial_momentum
+from spacemanip_ros.core.plant import Plant, paper_forward_dynamics
+from spacemanip_ros.core.reduction import control_terms_paper
+from spacemanip_ros.core.robot import RobotModel, load_robot
 
 CHAIN_DOFS = (7, 14, 28, 56)
 
@@ -66,7 +66,7 @@ def machine() -> str:
     except (OSError, StopIteration):
         pass
     try:
-        import numba  # noqa: PLC0415
+        import numba
 
         numba_version = numba.__version__
     except ImportError:
@@ -168,7 +168,7 @@ def chain_table(budget: float) -> None:
             for term in ("control terms", "forward dynamics"):
                 f = terms[term]
                 results.setdefault((name, term), []).append(
-                    median_seconds(lambda f=f: f(*args), budget, batches=5))
+                    median_seconds(lambda f=f, args=args: f(*args), budget, batches=5))
     print(f"{'route':12s} {'term':18s}" + "".join(f"{f'{n} DOF':>11s}" for n in CHAIN_DOFS)
           + f"{'exp 14-56':>11s}")
     i14, i56 = CHAIN_DOFS.index(14), CHAIN_DOFS.index(56)

@@ -56,7 +56,8 @@ def loop_rate(scenario: str, tf: bool, duration: float | None) -> float:
 
 def tf_cost_us(scenario: str, n: int = 2000) -> float:
     """Return the simulator's TF work per state [us]: build the transforms and publish them
-    (in this process, one rclpy node, no subscriber): the CPU share TF adds to a step."""
+    (in this process, one rclpy node, no subscriber): the CPU share TF adds to a step.
+    """
     import numpy as np
     import rclpy
 

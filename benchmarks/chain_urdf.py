@@ -16,7 +16,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from spacemanip_ros.core.robot import RobotModel, load_robot  # noqa: E402
+from spacemanip_ros.core.robot import RobotModel, load_robot
 
 _AXES = ("0 0 1", "0 1 0", "1 0 0")
 

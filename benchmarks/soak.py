@@ -83,7 +83,7 @@ def bag_bytes(out: str) -> int:
         if os.path.isdir(root) else 0
 
 
-def sampler(samples: list, done: threading.Event):  # noqa: ANN201
+def sampler(samples: list, done: threading.Event):
     """A ``during`` hook: sample RSS and bag size every PERIOD s until ``done``."""
 
     def during(out: str) -> None:
@@ -106,10 +106,10 @@ def latencies_from_bag(bag: str) -> tuple[np.ndarray, np.ndarray]:
 
     data = read_bag(bag, ["/joint_states", "/effort_controller/commands"])
     js, cmd = data["/joint_states"], data["/effort_controller/commands"]
-    state_rx = {int(round(s * 1e9)): t for s, t in zip(js.stamp, js.t)}
+    state_rx = {int(round(s * 1e9)): t for s, t in zip(js.stamp, js.t, strict=True)}
     t0 = js.t[0] if len(js) else 0
     when, lat = [], []
-    for msg, t in zip(cmd.messages, cmd.t):
+    for msg, t in zip(cmd.messages, cmd.t, strict=True):
         stamp = parse_command(msg, len(msg.data), "cmd")[1]
         if stamp in state_rx:
             when.append((t - t0) * 1e-9)

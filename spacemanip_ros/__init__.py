@@ -3,8 +3,12 @@ spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipul
 non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
 """
 
-from .core.base_state import (base_body_twist, base_coordinates_from_pose, base_pose,
-                              base_rates_from_body_twist)
+from .core.base_state import (
+                              base_body_twist,
+                              base_coordinates_from_pose,
+                              base_pose,
+                              base_rates_from_body_twist,
+)
 from .core.closed_loop import ClosedLoopResult, run_closed_loop, run_scenario
 from .core.control import TELEMETRY_FIELDS, WorkspaceController
 from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix

@@ -8,6 +8,7 @@ publishes N messages per topic, waits until all are acknowledged, prints ``publi
 
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import sys
@@ -17,9 +18,9 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
-import pytest  # noqa: E402
-import test_bag_writer as sup  # noqa: E402
-from test_nodes_support import PY, Proc  # noqa: E402
+import pytest
+import test_bag_writer as sup
+from test_nodes_support import PY, Proc
 
 
 def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
@@ -134,8 +135,6 @@ def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------ publisher
 def publish_main(argv: list[str]) -> int:
     """Publisher process: ``publish --n N [--period S] --topics /t[=/contract_topic] ...``."""
-    import argparse
-
     parser = argparse.ArgumentParser()
     parser.add_argument("--n", type=int, required=True)
     parser.add_argument("--period", type=float, default=0.0)

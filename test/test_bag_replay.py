@@ -7,6 +7,7 @@ wall time: printed here, measured by benchmarks/bench_replay.py).
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -16,10 +17,10 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "160")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import test_bag_writer as sup  # noqa: E402
-from test_nodes_support import PY, Proc  # noqa: E402
+import numpy as np
+import pytest
+import test_bag_writer as sup
+from test_nodes_support import PY, Proc
 
 T0 = 1_700_000_000_000_000_000
 JS_PERIOD = 40_000_000   # ns between /joint_states messages in the bag
@@ -114,8 +115,6 @@ def test_replay_start_offset_topic_filter_no_clock(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- subscriber
 def subscribe_main(argv: list[str]) -> int:
     """Subscriber process: raw subscriptions; writes [{topic, t, data|clock_ns}] as JSON."""
-    import argparse
-
     parser = argparse.ArgumentParser()
     parser.add_argument("--expect", type=int, required=True)
     parser.add_argument("--out", required=True)
@@ -133,7 +132,7 @@ def subscribe_main(argv: list[str]) -> int:
     received: list[dict] = []
     clock_cls = message_class("rosgraph_msgs/msg/Clock")
 
-    def callback_for(topic: str):  # noqa: ANN202
+    def callback_for(topic: str):
         def callback(data: bytes) -> None:
             row = {"topic": topic, "t": time.monotonic_ns()}
             if topic == "/clock":

@@ -12,17 +12,17 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
-import pytest  # noqa: E402
-import test_bag_writer as SUP  # noqa: E402, N812
-import yaml  # noqa: E402
-from mcap.reader import make_reader  # noqa: E402
+import pytest
+import test_bag_writer as SUP
+import yaml
+from mcap.reader import make_reader
 
-from spacemanip_ros.bag.errors import BagError  # noqa: E402
-from spacemanip_ros.bag.qos import make_profile  # noqa: E402
-from spacemanip_ros.bag.recover import is_finished, recover_bag  # noqa: E402
-from spacemanip_ros.bag.source import iter_raw  # noqa: E402
-from spacemanip_ros.bag.topics import CONTRACT_TOPICS  # noqa: E402
-from spacemanip_ros.bag.writer import BagWriter  # noqa: E402
+from spacemanip_ros.bag.errors import BagError
+from spacemanip_ros.bag.qos import make_profile
+from spacemanip_ros.bag.recover import is_finished, recover_bag
+from spacemanip_ros.bag.source import iter_raw
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.bag.writer import BagWriter
 
 HERE = Path(__file__).resolve().parent
 ROUND_NS = 10_000_000  # one message per topic every 10 ms
@@ -32,7 +32,7 @@ T0 = 1_700_000_000_000_000_000
 
 
 def write_bag(bag_dir: Path, n: int, close: bool = True, **options: object) -> BagWriter:
-    """n rounds of every test topic through a BagWriter with ``options``."""
+    """N rounds of every test topic through a BagWriter with ``options``."""
     bag = BagWriter(bag_dir, chunk_size=2048, **options)
     bag.open()
     for topic in SUP.TEST_TOPICS:
@@ -82,7 +82,8 @@ def test_split_bag_layout_metadata_and_no_loss_at_splits(tmp_path: Path, options
         starts.append((first, last))
         if "max_bag_duration" in options:
             assert last - first <= options["max_bag_duration"] * 1e9
-    assert all(a[1] < b[0] for a, b in zip(starts, starts[1:]))  # files follow each other
+    # files follow each other
+    assert all(a[1] < b[0] for a, b in zip(starts, starts[1:], strict=False))
     assert meta["starting_time"]["nanoseconds_since_epoch"] == starts[0][0]
     assert meta["duration"]["nanoseconds"] == starts[-1][1] - starts[0][0]
     # No message lost or duplicated at a split: each topic holds 0..N-1 exactly once, in order,

@@ -18,24 +18,24 @@ from typing import Any
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import yaml  # noqa: E402
-from mcap.reader import make_reader  # noqa: E402
-from mcap.stream_reader import StreamReader  # noqa: E402
-from mcap.writer import CompressionType  # noqa: E402
-from mcap_ros2.decoder import DecoderFactory  # noqa: E402
-from mcap_ros2.writer import Writer as Ros2Writer  # noqa: E402
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType
+from mcap_ros2.decoder import DecoderFactory
+from mcap_ros2.writer import Writer as Ros2Writer
 
-from spacemanip_ros.bag.errors import BagError  # noqa: E402
-from spacemanip_ros.bag.layout import mcap_files  # noqa: E402
-from spacemanip_ros.bag.msgdef import message_definition, type_hash  # noqa: E402
-from spacemanip_ros.bag.qos import make_profile, profiles_from_yaml  # noqa: E402
-from spacemanip_ros.bag.reader import read_bag  # noqa: E402
-from spacemanip_ros.bag.recover import is_finished, recover_bag  # noqa: E402
-from spacemanip_ros.bag.topics import CONTRACT_TOPICS  # noqa: E402
-from spacemanip_ros.bag.writer import BagWriter  # noqa: E402
-from spacemanip_ros.core.errors import SpacemanipError  # noqa: E402
+from spacemanip_ros.bag.errors import BagError
+from spacemanip_ros.bag.layout import mcap_files
+from spacemanip_ros.bag.msgdef import message_definition, type_hash
+from spacemanip_ros.bag.qos import make_profile, profiles_from_yaml
+from spacemanip_ros.bag.reader import read_bag
+from spacemanip_ros.bag.recover import is_finished, recover_bag
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.bag.writer import BagWriter
+from spacemanip_ros.core.errors import SpacemanipError
 
 #: Contract topics the bag tests publish, with one message builder each.
 TEST_TOPICS = ("/joint_states", "/base/odom", "/clock", "/ee/reference", "/ee/pose",
@@ -154,7 +154,7 @@ def read_rclpy(bag_dir: Path) -> list[tuple[str, int, dict]]:
     """Route 3: this package's reader (rclpy deserialize_message)."""
     out = []
     for topic, data in read_bag(bag_dir).items():
-        out += [(topic, int(t), to_plain(m)) for t, m in zip(data.t, data.messages)]
+        out += [(topic, int(t), to_plain(m)) for t, m in zip(data.t, data.messages, strict=True)]
     return out
 
 
@@ -177,7 +177,7 @@ def three_routes(bag_dir: Path) -> dict[str, list[tuple[int, dict]]]:
 
 
 def anyreader_count(bag_dir: Path) -> int:
-    """rosbags AnyReader (checks the type hashes in metadata.yaml against the definitions)."""
+    """Rosbags AnyReader (checks the type hashes in metadata.yaml against the definitions)."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -230,7 +230,7 @@ def chunk_message_counts(path: Path) -> list[tuple[int, int]]:
                 if isinstance(record, Chunk):
                     n = sum(1 for r in breakup_chunk(record) if type(r).__name__ == "Message")
                     out.append((f.tell(), n))
-        except Exception:  # noqa: BLE001 - the truncation point
+        except Exception:  # the truncation point
             pass
     return out
 
@@ -329,11 +329,10 @@ def test_reader_arrays(offline_bag: Path) -> None:
 
 def test_with_block_finishes_on_error(tmp_path: Path) -> None:
     bag_dir = tmp_path / "crashy"
-    with pytest.raises(RuntimeError):
-        with BagWriter(bag_dir) as bag:
-            bag.add_topic("/ee/pose", CONTRACT_TOPICS["/ee/pose"])
-            bag.write("/ee/pose", encode("/ee/pose", contract_message("/ee/pose", 0)), 5)
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), BagWriter(bag_dir) as bag:
+        bag.add_topic("/ee/pose", CONTRACT_TOPICS["/ee/pose"])
+        bag.write("/ee/pose", encode("/ee/pose", contract_message("/ee/pose", 0)), 5)
+        raise RuntimeError("boom")
     assert is_finished(bag_dir / "crashy_0.mcap")
     assert len(read_bag(bag_dir)["/ee/pose"]) == 1
 

@@ -6,6 +6,7 @@ import math
 import multiprocessing
 import os
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,7 +33,7 @@ def tables_equal(a: list[dict], b: list[dict]) -> bool:
     """Rows equal value by value (NaN equal to NaN), same count, same columns."""
     if len(a) != len(b):
         return False
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         if list(x) != list(y):
             return False
         for k in x:
@@ -294,7 +295,7 @@ def test_zero_dispersion_equals_nominal_run_scenario_bit_for_bit(tmp_path, scena
 
 
 def test_one_and_two_local_workers_give_identical_tables(scenario):
-    kw = dict(runs=4, seed=5, duration=SHORT, chunk_size=1, figures=False)
+    kw = {"runs": 4, "seed": 5, "duration": SHORT, "chunk_size": 1, "figures": False}
     one = campaign.run_campaign("trapezoid", "sensors_actuators", workers=1, **kw)
     two = campaign.run_campaign("trapezoid", "sensors_actuators", workers=2, **kw)
     assert len(one.rows) == 4 and [r["run"] for r in one.rows] == [0, 1, 2, 3]
@@ -344,7 +345,7 @@ def test_results_files_replay_and_summary(tmp_path):
     row, _ = campaign.replay_offline(campaign.task_of(out), 3)
     assert tables_equal([row], [res.rows[3]])
     assert campaign.main(["--replay-run", "3", "--output", out]) == 0
-    text = open(os.path.join(out, "summary.md"), encoding="utf-8").read()
+    text = Path(out, "summary.md").read_text(encoding="utf-8")
     k = sum(res.columns["success"])
     lo, hi = campaign_report.wilson_interval(k, 5)
     assert f"Success: {k} / 5" in text and f"{100 * hi:.1f} %" in text

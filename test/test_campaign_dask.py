@@ -1,5 +1,6 @@
 """Campaigns on Dask distributed (localhost only): same table as local, a killed worker loses
-nothing."""
+nothing.
+"""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def _free_port() -> int:
 
 
 def test_local_cluster_gives_the_local_table():
-    kw = dict(runs=4, seed=5, duration=SHORT, chunk_size=1, figures=False)
+    kw = {"runs": 4, "seed": 5, "duration": SHORT, "chunk_size": 1, "figures": False}
     local = campaign.run_campaign("trapezoid", "sensors_actuators", workers=1, **kw)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
@@ -44,7 +45,7 @@ def test_local_cluster_gives_the_local_table():
 @pytest.mark.slow
 def test_a_worker_killed_mid_campaign_loses_no_result():
     runs = 12
-    kw = dict(runs=runs, seed=9, duration=1.0, chunk_size=1, figures=False)
+    kw = {"runs": runs, "seed": 9, "duration": 1.0, "chunk_size": 1, "figures": False}
     reference = campaign.run_campaign("trapezoid", "table3_masses", workers=1, **kw)
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"

@@ -15,7 +15,6 @@ import subprocess
 import sys
 
 import pytest
-
 from console_scripts import ROOT, console_scripts
 
 COPY = ("setup.py", "setup.cfg", "package.xml", "resource", "spacemanip_ros", "config", "launch")

@@ -11,7 +11,6 @@ import subprocess
 import sys
 
 import pytest
-
 from console_scripts import ROOT, console_scripts, entry_point_command
 
 SCRIPTS = console_scripts()

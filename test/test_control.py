@@ -1,8 +1,12 @@
 """The controller: error function (97–107), feedforward (110, corrected), Lyapunov (111),
-feedback linearization (95–96), SR-inverse (123–128), gain checks (Theorem 1), saturation."""
+feedback linearization (95–96), SR-inverse (123–128), gain checks (Theorem 1), saturation.
+"""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import central_difference
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
@@ -10,9 +14,7 @@ from spacemanip_ros.core.dynamics import Dynamics
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6
 
-from conftest import central_difference
-
-GAINS = dict(kp=60.0, kd=15.0, ki=10.0)
+GAINS = {"kp": 60.0, "kd": 15.0, "ki": 10.0}
 
 
 def _motion(seed):
@@ -80,12 +82,12 @@ def test_manipulability_damping_and_sr_inverse():
 
 
 @pytest.mark.parametrize("kw, pattern", [
-    (dict(kp=60, kd=10, ki=15), r"Kd - Ki is not positive definite"),
-    (dict(kp=60, kd=10, ki=10), r"Kd - Ki is not positive definite"),
-    (dict(kp=-1, kd=15, ki=10), r"Kp is not positive definite"),
-    (dict(kp=60, kd=np.triu(np.ones((6, 6))) * 15, ki=10), r"Kd is not symmetric"),
-    (dict(kp=60, kd=15, ki=np.zeros(6)), r"Ki is not positive definite"),
-    (dict(kp=np.ones(5), kd=15, ki=10), r"kp: expected a scalar, 6 values or a 6x6"),
+    ({"kp": 60, "kd": 10, "ki": 15}, r"Kd - Ki is not positive definite"),
+    ({"kp": 60, "kd": 10, "ki": 10}, r"Kd - Ki is not positive definite"),
+    ({"kp": -1, "kd": 15, "ki": 10}, r"Kp is not positive definite"),
+    ({"kp": 60, "kd": np.triu(np.ones((6, 6))) * 15, "ki": 10}, r"Kd is not symmetric"),
+    ({"kp": 60, "kd": 15, "ki": np.zeros(6)}, r"Ki is not positive definite"),
+    ({"kp": np.ones(5), "kd": 15, "ki": 10}, r"kp: expected a scalar, 6 values or a 6x6"),
 ])
 def test_gains_violating_theorem_1_are_refused(robot, kw, pattern):
     with pytest.raises(sm.GainError, match=pattern):
@@ -171,7 +173,7 @@ def test_lyapunov_decreases_from_an_offset_start(robot):
 
 
 def test_saturation_and_non_finite_input(robot):
-    xml = open(robot.urdf_path).read().replace('effort="200"', 'effort="0.5"')
+    xml = Path(robot.urdf_path).read_text().replace('effort="200"', 'effort="0.5"')
     weak = sm.load_robot(urdf_xml=xml)
     phi, dphi = _on_trajectory_start(weak)
     ctrl = sm.WorkspaceController(weak, **GAINS)

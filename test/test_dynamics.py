@@ -2,14 +2,17 @@
 
 import numpy as np
 import pytest
+from conftest import assert_close_rel, central_difference, random_state, richardson
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.dynamics import (Dynamics, body_jacobian_partial_eq46,
-                                          jacobian_partials, mass_matrix_partials)
+from spacemanip_ros.core.dynamics import (
+    Dynamics,
+    body_jacobian_partial_eq46,
+    jacobian_partials,
+    mass_matrix_partials,
+)
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.momentum import kinetic_energy
-
-from conftest import assert_close_rel, central_difference, random_state, richardson
 
 SEEDS = range(3)
 
@@ -28,7 +31,7 @@ def test_eq_34_needs_the_base(robot):
     """Erratum: summing k = 1..N as printed drops the base and misses ~all of H_o's mass."""
     phi, _ = random_state(robot, 0)
     kin = Kinematics(robot, phi)
-    M_printed = sum(J.T @ D @ J for J, D in zip(kin.J_body[1:], robot.body_D[1:]))
+    M_printed = sum(J.T @ D @ J for J, D in zip(kin.J_body[1:], robot.body_D[1:], strict=True))
     M = sm.mass_matrix(robot, phi)
     rel = np.abs(M_printed[:3, :3] - M[:3, :3]).max() / np.abs(M[:3, :3]).max()
     assert rel > 0.9  # the base carries 200 of the system's 208.6 kg
@@ -56,7 +59,8 @@ def test_body_jacobian_partials_eq_46_and_finite_differences(robot, seed):
         g0, lk = robot.body_g0[k], robot.body_l[k]
         scale = np.abs(dJ).max()
         for i in range(robot.n_dof):
-            fd = central_difference(lambda p: Kinematics(robot, p).J_body[k], phi, np.eye(13)[i])
+            fd = central_difference(lambda p, k=k: Kinematics(robot, p).J_body[k], phi,
+                                    np.eye(13)[i])
             assert_close_rel(dJ[i], fd, 1e-6, f"dJ_{k}/dphi_{i}", scale)
             for j in range(robot.n_dof):
                 lit = body_jacobian_partial_eq46(robot, phi, g0, lk, i, j)
@@ -71,7 +75,7 @@ def test_eq_46_index_condition_as_printed_is_wrong(robot):
     kin = Kinematics(robot, phi)
     k = robot.n_bodies - 1
     for j in range(robot.body_l[k]):
-        fd = central_difference(lambda p: Kinematics(robot, p).J_body[k][:, j], phi,
+        fd = central_difference(lambda p, j=j: Kinematics(robot, p).J_body[k][:, j], phi,
                                 np.eye(13)[j])
         assert np.abs(fd).max() < 1e-8
     # ... while eq. (46)'s expression evaluated at i = j is not zero for most columns.

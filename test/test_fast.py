@@ -30,7 +30,7 @@ def robot(request, tmp_path_factory):
     return load_chain(str(tmp_path_factory.mktemp("urdf")), n_arm)
 
 
-@pytest.fixture(scope="module", params=[b for b in BACKENDS])
+@pytest.fixture(scope="module", params=list(BACKENDS))
 def backend(request):
     if request.param == "numba" and not HAVE_NUMBA:
         pytest.skip("numba not installed")
@@ -57,7 +57,7 @@ def _ddt(f, phi, dphi, h=5e-3):
     """``d/dt f(phi + t dphi)`` at t = 0 by the 6th-order central difference."""
     c = (1.0 / 60.0, -3.0 / 20.0, 3.0 / 4.0)
     return sum(ck * (f(phi + k * h * dphi) - f(phi - k * h * dphi))
-               for k, ck in zip((3, 2, 1), c)) / h
+               for k, ck in zip((3, 2, 1), c, strict=True)) / h
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -24,13 +24,13 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
-import pytest  # noqa: E402
-import test_bag_recorder as rec_mod  # noqa: E402
-import test_bag_writer as SUP  # noqa: E402, N812
-import test_nodes_support as support  # noqa: E402
+import pytest
+import test_bag_recorder as rec_mod
+import test_bag_writer as SUP
+import test_nodes_support as support
 
-from spacemanip_ros.bag.recover import recover_bag  # noqa: E402
-from spacemanip_ros.bag.writer import BagWriteError  # noqa: E402
+from spacemanip_ros.bag.recover import recover_bag
+from spacemanip_ros.bag.writer import BagWriteError
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -124,7 +124,7 @@ def test_writer_stops_cleanly_when_storage_is_full(tmp_path: Path, storage: str)
 
 
 # ------------------------------------------------------------------------------- processes
-def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str):  # noqa: ANN201
+def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str):
     """The recorder process, with RLIMIT_FSIZE set inside it for ``rlimit``."""
     code = ("import resource, sys; "
             + (f"resource.setrlimit(resource.RLIMIT_FSIZE, ({LIMIT}, resource.RLIM_INFINITY)); "

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-import spacemanip_ros as sm
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import PY, Probe, Proc, log_dir, node
+
+import spacemanip_ros as sm
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -65,10 +65,10 @@ def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
     request.addfinalizer(lambda: [p.stop() for p in [*procs.values(), probe]])
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
     params = {
-        "simulator": dict(scenario=scen_path, mode="realtime", command_timeout=0.5,
-                          wait_for_subscribers=0),
-        "controller": dict(scenario=scen_path, sync="latest", input_timeout=0.5),
-        "trajectory": dict(scenario=scen_path),
+        "simulator": {"scenario": scen_path, "mode": "realtime", "command_timeout": 0.5,
+                          "wait_for_subscribers": 0},
+        "controller": {"scenario": scen_path, "sync": "latest", "input_timeout": 0.5},
+        "trajectory": {"scenario": scen_path},
     }
     bags = [tmp_path / "bag0"]
 
@@ -81,7 +81,7 @@ def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
     for name in ("recorder", "controller", "trajectory", "simulator"):
         start(name)
 
-    def js(pred=lambda e: True):  # noqa: ANN001, ANN202
+    def js(pred=lambda e: True):
         return lambda e: e.get("topic") == "/joint_states" and pred(e)
 
     def cmd_nonzero(e: dict) -> bool:

@@ -21,7 +21,6 @@ import sys
 import numpy as np
 import pytest
 import yaml
-
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import ROOT, dds_env, log_dir
 
@@ -120,7 +119,7 @@ def test_two_hosts_partition_realtime_recovers() -> None:
           f"(command timeouts), simulator and controller back to OK by themselves")
 
 
-@pytest.mark.xfail(strict=False, reason=(
+@pytest.mark.xfail(strict=True, reason=(
     "found (issue 12): the trapezoid in realtime leaves the wrist joint velocity limit within "
     "0.3-3 s when the 2 cores are loaded (load average 5.7: every tick late), on two hosts and "
     "on one host alike (run_scenario --mode realtime), with or without a partition"))

@@ -31,7 +31,7 @@ def test_tf_chain_equals_link_poses(seed: int) -> None:
     edges = {t.child_frame_id: (t.header.frame_id, _matrix(t))
              for t in tree.dynamic(sm.base_pose(robot, phi[:6]), phi[6:], 123) + tree.static(0)}
     assert all(t.header.stamp.nanosec == 123 for t in tree.dynamic(np.eye(4), phi[6:], 123))
-    assert {c for c in edges} == {"robot1/" + n for n in robot.links}
+    assert set(edges) == {"robot1/" + n for n in robot.links}
     poses = sm.link_poses(robot, phi)
     for link, g_ref in poses.items():
         child, g = "robot1/" + link, np.eye(4)

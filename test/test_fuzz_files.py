@@ -137,7 +137,7 @@ def test_mutated_scenario_yaml(mutation: tuple[dict, tuple, str]) -> None:
         if not (named_file and named_field):
             UNNAMED.add(f"{describe(doc, keys, how)}: {err}"[:160])
         return
-    except Exception as err:  # noqa: BLE001 - a raw exception escaped: a defect, collected
+    except Exception as err:  # a raw exception escaped: a defect, collected
         FOUND.add(f"{describe(doc, keys, how)}: {type(err).__name__}: {err}"[:160])
         return
     CASES["yaml accepted"] += 1
@@ -173,14 +173,14 @@ def test_print_case_counts() -> None:
     assert CASES["yaml"] == 0 or CASES["yaml rejected"] > 0
 
 
-@pytest.mark.xfail(strict=False, reason="found by the fuzzer (issue 12): load_scenario lets raw "
+@pytest.mark.xfail(strict=True, reason="found by the fuzzer (issue 12): load_scenario lets raw "
                    "AttributeError/TypeError escape for a section of the wrong type (e.g. "
                    "plant: nan); core/scenario.py belongs to another issue, reported")
 def test_no_raw_exception_from_a_mutated_scenario() -> None:
     assert not FOUND, sorted(FOUND)
 
 
-@pytest.mark.xfail(strict=False, reason="found by the fuzzer (issue 12): some rejections do not "
+@pytest.mark.xfail(strict=True, reason="found by the fuzzer (issue 12): some rejections do not "
                    "name the field (e.g. robot.urdf = nan -> 'config/nan: file: cannot read')")
 def test_every_rejection_names_file_and_field() -> None:
     assert not UNNAMED, sorted(UNNAMED)

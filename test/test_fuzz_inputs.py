@@ -17,25 +17,29 @@ import os
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-import spacemanip_ros as sm  # noqa: E402
+import spacemanip_ros as sm
 
 pytest.importorskip("rclpy")
 
-from geometry_msgs.msg import PoseStamped, Transform, Twist  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
-from trajectory_msgs.msg import (MultiDOFJointTrajectory,  # noqa: E402
-                                 MultiDOFJointTrajectoryPoint)
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from spacemanip_ros.nodes.convert import (InputError, parse_command,  # noqa: E402
-                                          parse_joint_state, parse_odom, parse_reference,
-                                          pose_from_msg)
+from spacemanip_ros.nodes.convert import (
+    InputError,
+    parse_command,
+    parse_joint_state,
+    parse_odom,
+    parse_reference,
+    pose_from_msg,
+)
 
 SCEN = sm.load_scenario("trapezoid")
 ROBOT = SCEN.controller_robot()
@@ -56,7 +60,7 @@ name = st.one_of(st.sampled_from(NAMES), st.sampled_from(NAMES), st.text(max_siz
 
 
 def vec(n: int) -> st.SearchStrategy[list[float]]:
-    """n numbers: half of the time all sane (so whole messages convert), else anything."""
+    """N numbers: half of the time all sane (so whole messages convert), else anything."""
     return st.one_of(st.lists(st.floats(-3.0, 3.0), min_size=n, max_size=n),
                      st.lists(value, min_size=n, max_size=n))
 
@@ -159,7 +163,7 @@ def commands(draw: st.DrawFn) -> Float64MultiArray:
     return m
 
 
-def convert(fn, *args):  # noqa: ANN001, ANN002, ANN201
+def convert(fn, *args):
     """Call a conversion: its result, or None after an InputError naming its topic."""
     try:
         return fn(*args)
@@ -231,7 +235,8 @@ def test_fuzzed_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> N
 @pytest.mark.parametrize("safety", ["on", "off"])
 def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
     """Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
-    parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque."""
+    parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque.
+    """
     from spacemanip_ros.core.trajectory import Reference
 
     dphi = np.zeros(6 + N)

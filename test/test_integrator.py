@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.momentum import (center_of_mass, kinetic_energy,
-                                          spatial_momentum_of_bodies)
+from spacemanip_ros.core.momentum import center_of_mass, kinetic_energy, spatial_momentum_of_bodies
 
 
 def _start(robot):
@@ -29,7 +28,7 @@ def test_projected_rk4_conserves_momentum_to_rounding(robot_true, route):
     plant = sm.Plant(robot_true, phi, dphi, substep=2e-3, dynamics=route)
     mu0 = plant.mu.copy()
     steps = 0
-    for k in range(50 if route == "fast" else 10):
+    for _ in range(50 if route == "fast" else 10):
         plant.step(_torque(plant.t), 0.01)
         # Independent route: the sum of body momenta, eqs. (58)-(60).
         P = spatial_momentum_of_bodies(robot_true, plant.phi, plant.dphi)

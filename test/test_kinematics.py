@@ -2,14 +2,17 @@
 
 import numpy as np
 import pytest
+from conftest import central_difference, random_state
 
 import spacemanip_ros as sm
-from spacemanip_ros.core.base_state import (base_body_twist, base_coordinates_from_pose,
-                                            base_pose, base_rates_from_body_twist)
+from spacemanip_ros.core.base_state import (
+    base_body_twist,
+    base_coordinates_from_pose,
+    base_pose,
+    base_rates_from_body_twist,
+)
 from spacemanip_ros.core.kinematics import Kinematics, body_jacobian_eq25
 from spacemanip_ros.core.lie import Ad, inv_se3, vee6
-
-from conftest import central_difference, random_state
 
 
 def test_eq_131_initial_pose_of_10_2_1(robot):

@@ -2,14 +2,13 @@
 
 import numpy as np
 import pytest
+from conftest import assert_close_rel, central_difference, random_state
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dynamics import spatial_jacobian_partials
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.momentum import center_of_mass, spatial_momentum_of_bodies
 from spacemanip_ros.core.reduction import base_jacobian_dot, momentum_map
-
-from conftest import assert_close_rel, central_difference, random_state
 
 SEEDS = range(3)
 

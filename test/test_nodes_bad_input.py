@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 import pytest
+from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
-from test_nodes_support import Probe, log_dir, node
 
 pytestmark = pytest.mark.dds
 

@@ -16,10 +16,10 @@ import signal
 import numpy as np
 import pytest
 import yaml
+from test_nodes_support import ROOT, Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
-from test_nodes_support import ROOT, Probe, log_dir, node
 
 pytestmark = pytest.mark.dds
 

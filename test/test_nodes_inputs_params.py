@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import spacemanip_ros as sm
 from test_nodes_bad_input import DT_NS, command_for, good_messages
 from test_nodes_support import Probe, log_dir, node
+
+import spacemanip_ros as sm
 
 pytestmark = pytest.mark.dds
 

@@ -15,6 +15,7 @@ process (it imports rclpy; the test process never does).
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import os
@@ -24,7 +25,6 @@ import sys
 import time
 
 import pytest
-
 from test_nodes_support import PY, ROOT, Proc, dds_env, log_dir, node
 
 #: What must never appear on a node's stderr.
@@ -121,10 +121,9 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
                 if proc.popen.poll() is None:
                     os.killpg(proc.popen.pid, sig)
             for proc in procs.values():
-                try:
+                # TimeoutExpired: stop() below kills it; its exit code then fails the test.
+                with contextlib.suppress(subprocess.TimeoutExpired):
                     proc.popen.wait(20.0)
-                except subprocess.TimeoutExpired:
-                    pass  # stop() below kills it; its exit code then fails the test
             codes = {name: proc.stop(signal.SIGKILL) for name, proc in procs.items()}
         for name, proc in procs.items():
             log = read_log(proc)
@@ -195,10 +194,10 @@ def _client_main(target: str) -> None:  # pragma: no cover - runs in a child pro
         rclpy.spin_once(nd, timeout_sec=0.1)
     errors = [d for d in diags if d.level == DiagnosticStatus.ERROR] or diags or [None]
     last = errors[-1]
-    print(json.dumps(dict(
-        configure_success=bool(done.success), state=state.current_state.label,
-        diagnostic_level=None if last is None else ord(last.level),
-        diagnostic_message=None if last is None else last.message)), flush=True)
+    print(json.dumps({
+        "configure_success": bool(done.success), "state": state.current_state.label,
+        "diagnostic_level": None if last is None else ord(last.level),
+        "diagnostic_message": None if last is None else last.message}), flush=True)
     sys.stdin.readline()  # wait for the test to stop us
     nd.destroy_node()
     rclpy.try_shutdown()

@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 import pytest
+from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
-from test_nodes_support import Probe, log_dir, node
 
 pytestmark = pytest.mark.dds
 
@@ -107,7 +107,7 @@ def test_lockstep_equals_offline(first_run: dict, offline: sm.ClosedLoopResult,
     plant = scenario.plant_robot()
     g_base = np.array([sm.base_pose(plant, th) for th in offline.phi[:, :6]])
     V_base = np.array([sm.base_body_twist(plant, th, dth)
-                       for th, dth in zip(offline.phi[:, :6], offline.dphi[:, :6])])
+                       for th, dth in zip(offline.phi[:, :6], offline.dphi[:, :6], strict=True)])
     q_base_off = np.array([sm.core.lie.quat_from_rot(g[:3, :3]) for g in g_base])
     q_ee_off = np.array([sm.core.lie.quat_from_rot(g[:3, :3]) for g in offline.ee_pose])
     errors = {

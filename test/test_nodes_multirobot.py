@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_nodes_goal_and_restart import hold_scenario
+from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
-from test_nodes_goal_and_restart import hold_scenario
-from test_nodes_support import Probe, log_dir, node
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -76,7 +76,7 @@ def session():
             probe.wait_for(lambda e: e.get("event") == "matched", 120.0, f"{ns}/ee/goal matched")
             g = goals[ns]  # before the run: a lockstep robot may finish before the test looks
             probe.send({"op": "goal", "p": list(g[:3, 3]), "q": list(quat_from_rot(g[:3, :3]))})
-        for ns, traj in trajs.items():
+        for traj in trajs.values():
             assert traj.wait_log("goal accepted", 60.0), traj.log()
         for ns in probes:
             sims[ns] = node("simulator", DOMAIN, d, ns=ns, scenario=scen_path,
@@ -84,7 +84,7 @@ def session():
                             publish_clock=ns == "/robot1", exit_at_end=False)
             procs.append(sims[ns])
         for ns, probe in probes.items():
-            probe.wait_for(lambda e: e.get("topic") == f"{ns}/joint_states"
+            probe.wait_for(lambda e, ns=ns: e.get("topic") == f"{ns}/joint_states"
                            and e["stamp"] >= 200_000_000, 300.0, f"{ns} at t = 0.2 s")
         probes["/robot1"].send({"op": "graph"})
         graph = probes["/robot1"].wait_for(lambda e: e.get("event") == "graph", 30.0, "graph")
@@ -95,12 +95,12 @@ def session():
         last = {}
         for ns, probe in probes.items():
             last[ns] = probe.wait_for(
-                lambda e: e.get("topic") == f"{ns}/ee/pose"
+                lambda e, ns=ns: e.get("topic") == f"{ns}/ee/pose"
                 and e["stamp"] == (scen.n_steps - 1) * 10_000_000, 600.0, f"{ns} last pose")
         for ns in probes:
             assert sims[ns].wait_log("finished: 400 steps", 60.0), sims[ns].log()
-        yield dict(goals=goals, last=last, graph=graph, probes=probes, ctrls=ctrls,
-                   description=description, scen=scen)
+        yield {"goals": goals, "last": last, "graph": graph, "probes": probes, "ctrls": ctrls,
+                   "description": description, "scen": scen}
     finally:
         for p in reversed(procs):
             p.stop()

@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 import pytest
+from test_nodes_bad_input import command_for, controller_error, good_messages
+from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import quat_from_rot
-from test_nodes_bad_input import command_for, controller_error, good_messages
-from test_nodes_support import Probe, log_dir, node
 
 pytestmark = pytest.mark.dds
 

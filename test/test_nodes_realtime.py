@@ -11,7 +11,6 @@ import os
 import textwrap
 
 import pytest
-
 from test_nodes_support import PY, Proc, log_dir, node
 
 pytestmark = pytest.mark.dds

@@ -1,5 +1,6 @@
 """The launcher runs a (shortened) scenario end to end with the recorder and returns its run
-directory; the bag holds exactly what every node published, topic by topic (nothing lost)."""
+directory; the bag holds exactly what every node published, topic by topic (nothing lost).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import subprocess
 
 import pytest
 import yaml
-
 from test_nodes_support import PY, ROOT, dds_env, log_dir
 
 pytestmark = pytest.mark.dds

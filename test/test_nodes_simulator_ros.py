@@ -18,7 +18,6 @@ import os
 import time
 
 import pytest
-
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import ROOT, Probe, log_dir, node
 
@@ -84,7 +83,7 @@ def test_realtime_diagnostics_tell_the_truth() -> None:
                        "commands")
         samples = []
         for step in (100, 300):
-            ev = probe.wait_for(lambda e: (s := _sim_status(e)) is not None
+            ev = probe.wait_for(lambda e, step=step: (s := _sim_status(e)) is not None
                                 and int(s["values"].get("step", 0)) >= step, 120.0,
                                 f"step {step}")
             samples.append((time.monotonic(), _sim_status(ev)))

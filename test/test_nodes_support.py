@@ -210,17 +210,21 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
     from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.qos import QoSProfile
-    from std_msgs.msg import String
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64MultiArray, String
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+    from spacemanip_ros.core.lie import rot_from_quat
     from spacemanip_ros.core.trajectory import Reference
     from spacemanip_ros.nodes.common import QOS_LATCHED, QOS_STREAM
+    from spacemanip_ros.nodes.convert import (
+        joint_state_msg,
+        odom_msg,
+        parse_command,
+        reference_msg,
+        time_to_ns,
+    )
     from spacemanip_ros.nodes.frames import tf_message_type
-    from spacemanip_ros.nodes.convert import (joint_state_msg, odom_msg, parse_command,
-                                              reference_msg, time_to_ns)
-    from spacemanip_ros.core.lie import rot_from_quat
 
     out = sys.stdout
     ns = next((a[len("--ns="):] for a in topics if a.startswith("--ns=")), "")
@@ -243,37 +247,39 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
     rclpy.init()
     nd = rclpy.create_node("probe")
     handlers = {
-        "/joint_states": (JointState, lambda m: dict(
-            stamp=time_to_ns(m.header.stamp), name=list(m.name), position=list(m.position),
-            velocity=list(m.velocity), effort=list(m.effort))),
-        "/base/odom": (Odometry, lambda m: dict(
-            stamp=time_to_ns(m.header.stamp), pose=xyzq(m.pose.pose),
-            twist=[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z,
+        "/joint_states": (JointState, lambda m: {
+            "stamp": time_to_ns(m.header.stamp), "name": list(m.name),
+            "position": list(m.position), "velocity": list(m.velocity),
+            "effort": list(m.effort)}),
+        "/base/odom": (Odometry, lambda m: {
+            "stamp": time_to_ns(m.header.stamp), "pose": xyzq(m.pose.pose),
+            "twist": [m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z,
                    m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z],
-            frame=m.header.frame_id, child=m.child_frame_id)),
-        "/effort_controller/commands": (Float64MultiArray, lambda m: dict(
-            stamp=parse_command(m, len(m.data), "cmd")[1] if all(
-                np.isfinite(m.data)) else None, data=list(m.data))),
-        "/ee/pose": (PoseStamped, lambda m: dict(stamp=time_to_ns(m.header.stamp),
-                                                 pose=xyzq(m.pose))),
-        "/ee/desired_pose": (PoseStamped, lambda m: dict(stamp=time_to_ns(m.header.stamp),
-                                                         pose=xyzq(m.pose))),
-        "/controller/telemetry": (Float64MultiArray, lambda m: dict(
-            labels=[d.label for d in m.layout.dim], data=list(m.data))),
-        "/diagnostics": (DiagnosticArray, lambda m: dict(status=[
-            dict(name=s.name, level=int.from_bytes(s.level, "little"), message=s.message,
-                 values={kv.key: kv.value for kv in s.values}) for s in m.status])),
-        "/rosout": (Log, lambda m: dict(name=m.name, level=int(m.level), msg=m.msg)),
-        "/robot_description": (String, lambda m: dict(data=m.data)),
+            "frame": m.header.frame_id, "child": m.child_frame_id}),
+        "/effort_controller/commands": (Float64MultiArray, lambda m: {
+            "stamp": parse_command(m, len(m.data), "cmd")[1] if all(
+                np.isfinite(m.data)) else None, "data": list(m.data)}),
+        "/ee/pose": (PoseStamped, lambda m: {"stamp": time_to_ns(m.header.stamp),
+                                                 "pose": xyzq(m.pose)}),
+        "/ee/desired_pose": (PoseStamped, lambda m: {"stamp": time_to_ns(m.header.stamp),
+                                                         "pose": xyzq(m.pose)}),
+        "/controller/telemetry": (Float64MultiArray, lambda m: {
+            "labels": [d.label for d in m.layout.dim], "data": list(m.data)}),
+        "/diagnostics": (DiagnosticArray, lambda m: {"status": [
+            {"name": s.name, "level": int.from_bytes(s.level, "little"), "message": s.message,
+                 "values": {kv.key: kv.value for kv in s.values}} for s in m.status]}),
+        "/rosout": (Log, lambda m: {"name": m.name, "level": int(m.level), "msg": m.msg}),
+        "/robot_description": (String, lambda m: {"data": m.data}),
     }
     TF = tf_message_type()
     if TF is not None:
         def tf_conv(m):
-            return dict(transforms=[dict(
-                stamp=time_to_ns(t.header.stamp), parent=t.header.frame_id, child=t.child_frame_id,
-                p=[getattr(t.transform.translation, a) for a in "xyz"],
-                q=[t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
-                   t.transform.rotation.w]) for t in m.transforms])
+            return {"transforms": [{
+                "stamp": time_to_ns(t.header.stamp), "parent": t.header.frame_id,
+                "child": t.child_frame_id,
+                "p": [getattr(t.transform.translation, a) for a in "xyz"],
+                "q": [t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                   t.transform.rotation.w]} for t in m.transforms]}
         handlers["/tf"] = (TF, tf_conv)
         handlers["/tf_static"] = (TF, tf_conv)
     latched = ("/robot_description", "/tf_static")
@@ -335,12 +341,12 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 if pubs[key].get_subscription_count() < 1:
                     cmds.put(c)  # not yet: retry at the next tick
                     return
-            emit(dict(event="matched"))
+            emit({"event": "matched"})
         elif op == "wait_subscribed":  # each listed subscription matched with a publisher
             if any(subs[t].get_publisher_count() < 1 for t in c["topics"]):
                 cmds.put(c)
                 return
-            emit(dict(event="subscribed"))
+            emit({"event": "subscribed"})
         elif op == "transition":  # lifecycle transition of node c["node"] (id c["id"])
             from lifecycle_msgs.srv import ChangeState
 
@@ -351,8 +357,9 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 return
             req = ChangeState.Request()
             req.transition.id = int(c["id"])
-            cli.call_async(req).add_done_callback(lambda f, i=c["id"]: emit(dict(
-                event="transition", id=i, success=bool(f.result() and f.result().success))))
+            cli.call_async(req).add_done_callback(lambda f, i=c["id"]: emit({
+                "event": "transition", "id": i,
+                "success": bool(f.result() and f.result().success)}))
         elif op == "js":
             m = joint_state_msg(c["name"], c["position"], c["velocity"], [], c["stamp"])
             m.position, m.velocity = list(c["position"]), list(c["velocity"])
@@ -378,9 +385,10 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 return
             fut = cli.call_async(SetParameters.Request(parameters=[
                 Parameter(name=c["name"], value=param_value(c["value"]))]))
-            fut.add_done_callback(lambda f: emit(dict(
-                event="set_param", name=c["name"], successful=f.result().results[0].successful,
-                reason=f.result().results[0].reason)))
+            fut.add_done_callback(lambda f: emit({
+                "event": "set_param", "name": c["name"],
+                "successful": f.result().results[0].successful,
+                "reason": f.result().results[0].reason}))
             pending[id(fut)] = (fut, cli)
             return
         elif op == "get_param":  # ros2 param get <node> <name>
@@ -389,12 +397,12 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 cmds.put(c)
                 return
             fut = cli.call_async(GetParameters.Request(names=[c["name"]]))
-            fut.add_done_callback(lambda f: emit(dict(
-                event="get_param", name=c["name"], value=plain(f.result().values[0]))))
+            fut.add_done_callback(lambda f: emit({
+                "event": "get_param", "name": c["name"], "value": plain(f.result().values[0])}))
             pending[id(fut)] = (fut, cli)
             return
         elif op == "graph":  # ros2 topic list -t
-            emit(dict(event="graph", topics=[[n, t] for n, t in nd.get_topic_names_and_types()]))
+            emit({"event": "graph", "topics": [[n, t] for n, t in nd.get_topic_names_and_types()]})
             return
         elif op == "goal":
             m = PoseStamped()
@@ -403,14 +411,14 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
             o = m.pose.orientation
             o.x, o.y, o.z, o.w = c["q"]
             pubs["goal"].publish(m)
-        emit(dict(event="done", op=op))
+        emit({"event": "done", "op": op})
 
     def tick() -> None:
         for _ in range(cmds.qsize()):
             do(cmds.get())
 
     nd.create_timer(0.01, tick)
-    emit(dict(event="ready"))
+    emit({"event": "ready"})
     try:
         rclpy.spin(nd)
     except KeyboardInterrupt:

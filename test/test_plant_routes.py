@@ -31,7 +31,7 @@ def robot_with_dynamics(damping, friction):
     """The paper's plant with a ``<dynamics>`` element in each arm joint."""
     with open(config_path("robots/paper_arm.urdf"), encoding="utf-8") as f:
         xml = f.read()
-    values = zip(damping, friction)
+    values = zip(damping, friction, strict=True)
     tag = '<dynamics damping="{}" friction="{}"/>'
     xml = re.sub(r"(<limit [^>]*/>)", lambda m: m.group(1) + tag.format(*next(values)), xml)
     return load_robot(urdf_xml=xml, masses="table3")

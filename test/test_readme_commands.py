@@ -13,7 +13,6 @@ import signal
 
 import pytest
 import yaml
-
 from console_scripts import ROOT, console_scripts, entry_point_command
 from test_nodes_support import PY, Proc, log_dir
 
@@ -22,7 +21,8 @@ NODES = ("controller", "trajectory", "simulator")
 
 def readme_node_commands() -> list[list[str]]:
     """Return the README's ``ros2 run spacemanip_ros <node> ...`` code-block lines that run a
-    node (not ``--help``), split."""
+    node (not ``--help``), split.
+    """
     with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
         text = f.read()
     commands, in_code = [], False
@@ -39,7 +39,8 @@ def readme_node_commands() -> list[list[str]]:
 
 def params_wait_for_a_recorder() -> bool:
     """True while a shipped params file makes the simulator wait for more subscriber nodes
-    than the README commands start (trajectory and controller): issue 10, item 2."""
+    than the README commands start (trajectory and controller): issue 10, item 2.
+    """
     folder = os.path.join(ROOT, "config", "params")
     for name in os.listdir(folder):
         with open(os.path.join(folder, name), encoding="utf-8") as f:

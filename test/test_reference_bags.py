@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import os
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from rosbags.highlevel import AnyReader
+from test_nodes_support import PY, ROOT, dds_env, log_dir
 
 import spacemanip_ros as sm
-from spacemanip_ros.tools.resimulate import resimulate
 from spacemanip_ros.tools.bag_run import run_from_bag
-
-from test_nodes_support import PY, ROOT, dds_env, log_dir
+from spacemanip_ros.tools.resimulate import resimulate
 
 BAGS = os.path.join(ROOT, "bags")
 SCENARIOS = ("trapezoid", "singularity", "singularity_return")
@@ -37,7 +37,6 @@ def test_reference_bag_is_small_and_read_by_rosbags(name):
     bag = os.path.join(BAGS, name)
     size = sum(os.path.getsize(os.path.join(bag, f)) for f in os.listdir(bag))
     assert size < 5 * 2 ** 20
-    from pathlib import Path
 
     seen: dict = {}
     with AnyReader([Path(bag)]) as reader:
@@ -63,8 +62,6 @@ def test_reference_bag_resimulates_exactly_and_equals_offline(name):
 
 def test_singularity_return_bag_shows_the_guard_warnings():
     """The controller node reported WARN naming the active guards, then OK again (returned)."""
-    from pathlib import Path
-
     statuses = []
     with AnyReader([Path(os.path.join(BAGS, "singularity_return"))]) as reader:
         conns = [c for c in reader.connections if c.topic == "/diagnostics"]

@@ -17,7 +17,7 @@ PERIOD = 40_000_000
 N = 20
 
 
-def _load(name: str, file: str):  # noqa: ANN202 - a module
+def _load(name: str, file: str):  # returns a module
     spec = importlib.util.spec_from_file_location(name, HERE / file)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -50,7 +50,7 @@ def test_twists_match_section_10_1(robot):
 
 def test_inertias_follow_eq_129_from_table_2():
     robot = sm.load_robot()
-    for link, (_, (l, w, h), m) in TABLE2.items():
+    for link, (_, (l, w, h), m) in TABLE2.items():  # noqa: E741 - l, w, h: Table 2's box sizes
         info = robot.links[link]
         assert np.isclose(info.mass, m)
         assert np.allclose(info.box_size, [w, l, h])  # URDF box (x, y, z) = (w, l, h)
@@ -59,7 +59,7 @@ def test_inertias_follow_eq_129_from_table_2():
         masses = [g for g in group if g in TABLE2]
         if len(masses) != 1:
             continue
-        _, (l, w, h), m = TABLE2[masses[0]]
+        _, (l, w, h), m = TABLE2[masses[0]]  # noqa: E741 - l, w, h: Table 2's box sizes
         expected = np.diag([m, m, m, m / 12 * (l * l + h * h), m / 12 * (w * w + h * h),
                             m / 12 * (l * l + w * w)])
         assert np.allclose(robot.body_D[k], expected, rtol=1e-9, atol=1e-12), masses[0]

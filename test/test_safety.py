@@ -8,6 +8,7 @@ import inspect
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
 
-GAINS = dict(kp=60.0, kd=15.0, ki=10.0)
+GAINS = {"kp": 60.0, "kd": 15.0, "ki": 10.0}
 
 
 def _state(seed):
@@ -32,7 +33,7 @@ def _state(seed):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_manipulability_gradient_equals_finite_differences(robot, seed):
-    """d w_a / d q of eq. (S4) from the bracket formula equals central differences of w_a."""
+    """D w_a / d q of eq. (S4) from the bracket formula equals central differences of w_a."""
     phi, _ = _state(seed)
 
     def w_arm(q):
@@ -48,7 +49,8 @@ def test_manipulability_gradient_equals_finite_differences(robot, seed):
 
 def test_self_motion_speed_and_sigma_min(robot):
     """sigma_min equals the SVD's; the self-motion speed is |dq| for a null-space dq, 0 in the
-    row space."""
+    row space.
+    """
     phi, _ = _state(4)
     J = control_terms_paper(robot, phi, np.zeros(7), np.zeros(6)).J_star
     U, s, Vt = np.linalg.svd(J)
@@ -65,8 +67,9 @@ def _step_pair(robot, phi, dphi, ref):
 
 
 def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot):
-    """lambda = 0, error below the clamp: tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J;
-    the output acceleration J* ddq is the paper's."""
+    """Lambda = 0, error below the clamp: tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J;
+    the output acceleration J* ddq is the paper's.
+    """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
     dphi = np.random.default_rng(2).normal(0.0, 0.2, 13)
@@ -86,7 +89,8 @@ def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot
 
 def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
     """A 0.5 m error: the P term acts on e_p = 5 cm along the same direction (S1); F_i is
-    frozen (S2) and bleeds off at the leak rate; the paper's law integrates."""
+    frozen (S2) and bleeds off at the leak rate; the paper's law integrates.
+    """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
     dphi = np.zeros(13)
@@ -111,7 +115,8 @@ def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
 
 def test_damped_step_damps_joint_speed_and_flags_out_of_reach(robot):
     """Near the straight elbow with a far target: lambda > 0, the joint damping has ramped up,
-    and out_of_reach = damped and clamped."""
+    and out_of_reach = damped and clamped.
+    """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(10.0), np.deg2rad(-3.0)
     dphi = np.zeros(13)
@@ -129,11 +134,11 @@ def test_damped_step_damps_joint_speed_and_flags_out_of_reach(robot):
 
 
 @pytest.mark.parametrize("values, pattern", [
-    (dict(joint_damping=-1.0), "joint_damping must be >= 0"),
-    (dict(clamp_position=0.0), "clamp_position must be > 0"),
-    (dict(joint_damping=5.0, joint_damping_max=1.0), "joint_damping_max"),
-    (dict(integral_leak=float("nan")), "finite"),
-    (dict(nonsense=1.0), "unknown guard"),
+    ({"joint_damping": -1.0}, "joint_damping must be >= 0"),
+    ({"clamp_position": 0.0}, "clamp_position must be > 0"),
+    ({"joint_damping": 5.0, "joint_damping_max": 1.0}, "joint_damping_max"),
+    ({"integral_leak": float("nan")}, "finite"),
+    ({"nonsense": 1.0}, "unknown guard"),
 ])
 def test_bad_guards_are_refused(values, pattern):
     with pytest.raises(sm.GainError, match=pattern):
@@ -148,7 +153,7 @@ def test_bad_safety_and_leak_refused(robot):
 
 
 def test_scenario_safety_and_guards_fields(tmp_path):
-    src = open(sm.load_scenario("singularity_return").source_path).read()
+    src = Path(sm.load_scenario("singularity_return").source_path).read_text()
     scen = sm.load_scenario("singularity_return")
     assert scen.safety == "on" and scen.guards == Guards()
     bad = tmp_path / "bad.yaml"
@@ -167,7 +172,8 @@ def test_scenario_safety_and_guards_fields(tmp_path):
 
 def test_out_and_back_trajectory_returns_exactly_and_is_consistent():
     """The reversed path: back at the start pose at rest at return_time + duration; its twist
-    and acceleration are the derivatives of its pose (numerical differentiation)."""
+    and acceleration are the derivatives of its pose (numerical differentiation).
+    """
     scen = sm.load_scenario("singularity_return")
     g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
     traj = scen.make_trajectory(g0)
@@ -202,7 +208,7 @@ def test_time_scale_scales_times_and_accelerations():
 
 
 def test_return_time_before_the_end_of_the_path_is_refused(tmp_path):
-    src = open(sm.load_scenario("singularity_return").source_path).read()
+    src = Path(sm.load_scenario("singularity_return").source_path).read_text()
     bad = tmp_path / "early.yaml"
     bad.write_text(src.replace("return_time: 3.0", "return_time: 2.5"))
     with pytest.raises(sm.ScenarioError, match="trajectory.return_time.*2.75"):
@@ -220,8 +226,9 @@ print(law_allocations(robot, "on"))
 
 
 def test_safe_kernel_body_allocates_nothing():
-    """numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
-    and nothing more: the safe law's hot path allocates no memory per step."""
+    """Numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
+    and nothing more: the safe law's hot path allocates no memory per step.
+    """
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, NUMBA_NRT_STATS="1")
     out = subprocess.run([sys.executable, "-c", ALLOCATIONS], cwd=root, env=env,
@@ -238,7 +245,8 @@ def test_safe_kernel_body_allocates_nothing():
 @given(st.integers(0, 2 ** 31 - 1), st.floats(-0.3, 0.3), st.floats(0.0, 2.0))
 def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elbow, reach):
     """Random states around the straight elbow (w -> 0) and targets up to 2 m away: the
-    allocation-free kernel (Jacobi decomposition) equals the numpy reference (LAPACK)."""
+    allocation-free kernel (Jacobi decomposition) equals the numpy reference (LAPACK).
+    """
     from spacemanip_ros.core import control_layout as L
     from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel
 

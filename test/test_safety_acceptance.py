@@ -82,7 +82,8 @@ def test_time_scaled_paths_complete_without_saturation(scale, tau_bound, return_
 
 def test_safety_off_is_the_papers_law_as_before():
     """10.2.1 bit-for-bit against the torques of the law before the guards existed (recorded at
-    the commit named in the file), and 10.2.2 stops at 1.87 s as it did."""
+    the commit named in the file), and 10.2.2 stops at 1.87 s as it did.
+    """
     before = np.load(os.path.join(HERE, "data", "paper_law_10_2_1.npz"))
     r = _run("trapezoid", safety="off")
     assert np.array_equal(r.tau, before["tau"]) and np.array_equal(r.ee_pose, before["ee_pose"])
@@ -95,7 +96,8 @@ def test_safety_off_is_the_papers_law_as_before():
 
 def test_report_compares_both_laws(tmp_path):
     """The report's safety table: the paper's law stops on 10.2.2 and the return, the safe law
-    completes both and re-converges on the return; numbers are those of the runs."""
+    completes both and re-converges on the return; numbers are those of the runs.
+    """
     from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
 
     runs = comparison_runs()
@@ -111,7 +113,8 @@ def test_report_compares_both_laws(tmp_path):
 
 def test_numpy_reference_and_compiled_safe_law_agree_on_the_whole_return():
     """Paper route + numpy safe law against fast route + allocation-free compiled kernel:
-    two independent computations of the same closed loop through the singular region."""
+    two independent computations of the same closed loop through the singular region.
+    """
     fast = _run("singularity_return")
     paper = _run("singularity_return", dynamics="paper")
     assert np.abs(fast.tau - paper.tau).max() < 1e-8

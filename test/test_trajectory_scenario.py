@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import central_difference
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6
-
-from conftest import central_difference
 
 START = exp_se3_general(np.array([0.1, 3.2, 1.4, 0.3, -0.2, 0.5]))
 

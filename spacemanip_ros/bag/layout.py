@@ -1,5 +1,6 @@
 """The rosbag2 bag directory: ``<run>/<run>_0.mcap`` (then ``_1``, ... at splits) and
-``<run>/metadata.yaml``."""
+``<run>/metadata.yaml``.
+"""
 
 from __future__ import annotations
 

@@ -100,12 +100,12 @@ def msg_dependencies(text: str, package: str) -> list[str]:
     return sorted(deps, key=lambda s: s.encode())
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _msg_text(type_name: str) -> str:
     return interface_file(type_name, ".msg").read_text(encoding="utf-8")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def message_definition(type_name: str) -> str:
     """
     Build the complete ``ros2msg`` definition of a type, byte-identical to rosbag2 Jazzy's.
@@ -130,7 +130,7 @@ def message_definition(type_name: str) -> str:
     return append(type_name, 50)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_hash(type_name: str) -> str:
     """
     Return the RIHS01 type description hash of a type from its generated ``.json`` file.
@@ -164,4 +164,5 @@ def message_class(type_name: str) -> type:
         module = importlib.import_module(f"{package}.{namespace}")
         return getattr(module, name)
     except (ImportError, AttributeError) as err:
-        raise MessageTypeError(type_name, f"cannot import {package}.{namespace}.{name}: {err}")
+        raise MessageTypeError(
+            type_name, f"cannot import {package}.{namespace}.{name}: {err}") from err

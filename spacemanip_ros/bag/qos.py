@@ -124,7 +124,7 @@ def playback_qos(profiles: list[QosProfile], depth: int = 10) -> Any:
     :param depth: Keep-last depth of the player's publisher.
     :returns: ``rclpy.qos.QoSProfile``.
     """
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415 - rclpy: player only
 
     reliability, durability = "reliable", "volatile"
     if profiles and len({(p["reliability"], p["durability"]) for p in profiles}) == 1:

@@ -42,7 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from .msgdef import message_class
 from .qos import profile_from_rclpy
 from .topics import CONTRACT_TOPICS, parse_topic_arg
-from .writer import DEFAULT_CHUNK_SIZE, BagWriter, BagWriteError
+from .writer import DEFAULT_CHUNK_SIZE, BagWriteError, BagWriter
 
 READY_LINE = "recorder ready"
 #: Exit code of a recording that the storage cut short.
@@ -135,10 +135,9 @@ class Recorder(Node):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic not in self._subs and (topic in self._wanted or self._record_all):
-                if types:
-                    self.get_logger().info(f"subscribing to {topic} ({types[0]})")
-                    self._subscribe(topic, types[0])
+            if types and topic not in self._subs and (topic in self._wanted or self._record_all):
+                self.get_logger().info(f"subscribing to {topic} ({types[0]})")
+                self._subscribe(topic, types[0])
         for topic in list(self._subs):
             if topic in self._best_effort:
                 continue

@@ -177,7 +177,8 @@ def select_topics(bag: str | os.PathLike, wanted: Sequence[str] | None) -> list[
 
 def with_recorded_clock(bag: str | os.PathLike, topics: list[TopicInfo]) -> list[TopicInfo]:
     """Return ``topics`` plus the bag's recorded ``/clock`` when it has one (``--clock auto``:
-    a filtered replay keeps the messages' own time base, e.g. simulation time)."""
+    a filtered replay keeps the messages' own time base, e.g. simulation time).
+    """
     if any(t.name == CLOCK_TOPIC for t in topics):
         return topics
     return topics + [i for i in bag_topics(bag) if i.name == CLOCK_TOPIC]

@@ -32,7 +32,7 @@ class RawMessage:
     data: bytes
 
 
-def _open(path: Path):  # noqa: ANN202 (mcap reader type is private)
+def _open(path: Path):
     stream = open(path, "rb")  # noqa: SIM115 (closed by the caller)
     try:
         reader = make_reader(stream)

@@ -58,8 +58,16 @@ from mcap.writer import CompressionType, Writer
 
 from .errors import BagError, MessageTypeError
 from .layout import mcap_name
-from .metadata import (NO_TIME, RECORD_KEY, RECORD_NAME, FileInfo, TopicInfo, bag_metadata,
-                       dump_yaml, write_metadata_file)
+from .metadata import (
+    NO_TIME,
+    RECORD_KEY,
+    RECORD_NAME,
+    FileInfo,
+    TopicInfo,
+    bag_metadata,
+    dump_yaml,
+    write_metadata_file,
+)
 from .msgdef import message_definition, type_hash
 from .qos import QosProfile, profiles_to_yaml
 
@@ -395,11 +403,11 @@ class BagWriter:
         try:
             self.bag_dir.mkdir(parents=True, exist_ok=True)
             stream = _DirectFile(path)
-        except FileExistsError:
-            raise BagError(str(path), "open", "file exists; choose a new run name")
+        except FileExistsError as err:
+            raise BagError(str(path), "open", "file exists; choose a new run name") from err
         except OSError as err:
             if index == 0:
-                raise BagError(str(path), "open", str(err))
+                raise BagError(str(path), "open", str(err)) from err
             with self._guard(path, 0):
                 raise err
         writer = Writer(stream, chunk_size=self._chunk_size,

@@ -17,7 +17,7 @@ import functools
 import importlib.util
 import math
 import warnings
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -258,7 +258,7 @@ def _numba_law() -> Callable | None:
     if importlib.util.find_spec("numba") is None:
         return None
     from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
-    from .control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415
+    from .control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - optional dependency
 
     scratch: dict[int, Scratch] = {}
 
@@ -444,9 +444,10 @@ class WorkspaceController:
                                              + self.kd @ out[L.V_E:L.V_E + 6])
         elif self.guards is not None:  # eq. (S2): a frozen integral bleeds off
             self.F_i = self.F_i * (1.0 - self.dt * self.guards.integral_leak)
-        sat = [n for n, o in zip(self.robot.arm_joint_names, over) if o] if over.any() else []
-        info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist()))
-        info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist()))
+        names = self.robot.arm_joint_names
+        sat = [n for n, o in zip(names, over, strict=True) if o] if over.any() else []
+        info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist(), strict=True))
+        info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist(), strict=True))
         info["torque_demand_max"] = float(np.abs(tau_demand).max())
         info["saturated_count"] = float(len(sat))
         info["integral_frozen"] = float(frozen)

@@ -36,7 +36,8 @@ _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 @dataclass(frozen=True)
 class Dist:
     """One distribution: ``uniform`` (a = low, b = high), ``normal`` (a = mean, b = sigma),
-    ``fixed`` (a = value)."""
+    ``fixed`` (a = value).
+    """
 
     kind: str
     a: float
@@ -131,7 +132,8 @@ class Draw:
         for name in LINK_FIELDS:
             for link, val in getattr(self, name).items():
                 if name == "com_offset":
-                    out.update({f"com_offset.{link}.{ax}": float(v) for ax, v in zip("xyz", val)})
+                    out.update({f"com_offset.{link}.{ax}": float(v)
+                                for ax, v in zip("xyz", val, strict=True)})
                 else:
                     out[f"{name}.{link}"] = val
         for i, tok in enumerate(self.base_order):

@@ -115,10 +115,10 @@ def _check_support(path: str, key: str, d: dict, dist: Dist, field_name: str) ->
                                   "uniform (a normal one could draw < 0)")
         if dist.a < 0.0:
             raise DispersionError(path, key, d, "a standard deviation must be >= 0")
-    if field_name == "delay_steps":
-        if dist.kind == "normal" or dist.a < 0 or int(dist.a) != dist.a or int(dist.b) != dist.b:
-            raise DispersionError(path, key, d, "delay_steps takes fixed or uniform integers "
-                                  ">= 0 (control periods)")
+    if field_name == "delay_steps" and (dist.kind == "normal" or dist.a < 0
+                                        or int(dist.a) != dist.a or int(dist.b) != dist.b):
+        raise DispersionError(path, key, d, "delay_steps takes fixed or uniform integers "
+                              ">= 0 (control periods)")
 
 
 def _mapping(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict:

@@ -58,7 +58,7 @@ def spatial_jacobian_partials(J_s: np.ndarray) -> np.ndarray:
     return out * mask[:, None, :]
 
 
-def body_jacobian_partial_eq46(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int,
+def body_jacobian_partial_eq46(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int,  # noqa: E741 - l: the paper's link index
                                i: int, j: int) -> np.ndarray:
     """
     Return ``d J_{k,j}^b / d phi_i`` literally from eq. (46), shape (6,) (0-based i, j).
@@ -141,7 +141,7 @@ def mass_matrix(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     :returns: Symmetric positive-definite matrix, shape (n_dof, n_dof).
     """
     kin = Kinematics(robot, phi)
-    return sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D))
+    return sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D, strict=True))
 
 
 def mass_matrix_partials(robot: RobotModel, phi: np.ndarray) -> np.ndarray:

@@ -255,7 +255,8 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
                          mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
                          f_comp):  # pragma: no cover - compiled
     """:func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation
-    (``Plant.dissipation``: viscous ``damping dq`` + Coulomb ``friction tanh(dq / v)``)."""
+    (``Plant.dissipation``: viscous ``damping dq`` + Coulomb ``friction tanh(dq / v)``).
+    """
     dq = dphi[6:]
     tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
     return _forward(phi, dphi, tau, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
@@ -357,7 +358,7 @@ class NumbaData:
         """Return ``J_N^b`` (eq. 27), shape (6, n)."""
         _kinematics(phi, self.args[0], self.P, self.J)
         out = np.zeros((6, self.n))
-        l = self.out[0]
+        l = self.out[0]  # noqa: E741 - l: the paper's link index
         out[:, :l] = _output(self.P, *self.out)[1] @ self.J[:l].T
         return out
 

@@ -10,7 +10,7 @@ the same arithmetic (same operations in the same order) from one source.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

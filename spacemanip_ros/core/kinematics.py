@@ -46,7 +46,8 @@ class Kinematics:
             P[i + 1] = P[i] @ self.E[i]
         self.P = P
         self.J_s = np.array([Ad(P[i]) @ robot.xi[i] for i in range(n)]).T
-        self.g_body = np.array([P[lk] @ g0 for lk, g0 in zip(robot.body_l, robot.body_g0)])
+        self.g_body = np.array([P[lk] @ g0
+                                for lk, g0 in zip(robot.body_l, robot.body_g0, strict=True)])
         self.J_body = np.zeros((robot.n_bodies, 6, n))
         for k, lk in enumerate(robot.body_l):
             self.J_body[k, :, :lk] = Ad_inv(self.g_body[k]) @ self.J_s[:, :lk]
@@ -107,7 +108,7 @@ def body_jacobian(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     return Kinematics(robot, phi).J_out
 
 
-def body_jacobian_eq25(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int) -> np.ndarray:
+def body_jacobian_eq25(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int) -> np.ndarray:  # noqa: E741 - l: the paper's link index
     """
     Return a body Jacobian column by column from eqs. (25)–(26) (independent of eq. 27).
 

@@ -25,7 +25,7 @@ def spatial_momentum(robot: RobotModel, phi: np.ndarray, dphi: np.ndarray,
     """
     kin = kin if kin is not None else Kinematics(robot, phi)
     if M is None:
-        M = sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D))
+        M = sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D, strict=True))
     P_bar = M[:6] @ np.asarray(dphi, dtype=float)  # eq. (64)
     return np.linalg.solve(kin.base_spatial_jacobian().T, P_bar)
 
@@ -39,7 +39,7 @@ def spatial_momentum_of_bodies(robot: RobotModel, phi: np.ndarray,
     """
     kin = Kinematics(robot, phi)
     P = np.zeros(6)
-    for g, J, D in zip(kin.g_body, kin.J_body, robot.body_D):
+    for g, J, D in zip(kin.g_body, kin.J_body, robot.body_D, strict=True):
         P += Ad_inv(g).T @ (D @ (J @ dphi))
     return P
 
@@ -47,7 +47,8 @@ def spatial_momentum_of_bodies(robot: RobotModel, phi: np.ndarray,
 def kinetic_energy(robot: RobotModel, phi: np.ndarray, dphi: np.ndarray) -> float:
     """Return ``K = 1/2 sum_k V_k^bT D_k V_k^b``, eqs. (29)–(33)."""
     kin = Kinematics(robot, phi)
-    return 0.5 * float(sum((J @ dphi) @ D @ (J @ dphi) for J, D in zip(kin.J_body, robot.body_D)))
+    return 0.5 * float(sum((J @ dphi) @ D @ (J @ dphi)
+                           for J, D in zip(kin.J_body, robot.body_D, strict=True)))
 
 
 def center_of_mass(robot: RobotModel, phi: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ which :meth:`Plant.out_of_range` reports; stepping a stopped plant raises
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -128,7 +128,7 @@ class Plant:
             S, B = self.fast.momentum_map(phi, self.mu)
         else:
             kin = Kinematics(self.robot, phi)
-            M = sum(J.T @ D @ J for J, D in zip(kin.J_body, self.robot.body_D))
+            M = sum(J.T @ D @ J for J, D in zip(kin.J_body, self.robot.body_D, strict=True))
             S, B = momentum_map(kin, M, self.mu)
         out = dphi.copy()
         out[:6] = B - S @ dphi[6:]
@@ -186,7 +186,7 @@ class Plant:
             return self.stopped
         over = np.abs(self.dphi[6:]) > self.robot.velocity_limits
         if over.any():
-            names = [n for n, o in zip(self.robot.arm_joint_names, over) if o]
+            names = [n for n, o in zip(self.robot.arm_joint_names, over, strict=True) if o]
             return f"joint velocity limit exceeded at t = {self.t:.2f} s: {', '.join(names)}"
         return ""
 

@@ -29,7 +29,7 @@ def _config_dir() -> str:
     """Return the package's ``config/`` folder (source tree or installed share/)."""
     candidates = [os.path.join(os.path.dirname(PACKAGE_DIR), "config")]
     try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415 - only in a ROS 2 install
 
         candidates.append(os.path.join(get_package_share_directory("spacemanip_ros"), "config"))
     except (ImportError, LookupError, OSError):  # no ament index outside ROS: source tree
@@ -365,7 +365,8 @@ def _joint_screws(j: ET.Element, g: np.ndarray, order: tuple[str, ...],
         return [(jname + "_rot", _screws("r", n, r)), (jname + "_y", _screws("p", e2, r)),
                 (jname + "_x", _screws("p", e1, r))]
     if jtype == "floating":
-        return [(f"{jname}_{tok}", s) for tok, s in zip(order, _order_screws(order, R, r))]
+        return [(f"{jname}_{tok}", s)
+                for tok, s in zip(order, _order_screws(order, R, r), strict=True)]
     if jtype != "fixed":
         raise URDFError(path, f"joint '{jname}'", f"unsupported joint type '{jtype}'")
     return []

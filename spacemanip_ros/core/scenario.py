@@ -77,10 +77,10 @@ class Scenario:
 
     def make_controller(self, **overrides: object) -> WorkspaceController:
         """Return a fresh controller with the scenario's gains (keyword overrides allowed)."""
-        kwargs = dict(kp=self.kp, kd=self.kd, ki=self.ki, dt=self.dt, w_t=self.w_t,
-                      lambda0=self.lambda0, feedforward=self.feedforward,
-                      momentum=self.momentum, dynamics=self.dynamics, safety=self.safety,
-                      guards=self.guards, allow_unsafe_gains=self.allow_unsafe_gains)
+        kwargs = {"kp": self.kp, "kd": self.kd, "ki": self.ki, "dt": self.dt, "w_t": self.w_t,
+                      "lambda0": self.lambda0, "feedforward": self.feedforward,
+                      "momentum": self.momentum, "dynamics": self.dynamics, "safety": self.safety,
+                      "guards": self.guards, "allow_unsafe_gains": self.allow_unsafe_gains}
         kwargs.update(overrides)
         return WorkspaceController(self.controller_robot(), **kwargs)
 

@@ -6,18 +6,22 @@ reporter, the executor and the ``main()`` skeleton (``run_node``).
 from __future__ import annotations
 
 import _thread
+import contextlib
 import os
 import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from types import FrameType
-from typing import Callable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              NameValidationException)
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    NameValidationException,
+)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -181,7 +185,7 @@ class Diagnostics:
 
 
 def plumbing(node: Node, params: list[Param],
-             label: str) -> tuple[ParamTable, "Outputs", "Diagnostics"]:
+             label: str) -> tuple[ParamTable, Outputs, Diagnostics]:
     """
     Declare a node's parameters (``params`` must include :data:`WAIT_FOR_RECORDER`) and create
     its counted, recorder-gated outputs and its diagnostics reporter.
@@ -269,7 +273,8 @@ class StopSignals:
 
     def exiting(self) -> None:
         """Ignore both signals from now on: the process is exiting (Python's finalization would
-        otherwise restore the default handlers, and a signal then kills it, status -15)."""
+        otherwise restore the default handlers, and a signal then kills it, status -15).
+        """
         self.phase = "closing"
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
@@ -341,10 +346,10 @@ def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
         executor.shutdown()
     if node is not None:
         if isinstance(node, LifecycleNode):
-            try:  # on_shutdown: e.g. the controller's last zero torque
+            # on_shutdown: e.g. the controller's last zero torque; RCLError: interrupted
+            # mid-transition (e.g. while configuring), nothing to undo.
+            with contextlib.suppress(_rclpy.RCLError):
                 node.trigger_shutdown()
-            except _rclpy.RCLError:
-                pass  # interrupted mid-transition (e.g. while configuring): nothing to undo
         outputs = getattr(node, "out", None)
         if ran and outputs is not None:
             node.get_logger().info(f"published: {outputs.counts()}")

@@ -34,9 +34,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -45,13 +45,36 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
-from spacemanip_ros.core.control import (TELEMETRY_FIELDS, WorkspaceController, active_guards,
-                                         as_gain, check_gains)
+from spacemanip_ros.core.control import (
+    TELEMETRY_FIELDS,
+    WorkspaceController,
+    active_guards,
+    as_gain,
+    check_gains,
+)
 
-from .common import (AUTOSTART, ERROR, OK, QOS_NEWEST, QOS_STREAM, WAIT_FOR_RECORDER, WARN,
-                     plumbing, run_node)
-from .convert import (InputError, command_msg, labelled_array, ns_to_s, parse_joint_state,
-                      parse_odom, parse_reference, pose_stamped, time_to_ns)
+from .common import (
+    AUTOSTART,
+    ERROR,
+    OK,
+    QOS_NEWEST,
+    QOS_STREAM,
+    WAIT_FOR_RECORDER,
+    WARN,
+    plumbing,
+    run_node,
+)
+from .convert import (
+    InputError,
+    command_msg,
+    labelled_array,
+    ns_to_s,
+    parse_joint_state,
+    parse_odom,
+    parse_reference,
+    pose_stamped,
+    time_to_ns,
+)
 from .frames import frame_params
 from .params import Param, finite_list
 from .setup_model import MODEL_PARAMS, load_model, load_scenario_param, masses_param

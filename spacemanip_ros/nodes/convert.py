@@ -10,7 +10,7 @@ Poses are 4x4 matrices here and position + quaternion (x, y, z, w) on the wire; 
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time

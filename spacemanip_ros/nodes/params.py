@@ -12,11 +12,16 @@ Floating-point parameters (and lists of them) are declared with dynamic typing a
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -107,11 +112,11 @@ class Param:
             return None
         if isinstance(value, float) and not math.isfinite(value):
             return f"parameter '{self.name}' = {value!r}: must be finite"
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if (self.low is not None and value < self.low) or (
-                    self.high is not None and value > self.high):
-                return (f"parameter '{self.name}' = {value!r}: must lie in "
-                        f"[{self.low}, {self.high}]")
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and (
+                (self.low is not None and value < self.low)
+                or (self.high is not None and value > self.high)):
+            return (f"parameter '{self.name}' = {value!r}: must lie in "
+                    f"[{self.low}, {self.high}]")
         if self.choices and value not in self.choices:
             return (f"parameter '{self.name}' = {value!r}: must be one of "
                     + ", ".join(repr(c) for c in self.choices))

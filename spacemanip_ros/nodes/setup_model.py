@@ -6,13 +6,13 @@ parameters override them. Shared by the simulator, trajectory and controller nod
 from __future__ import annotations
 
 import numpy as np
+from rclpy.parameter import Parameter
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.robot import RobotModel
 from spacemanip_ros.core.scenario import Scenario, load_scenario
 
 from .params import Param, finite_list
-from rclpy.parameter import Parameter
 
 DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
 

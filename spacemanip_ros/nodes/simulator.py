@@ -30,7 +30,8 @@ import time
 import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock as RosClock, ClockType
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -43,14 +44,38 @@ from visualization_msgs.msg import Marker, MarkerArray
 import spacemanip_ros as sm
 from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 
-from .common import (AUTOSTART, ERROR, OK, QOS_LATCHED, QOS_STREAM, WAIT_FOR_RECORDER, WARN,
-                     plumbing, run_node)
-from .convert import (InputError, joint_state_msg, ns_to_time,
-                      odom_msg, parse_command, pose_from_msg, pose_to_msg, s_to_ns)
+from .common import (
+    AUTOSTART,
+    ERROR,
+    OK,
+    QOS_LATCHED,
+    QOS_STREAM,
+    WAIT_FOR_RECORDER,
+    WARN,
+    plumbing,
+    run_node,
+)
+from .convert import (
+    InputError,
+    joint_state_msg,
+    ns_to_time,
+    odom_msg,
+    parse_command,
+    pose_from_msg,
+    pose_to_msg,
+    s_to_ns,
+)
 from .frames import QOS_TF, QOS_TF_STATIC, TfTree, frame_params, tf_message_type
 from .params import Param, finite_list
-from .setup_model import (DOUBLE_ARRAY, MODEL_PARAMS, initial_state, initial_state_params,
-                          load_scenario_param, load_model, masses_param)
+from .setup_model import (
+    DOUBLE_ARRAY,
+    MODEL_PARAMS,
+    initial_state,
+    initial_state_params,
+    load_model,
+    load_scenario_param,
+    masses_param,
+)
 
 COMMAND_TOPIC = "effort_controller/commands"
 #: Wall-clock timers: the simulator's loop and watchdogs never wait for a /clock.

@@ -17,23 +17,36 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
-from rosgraph_msgs.msg import Clock
-from rclpy.clock import Clock as RosClock, ClockType
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import (ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing,
-                     run_node)
-from .convert import (InputError, check_frame, ns_to_s, pose_from_msg, pose_stamped,
-                      reference_msg, time_to_ns)
+from .common import ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing, run_node
+from .convert import (
+    InputError,
+    check_frame,
+    ns_to_s,
+    pose_from_msg,
+    pose_stamped,
+    reference_msg,
+    time_to_ns,
+)
 from .frames import QOS_TF, frame_params, pose_transform, tf_message_type
 from .params import Param
-from .setup_model import (MODEL_PARAMS, initial_state, initial_state_params,
-                          load_scenario_param, load_model, masses_param)
+from .setup_model import (
+    MODEL_PARAMS,
+    initial_state,
+    initial_state_params,
+    load_model,
+    load_scenario_param,
+    masses_param,
+)
 
 #: The desired output frame's TF name (after the robot's frame prefix).
 DESIRED_FRAME = "ee_desired"

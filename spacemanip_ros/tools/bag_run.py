@@ -95,7 +95,7 @@ def run_from_bag(bag_dir: str | os.PathLike, name: str = "",
     tel_stamps = _ns(tel.column("t"))
     tel_at = _first_by_stamp(tel_stamps)
     cmd_at: dict = {}
-    for i, msg in enumerate(cmd.messages):
+    for msg in cmd.messages:
         tau, s = parse_command(msg, robot.n_arm, "/effort_controller/commands")
         if s is not None:
             cmd_at.setdefault(int(s), tau)

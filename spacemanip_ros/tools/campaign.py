@@ -126,7 +126,7 @@ def _local(task: CampaignTask, chunks: list[list[int]], workers: int) -> Iterato
 def _dask(task: CampaignTask, chunks: list[list[int]], scheduler: object
           ) -> Iterator[list[dict]]:
     from dask.distributed import Client  # noqa: PLC0415 - only for --scheduler
-    from dask.distributed import as_completed as dask_completed  # noqa: PLC0415
+    from dask.distributed import as_completed as dask_completed  # noqa: PLC0415 - only for --scheduler
 
     own = not isinstance(scheduler, Client)
     client = Client(getattr(scheduler, "scheduler_address", scheduler), timeout=60) if own \
@@ -151,6 +151,7 @@ class Progress:
         self.enabled = bool(getattr(stream, "isatty", lambda: False)())
 
     def __call__(self, done: int, total: int) -> None:
+        """Report ``done`` of ``total`` runs (at most every 0.2 s, and at the end)."""
         now = time.monotonic()
         if not self.enabled or (now - self.last < 0.2 and done < total):
             return
@@ -261,7 +262,7 @@ def write_campaign(cols: dict, meta: dict, task: CampaignTask, output: str,
 def report_rows(cols: dict) -> list[dict]:
     """Return named columns as rows."""
     names = list(cols)
-    return [dict(zip(names, vals)) for vals in zip(*cols.values())]
+    return [dict(zip(names, vals, strict=True)) for vals in zip(*cols.values(), strict=True)]
 
 
 # ---- replay ---------------------------------------------------------------------------------
@@ -310,9 +311,9 @@ def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
     :returns: ``{"bag": path, "steps": instants with a recorded command, "offline_steps": K,
         "max_torque_difference": Nm}`` (inf when an instant has no command).
     """
-    from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415
-    from spacemanip_ros.nodes.convert import parse_command, s_to_ns  # noqa: PLC0415
-    from spacemanip_ros.tools import run_scenario  # noqa: PLC0415
+    from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415 - needs rclpy (bag, nodes)
+    from spacemanip_ros.nodes.convert import parse_command, s_to_ns  # noqa: PLC0415 - needs rclpy (bag, nodes)
+    from spacemanip_ros.tools import run_scenario  # noqa: PLC0415 - needs rclpy (bag, nodes)
 
     shutil.rmtree(out_dir, ignore_errors=True)  # a fresh bag each replay
     os.makedirs(out_dir)

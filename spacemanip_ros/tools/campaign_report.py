@@ -51,7 +51,7 @@ def _row(draw: Draw, joint_names: tuple[str, ...], stop_reason: str, failed: lis
     row = {"run": draw.index, "success": not failed, "stop_reason": stop_reason,
            "failed": ",".join(failed), "steps": steps}
     row.update({m: metrics[m] for m in METRICS})
-    row.update({f"max_torque.{n}": float(v) for n, v in zip(joint_names, tau_max)})
+    row.update({f"max_torque.{n}": float(v) for n, v in zip(joint_names, tau_max, strict=True)})
     row.update({f"d.{k}": v for k, v in draw.values().items()})
     return row
 
@@ -109,8 +109,8 @@ def columns(rows: list[dict]) -> dict:
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
     """Write ``results.parquet`` and ``results.csv``; return their paths."""
     import pyarrow as pa  # noqa: PLC0415 - optional at import time of the package
-    import pyarrow.csv as pacsv  # noqa: PLC0415
-    import pyarrow.parquet as pq  # noqa: PLC0415
+    import pyarrow.csv as pacsv  # noqa: PLC0415 - optional at import time
+    import pyarrow.parquet as pq  # noqa: PLC0415 - optional at import time
 
     table = pa.table(columns(rows))
     pq_path, csv_path = (os.path.join(out_dir, f"results.{ext}") for ext in ("parquet", "csv"))
@@ -121,7 +121,7 @@ def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
 
 def read_table(path: str) -> dict:
     """Return a ``results.parquet`` as named columns (lists)."""
-    import pyarrow.parquet as pq  # noqa: PLC0415
+    import pyarrow.parquet as pq  # noqa: PLC0415 - optional at import time
 
     return pq.read_table(path).to_pydict()
 
@@ -165,7 +165,7 @@ def influence(cols: dict, metric: str) -> list[tuple[str, float]]:
 def worst_runs(cols: dict, count: int = 5) -> list[int]:
     """Return the run indices of the worst runs: failures first, then the largest final error."""
     keys = [(bool(s), -(e if np.isfinite(e) else np.inf), r) for s, e, r in
-            zip(cols["success"], cols["final_position_error"], cols["run"])]
+            zip(cols["success"], cols["final_position_error"], cols["run"], strict=True)]
     return [r for _, _, r in sorted(keys)[:count]]
 
 
@@ -217,14 +217,14 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
     :param traces: Run index -> :class:`ClosedLoopResult` of the worst runs (re-run).
     :returns: The files written.
     """
-    import matplotlib  # noqa: PLC0415
+    import matplotlib  # noqa: PLC0415 - optional extra "plots"
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - optional extra "plots"
 
     files = []
     fig, axes = plt.subplots(3, 3, figsize=(12, 9))
-    for ax, m in zip(axes.flat, METRICS):
+    for ax, m in zip(axes.flat, METRICS, strict=True):
         x = np.asarray(cols[m], dtype=float)
         ax.hist(x[np.isfinite(x)], bins=30, color="tab:blue")
         ax.set_title(m, fontsize=9)
@@ -234,7 +234,8 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    for ax, m in zip(axes, ("final_position_error", "max_position_error", "max_torque")):
+    shown = ("final_position_error", "max_position_error", "max_torque")
+    for ax, m in zip(axes, shown, strict=True):
         top = influence(cols, m)
         if not top:
             ax.set_title(f"{m}: nothing dispersed varies", fontsize=9)
@@ -258,7 +259,8 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
                          label=f"run {r}")
         axes[1].plot(res.t, np.abs(res.tau).max(axis=1), label=f"run {r}")
         axes[2].plot(res.t, res.telemetry["manipulability"], label=f"run {r}")
-    for ax, title in zip(axes, ("position error [m]", "max |tau| [Nm]", "manipulability")):
+    titles = ("position error [m]", "max |tau| [Nm]", "manipulability")
+    for ax, title in zip(axes, titles, strict=True):
         ax.set_xlabel("t [s]")
         ax.set_title(title, fontsize=9)
     axes[0].legend(fontsize=7)

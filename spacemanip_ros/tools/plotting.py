@@ -12,7 +12,7 @@ def pyplot() -> ModuleType | None:
         import matplotlib  # noqa: PLC0415 - optional extra "plots"
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # noqa: PLC0415
+        import matplotlib.pyplot as plt  # noqa: PLC0415 - optional extra "plots"
     except ImportError:
         return None
     return plt

@@ -17,13 +17,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bag.errors import BagError
+from ..bag.reader import read_bag
 from ..core.base_state import base_coordinates_from_pose, base_rates_from_body_twist
 from ..core.control import WorkspaceController
 from ..core.scenario import load_scenario
-from ..nodes.convert import (parse_command, parse_joint_state, parse_odom, parse_reference,
-                             time_to_ns)
-from ..bag.errors import BagError
-from ..bag.reader import read_bag
+from ..nodes.convert import (
+    parse_command,
+    parse_joint_state,
+    parse_odom,
+    parse_reference,
+    time_to_ns,
+)
 
 INPUTS = ("/joint_states", "/base/odom", "/ee/reference")
 COMMANDS = "/effort_controller/commands"

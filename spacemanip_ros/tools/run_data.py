@@ -33,7 +33,7 @@ class RunData:
     joint_names: tuple = field(default_factory=tuple)
 
     @classmethod
-    def from_result(cls, res: ClosedLoopResult, names: tuple = ()) -> "RunData":
+    def from_result(cls, res: ClosedLoopResult, names: tuple = ()) -> RunData:
         """Wrap an offline closed-loop result."""
         return cls(res.name, res.t, res.tau, res.ee_pose, res.ee_twist, res.ref_pose,
                    res.ref_twist, res.telemetry, res.tau_demand, res.stopped, "offline", names)
@@ -53,7 +53,7 @@ class RunData:
     def rotation_error(self) -> np.ndarray:
         """Rotation-vector of ``R_e = bar R^T R`` (body axes), (K, 3) (Fig. 4d)."""
         return np.array([log_so3(gr[:3, :3].T @ g[:3, :3])
-                         for g, gr in zip(self.ee_pose, self.ref_pose)])
+                         for g, gr in zip(self.ee_pose, self.ref_pose, strict=True)])
 
     @property
     def rotation(self) -> np.ndarray:

@@ -26,6 +26,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from . import run_scenario as launcher
 
@@ -136,14 +137,14 @@ class Link:
         return ["ip", "netns", "exec", self.ns[host]], env
 
 
-def partition_after_start(link: Link, at: float, length: float, log: list[str]):  # noqa: ANN201
+def partition_after_start(link: Link, at: float, length: float, log: list[str]):
     """:returns: A ``during`` hook of :func:`.run_scenario.run` that cuts the link once."""
 
     def during(out: str) -> None:
         path = os.path.join(out, "simulator.log")
         end = time.monotonic() + 300.0
         while time.monotonic() < end:  # wait for the simulator's first progress line
-            if os.path.isfile(path) and "t=" in open(path, encoding="utf-8").read():
+            if os.path.isfile(path) and "t=" in Path(path).read_text(encoding="utf-8"):
                 break
             time.sleep(0.1)
         time.sleep(at)
