@@ -36,7 +36,8 @@ __all__ = [
 def __getattr__(name: str) -> object:
     """Load ``run_campaign`` on first use: importing the package (every node does) must not
     import the campaign tool, and ``python -m spacemanip_ros.tools.campaign`` must not find it
-    imported already (runpy warns)."""
+    imported already (runpy warns).
+    """
     if name == "run_campaign":
         from .tools.campaign import run_campaign  # noqa: PLC0415 - tools layer, on demand
 
