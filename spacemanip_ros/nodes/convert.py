@@ -93,14 +93,14 @@ def _pose_from(p: Sequence[float], q: Sequence[float], topic: str, what: str) ->
 
 
 def pose_from_msg(msg: Pose, topic: str, what: str = "pose") -> np.ndarray:
-    """Return the 4x4 pose of a ``geometry_msgs/Pose``, checked. :raises InputError:"""
+    """Return the 4x4 pose of a ``geometry_msgs/Pose``, checked (else ``InputError``)."""
     o = msg.orientation
     return _pose_from((msg.position.x, msg.position.y, msg.position.z), (o.x, o.y, o.z, o.w),
                       topic, what)
 
 
 def transform_from_msg(msg: Transform, topic: str, what: str) -> np.ndarray:
-    """Return the 4x4 pose of a ``geometry_msgs/Transform``, checked. :raises InputError:"""
+    """Return the 4x4 pose of a ``geometry_msgs/Transform``, checked (else ``InputError``)."""
     r, t = msg.rotation, msg.translation
     return _pose_from((t.x, t.y, t.z), (r.x, r.y, r.z, r.w), topic, what)
 
@@ -114,7 +114,7 @@ def twist_to_msg(V: np.ndarray, out: Twist | None = None) -> Twist:
 
 
 def twist_from_msg(msg: Twist, topic: str, what: str) -> np.ndarray:
-    """Return ``[v; w]`` of a ``geometry_msgs/Twist``, checked. :raises InputError:"""
+    """Return ``[v; w]`` of a ``geometry_msgs/Twist``, checked (else ``InputError``)."""
     lin, ang = msg.linear, msg.angular
     return _finite((lin.x, lin.y, lin.z, ang.x, ang.y, ang.z), topic, what)
 
@@ -190,7 +190,7 @@ def odom_msg(g_s0: np.ndarray, V_b: np.ndarray, stamp_ns: int, frame: str = WORL
 
 
 def parse_odom(msg: Odometry, topic: str) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(g_s0 (4, 4), V_b (6,))`` of an ``Odometry``. :raises InputError:"""
+    """Return ``(g_s0 (4, 4), V_b (6,))`` of an ``Odometry`` (else ``InputError``)."""
     return (pose_from_msg(msg.pose.pose, topic, "pose.pose"),
             twist_from_msg(msg.twist.twist, topic, "twist.twist"))
 
@@ -218,7 +218,7 @@ def reference_msg(ref: Reference, frame: str, stamp_ns: int, world: str = WORLD_
 def check_frame(topic: str, field: str, given: str, expected: str, prefix: str = "") -> None:
     """
     Check that a message's frame names ``expected`` (bare or with the robot's ``prefix``; an
-    empty ``header.frame_id`` counts as the expected frame). :raises InputError:
+    empty ``header.frame_id`` counts as the expected frame); else ``InputError``.
     """
     if field == "header.frame_id" and not given:
         return
@@ -232,7 +232,7 @@ def parse_reference(msg: MultiDOFJointTrajectory, topic: str, world: str = WORLD
                     output: str | None = None, prefix: str = "") -> Reference:
     """
     Return the :class:`Reference` of the first point, checked to be in frame ``world`` and for
-    the joint (frame) ``output`` when given. :raises InputError:
+    the joint (frame) ``output`` when given; else ``InputError``.
     """
     check_frame(topic, "header.frame_id", msg.header.frame_id, world)
     if output is not None:
