@@ -148,7 +148,7 @@ def feedforward_rows(corrected: RunData, literal: RunData) -> list[Row]:
 def markdown_table(rows: list[Row]) -> str:
     """Return the rows as a Markdown table."""
     lines = ["| quantity | paper | ours | note |", "|---|---|---|---|"]
-    cell = lambda text: str(text).replace("|", "\\|")  # noqa: E731
+    cell = lambda text: str(text).replace("|", "\\|")  # noqa: E731 - a one-line escaper
     lines += [f"| {cell(r.quantity)} | {cell(r.paper)} | {cell(r.ours)} | {cell(r.note)} |"
               for r in rows]
     return "\n".join(lines)

@@ -113,7 +113,7 @@ class Children:
             ``name`` (e.g. ``ip netns exec HOST`` and that host's DDS settings).
         """
         prefix, extra = placement(name) if placement is not None else ([], {})
-        log = open(os.path.join(self.log_dir, f"{name}.log"), "w", encoding="utf-8")  # noqa: SIM115
+        log = open(os.path.join(self.log_dir, f"{name}.log"), "w", encoding="utf-8")  # noqa: SIM115 - the child's log, open while it runs
         proc = subprocess.Popen([*prefix, *args], env={**self.env, **extra},
                                 stdin=subprocess.DEVNULL,
                                 stdout=subprocess.PIPE if pipe else log, stderr=log, text=True,
