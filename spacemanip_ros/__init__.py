@@ -3,8 +3,12 @@ spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipul
 non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
 """
 
-from .core.base_state import (base_body_twist, base_coordinates_from_pose, base_pose,
-                              base_rates_from_body_twist)
+from .core.base_state import (
+                              base_body_twist,
+                              base_coordinates_from_pose,
+                              base_pose,
+                              base_rates_from_body_twist,
+)
 from .core.closed_loop import ClosedLoopResult, run_closed_loop, run_scenario
 from .core.control import TELEMETRY_FIELDS, WorkspaceController
 from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix
@@ -32,7 +36,8 @@ __all__ = [
 def __getattr__(name: str) -> object:
     """Load ``run_campaign`` on first use: importing the package (every node does) must not
     import the campaign tool, and ``python -m spacemanip_ros.tools.campaign`` must not find it
-    imported already (runpy warns)."""
+    imported already (runpy warns).
+    """
     if name == "run_campaign":
         from .tools.campaign import run_campaign  # noqa: PLC0415 - tools layer, on demand
 
