@@ -135,8 +135,13 @@ def test_two_hosts_partition_lockstep_finishes() -> None:
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "finished: 200 steps" in proc.stdout and "link was down for 1.0 s" in proc.stdout
     counts = assert_recorder_counts_equal_bag(out)
-    assert counts["/effort_controller/commands"] >= 200
-    print(f"two hosts, 1 s partition in lockstep: finished; final tracking error "
+    with open(os.path.join(out, "simulator.log"), encoding="utf-8") as f:
+        timeouts = int(re.search(r"command timeouts (\d+)", f.read()).group(1))
+    # Every step was answered, or taken with zero torque after command_timeout (a 1 s cut
+    # against the 1 s default timeout: either may happen, depending on when the link drops).
+    assert counts["/effort_controller/commands"] + timeouts >= 200, (counts, timeouts)
+    print(f"two hosts, 1 s partition in lockstep: finished ({timeouts} command timeouts); "
+          f"final tracking error "
           f"{final_tracking_error(out) * 1e3:.3f} mm")
 
 
