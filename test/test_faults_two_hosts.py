@@ -120,9 +120,8 @@ def test_two_hosts_partition_realtime_recovers() -> None:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "the 1 s partition is timed from the launch, so on a slow start it can fall before the "
-    "first step (no command timeout seen); the realtime backlog that made the trapezoid leave "
-    "the wrist velocity limit is fixed (controller queue of five, stamp-aged commands)"))
+    "the trapezoid's arm moves on while the torque is zero for the 1 s cut; whether the "
+    "controller brings it back within the run depends on where the cut falls"))
 def test_two_hosts_partition_realtime_during_motion() -> None:
     stdout, out, timeouts = partition_realtime(113, "trapezoid", 6.0)
     print(f"two hosts, 1 s partition in realtime during the trapezoid: {timeouts} zero-torque "
@@ -131,7 +130,7 @@ def test_two_hosts_partition_realtime_during_motion() -> None:
 
 
 def test_two_hosts_partition_lockstep_finishes() -> None:
-    proc, out = two_hosts(112, "--partition", "1:1", "trapezoid", "--duration", "2")
+    proc, out = two_hosts(112, "--partition", "0.3:1", "trapezoid", "--duration", "2")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "finished: 200 steps" in proc.stdout and "link was down for 1.0 s" in proc.stdout
     counts = assert_recorder_counts_equal_bag(out)

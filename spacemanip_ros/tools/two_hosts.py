@@ -12,8 +12,8 @@ Run a scenario on two emulated hosts: two network namespaces joined by a veth pa
   leaves them) and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: Fast DDS's shared-memory transport
   would otherwise carry the data between the namespaces (it goes through /dev/shm, which
   network namespaces do not separate) and the link would not be in the data path at all.
-- ``--partition AT:LEN`` takes the link down ``AT`` wall seconds after the simulator's first
-  progress line, for ``LEN`` seconds, then up again.
+- ``--partition AT:LEN`` takes the link down ``AT`` wall seconds after the simulator starts
+  stepping, for ``LEN`` seconds, then up again.
 
 Needs root (``ip netns``); everything else is :func:`.run_scenario.run`.
 """
@@ -143,8 +143,9 @@ def partition_after_start(link: Link, at: float, length: float, log: list[str]):
     def during(out: str) -> None:
         path = os.path.join(out, "simulator.log")
         end = time.monotonic() + 300.0
-        while time.monotonic() < end:  # wait for the simulator's first progress line
-            if os.path.isfile(path) and "t=" in Path(path).read_text(encoding="utf-8"):
+        while time.monotonic() < end:  # wait until the simulator steps
+            if (os.path.isfile(path)
+                    and "matched: stepping" in Path(path).read_text(encoding="utf-8")):
                 break
             time.sleep(0.1)
         time.sleep(at)
