@@ -67,12 +67,19 @@ def final_tracking_error(out: str) -> float:
 
 
 def levels(out: str, node: str) -> list[int]:
-    """The diagnostic levels a node reported, in the recorded order."""
+    """
+    The diagnostic levels a node reported while the simulator ran, in the recorded order.
+
+    Reports received after the simulator's last state are left out: once the run has ended the
+    controller rightly reports stale input before it is stopped.
+    """
     from spacemanip_ros.bag.reader import read_bag
 
-    msgs = read_bag(os.path.join(out, "bag"), ["/diagnostics"])["/diagnostics"].messages
+    data = read_bag(os.path.join(out, "bag"), ["/diagnostics", "/joint_states"])
+    diag, end = data["/diagnostics"], data["/joint_states"].t[-1]
     return [int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
-            for m in msgs for s in m.status if s.name.endswith(node)]
+            for m, t in zip(diag.messages, diag.t, strict=True) if t <= end
+            for s in m.status if s.name.endswith(node)]
 
 
 def test_two_hosts_clean_realtime() -> None:
@@ -103,9 +110,12 @@ def partition_realtime(domain: int, scenario: str, duration: float) -> tuple[str
     assert "stale input: /joint_states" in ctrl_log
     timeouts = int(re.search(r"command timeouts (\d+)", sim_log).group(1))
     assert timeouts > 0
-    for node in ("simulator", "controller"):  # an error, then back to OK by itself
-        seq = levels(out, node)
-        assert 0 in seq[seq.index(2):], (node, seq)
+    seq = levels(out, "simulator")  # recorded on its own host: the error, then OK by itself
+    assert 2 in seq and 0 in seq[seq.index(2):], ("simulator", seq)
+    # The controller's reports cross the cut link (its error is in its log, above); it too is
+    # back to OK by itself: its last report of the run is OK.
+    seq = levels(out, "controller")
+    assert seq and seq[-1] == 0, ("controller", seq)
     assert_recorder_counts_equal_bag(out)
     return proc.stdout, out, timeouts
 
