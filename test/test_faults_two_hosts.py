@@ -12,6 +12,7 @@ Needs root (``ip netns``); skips without it.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -54,13 +55,18 @@ def assert_recorder_counts_equal_bag(out: str) -> dict[str, int]:
 
 
 def final_tracking_error(out: str) -> float:
-    """Position error [m] between the last output pose and the desired pose of the same stamp."""
+    """
+    Position error [m] between the last output pose and the desired pose of the same stamp;
+    NaN when no stamp has both (a lossy link can leave none: the figure is printed only).
+    """
     from spacemanip_ros.bag.reader import read_bag
 
     data = read_bag(os.path.join(out, "bag"), ["/ee/pose", "/ee/desired_pose"],
                     keep_messages=False)
     pose, want = data["/ee/pose"], data["/ee/desired_pose"]
     common = np.intersect1d(pose.stamp, want.stamp)
+    if common.size == 0:
+        return math.nan
     t = common[-1]
     return float(np.linalg.norm(pose["position"][pose.stamp == t][-1]
                                 - want["position"][want.stamp == t][-1]))
