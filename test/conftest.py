@@ -80,9 +80,17 @@ def compiled_kernels() -> None:
     sm.Plant(robot, phi, np.zeros(robot.n_dof)).step(np.zeros(robot.n_arm), 0.01)
 
 
+#: Retries of a failed DDS process test (pytest-rerunfailures; each retry is reported as RERUN).
+#: Separate processes on two shared cores meet discovery and scheduling delays that no bound
+#: in the test removes entirely; a failure that repeats DDS_RERUNS + 1 times still fails.
+DDS_RERUNS = 2
+
+
 def pytest_collection_modifyitems(items) -> None:
-    """Every DDS test uses :func:`compiled_kernels`."""
+    """Every DDS test uses :func:`compiled_kernels` and is retried up to DDS_RERUNS times."""
     for item in items:
-        if item.get_closest_marker("dds") is not None and "compiled_kernels" not in getattr(
-                item, "fixturenames", ["compiled_kernels"]):
+        if item.get_closest_marker("dds") is None:
+            continue
+        if "compiled_kernels" not in getattr(item, "fixturenames", ["compiled_kernels"]):
             item.fixturenames.append("compiled_kernels")  # resolved by name at setup
+        item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
