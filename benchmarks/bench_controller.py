@@ -76,8 +76,8 @@ def law_allocations(robot: RobotModel, safety: str) -> int:
 
     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
-    mu, T = ctrl.terms_measured(phi, dphi)
-    J_arm, dq = ctrl.output_jacobian(phi)[:, 6:].copy(), dphi[6:].copy()
+    mu, T = ctrl.model.control_terms_measured(phi, dphi)
+    J_arm, dq = ctrl.model.output_jacobian(phi)[:, 6:].copy(), dphi[6:].copy()
 
     def call() -> None:
         ctrl.law(T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,

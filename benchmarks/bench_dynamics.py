@@ -29,12 +29,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from chain_urdf import load_chain
 
-from spacemanip_ros.core.dynamics import Dynamics, mass_matrix
 from spacemanip_ros.core.fast import BACKENDS, FastModel
-from spacemanip_ros.core.kinematics import Kinematics
-from spacemanip_ros.core.momentum import spatial_momentum
-from spacemanip_ros.core.plant import Plant, paper_forward_dynamics
-from spacemanip_ros.core.reduction import control_terms_paper
+from spacemanip_ros.core.model import dynamics_model
+from spacemanip_ros.core.plant import Plant
 from spacemanip_ros.core.robot import RobotModel, load_robot
 
 CHAIN_DOFS = (7, 14, 28, 56)
@@ -85,25 +82,17 @@ def state(robot: RobotModel, seed: int = 0) -> tuple[np.ndarray, ...]:
 
 
 def routes(robot: RobotModel) -> dict[str, dict[str, Callable]]:
-    """Return, per route, the term functions on one robot (paper and each fast backend)."""
-    paper_fd = paper_forward_dynamics(robot)
-    out = {"paper": {
-        "mass matrix": lambda p, v, mu, t: mass_matrix(robot, p),
-        "bias C dphi": lambda p, v, mu, t: Dynamics(robot, p).bias(v),
-        "output Jacobian": lambda p, v, mu, t: Kinematics(robot, p).J_out,
-        "momentum": lambda p, v, mu, t: spatial_momentum(robot, p, v),
-        "control terms": lambda p, v, mu, t: control_terms_paper(robot, p, v[6:], mu),
-        "forward dynamics": lambda p, v, mu, t: paper_fd(p, v, t),
-    }}
-    for backend in available_backends():
-        fm = FastModel(robot, backend)
-        out[f"fast/{backend}"] = {
-            "mass matrix": lambda p, v, mu, t, fm=fm: fm.mass_matrix(p),
-            "bias C dphi": lambda p, v, mu, t, fm=fm: fm.bias(p, v),
-            "output Jacobian": lambda p, v, mu, t, fm=fm: fm.output_jacobian(p),
-            "momentum": lambda p, v, mu, t, fm=fm: fm.momentum(p, v),
-            "control terms": lambda p, v, mu, t, fm=fm: fm.control_terms(p, v[6:], mu),
-            "forward dynamics": lambda p, v, mu, t, fm=fm: fm.forward_dynamics(p, v, t),
+    """Return, per route (paper, then each fast backend), the interface's terms on one robot."""
+    out = {}
+    for name in ("paper", *available_backends()):
+        m = dynamics_model(robot, name)
+        out["paper" if name == "paper" else f"fast/{name}"] = {
+            "mass matrix": lambda p, v, mu, t, m=m: m.mass_matrix(p),
+            "bias C dphi": lambda p, v, mu, t, m=m: m.bias(p, v),
+            "output Jacobian": lambda p, v, mu, t, m=m: m.output_jacobian(p),
+            "momentum": lambda p, v, mu, t, m=m: m.momentum(p, v),
+            "control terms": lambda p, v, mu, t, m=m: m.control_terms(p, v[6:], mu),
+            "forward dynamics": lambda p, v, mu, t, m=m: m.forward_dynamics(p, v, t),
         }
     return out
 

@@ -14,6 +14,7 @@ from .core.control import TELEMETRY_FIELDS, WorkspaceController
 from .core.dynamics import coriolis_matrix, forward_dynamics, mass_matrix
 from .core.errors import GainError, ScenarioError, SingularBaseError, SpacemanipError, URDFError
 from .core.kinematics import body_jacobian, forward_kinematics, link_poses, spatial_jacobian
+from .core.model import DynamicsModel, dynamics_model
 from .core.momentum import spatial_momentum
 from .core.plant import Plant
 from .core.reduction import reduced_dynamics
@@ -23,7 +24,8 @@ from .core.trajectory import Hold, PoseMove, Reference, Trajectory, Trapezoid, p
 
 __all__ = [
     "base_body_twist", "base_coordinates_from_pose", "base_pose", "base_rates_from_body_twist",
-    "body_jacobian", "ClosedLoopResult", "coriolis_matrix", "forward_dynamics",
+    "body_jacobian", "ClosedLoopResult", "coriolis_matrix", "DynamicsModel", "dynamics_model",
+    "forward_dynamics",
     "forward_kinematics", "GainError", "Hold", "link_poses", "load_robot", "load_scenario",
     "mass_matrix", "plan_pose_move", "Plant", "PoseMove", "reduced_dynamics", "Reference",
     "run_campaign", "run_closed_loop", "run_scenario", "Scenario", "ScenarioError",

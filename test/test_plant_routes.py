@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from spacemanip_ros.core.errors import PlantDivergedError, SpacemanipError
+from spacemanip_ros.core.fast import FastModel
 from spacemanip_ros.core.momentum import kinetic_energy, spatial_momentum
+from spacemanip_ros.core.paper import PaperModel
 from spacemanip_ros.core.plant import Plant
 from spacemanip_ros.core.robot import config_path, load_robot
 from spacemanip_ros.core.terms import DYNAMICS
@@ -47,10 +49,10 @@ def _initial(robot, seed=0):
 def test_default_dynamics_is_fast(robot):
     phi, dphi, _ = _initial(robot)
     plant = Plant(robot, phi, dphi)
-    assert plant.dynamics in ("numba", "numpy") and plant.fast is not None
-    assert plant.fast.dynamics == plant.dynamics
-    assert Plant(robot, phi, dphi, dynamics="paper").fast is None
-    assert Plant(robot, phi, dphi, dynamics="numpy").fast.dynamics == "numpy"
+    assert plant.dynamics in ("numba", "numpy") and isinstance(plant.model, FastModel)
+    assert plant.model.dynamics == plant.dynamics
+    assert isinstance(Plant(robot, phi, dphi, dynamics="paper").model, PaperModel)
+    assert Plant(robot, phi, dphi, dynamics="numpy").model.dynamics == "numpy"
 
 
 def test_unknown_dynamics_raises(robot):

@@ -77,7 +77,7 @@ def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot
     ref = sm.Reference(g @ exp_se3_general(np.full(6, 0.005)), np.full(6, 0.02), np.zeros(6))
     (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref)
     assert i_on["damping"] == 0.0 and i_on["error_clamped"] == 0.0 and not i_on["saturated"]
-    T = sm.WorkspaceController(robot, **GAINS).terms_measured(phi, dphi)[1]
+    T = sm.WorkspaceController(robot, **GAINS).model.control_terms_measured(phi, dphi)[1]
     N = np.eye(7) - np.linalg.pinv(T.J_star) @ T.J_star
     expected = T.M @ N @ (-Guards().joint_damping * dphi[6:])
     assert np.abs(expected).max() > 1e-4  # the always-on term is not nothing

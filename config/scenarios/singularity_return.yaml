@@ -10,6 +10,7 @@ robot:
 plant:
   masses: table3
   substep: 0.005
+  dynamics: fast                     # the plant's route: fast, numba, numpy or paper
 controller:
   masses: table2
   dt: 0.01
@@ -21,7 +22,7 @@ controller:
   feedforward: corrected
   safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
   momentum: estimate
-  dynamics: fast                     # or: paper (the explicit-tensor route, slower)
+  dynamics: fast                     # the model's route: fast, numba, numpy or paper (tensors, slower)
 initial_state:
   base_translation: [0.0, 0.0, 0.0]
   base_rotation_deg: [-28.0, 20.0, 15.0]

@@ -8,6 +8,7 @@ robot:
 plant:
   masses: table3                     # the paper's true masses (Table 3)
   substep: 0.005                     # RK4 sub-step [s]; vs 0.25 ms: 1.6e-9 m on 10.2.1
+  dynamics: fast                     # the plant's route: fast, numba, numpy or paper
 controller:
   masses: table2                     # the estimated masses (Table 2, as in the URDF)
   dt: 0.01                           # control period [s], zero-order hold
@@ -19,7 +20,7 @@ controller:
   feedforward: corrected             # or: paper (eqs. 107 and 110 as printed)
   safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
   momentum: estimate                 # or six numbers [linear; angular]
-  dynamics: fast                     # or: paper (the explicit-tensor route, slower)
+  dynamics: fast                     # the model's route: fast, numba, numpy or paper (tensors, slower)
 initial_state:
   base_translation: [0.0, 0.0, 0.0]  # Phi_1..3 [m] (z, y, x)
   base_rotation_deg: [0.0, 0.0, 0.0] # Phi_4..6 (z, y, x Euler angles)

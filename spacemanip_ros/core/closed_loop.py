@@ -101,7 +101,8 @@ def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLo
     :param controller_overrides: Passed to :meth:`Scenario.make_controller` (e.g.
         ``lambda0=0.0`` for the plain pseudo-inverse, ``feedforward="paper"``).
     """
-    plant = Plant(scenario.plant_robot(), scenario.phi0, scenario.dphi0, scenario.substep)
+    plant = Plant(scenario.plant_robot(), scenario.phi0, scenario.dphi0, scenario.substep,
+                  dynamics=scenario.plant_dynamics)
     ctrl = scenario.make_controller(**controller_overrides)
     traj = scenario.make_trajectory(forward_kinematics(scenario.controller_robot(),
                                                        scenario.phi0))

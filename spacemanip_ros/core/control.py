@@ -25,12 +25,10 @@ from . import control_defaults as D
 from . import control_layout as L
 from .control_defaults import Guards, guards_from
 from .errors import GainError, SingularBaseError
-from .kinematics import Kinematics
 from .lie import Ad_inv, ad, inv_se3, vee3
-from .momentum import spatial_momentum
-from .reduction import control_terms_paper
+from .model import DynamicsModel, dynamics_model
 from .robot import RobotModel
-from .terms import ControlTerms
+from .terms import DYNAMICS, ControlTerms
 from .trajectory import Reference
 
 #: Scalar telemetry of every step, in this order (``info`` keys and the ROS telemetry labels).
@@ -301,9 +299,12 @@ class WorkspaceController:
     :param feedforward: ``"corrected"`` (default) or ``"paper"`` (eqs. 107 and 110 as printed).
     :param momentum: Fixed total momentum ``mu`` (6,); None estimates it from every measured
         state with this model (eq. 65).
-    :param dynamics: ``"fast"`` (recursive algorithms, default) or ``"paper"`` (explicit
-        tensors). With ``"fast"`` and numba installed the control law itself runs compiled
-        (:mod:`~spacemanip_ros.core.control_numba`); ``"paper"`` keeps it in numpy.
+    :param dynamics: The route of the controller's model
+        (:func:`~spacemanip_ros.core.model.dynamics_model`): ``"fast"`` (recursive algorithms,
+        default; numba where it imports), ``"numba"``, ``"numpy"`` or ``"paper"`` (explicit
+        tensors). On the numba route the control law itself runs compiled
+        (:mod:`~spacemanip_ros.core.control_numba`); the other routes keep it in numpy. The
+        model is the attribute ``model`` and its resolved route ``dynamics``.
     :param safety: ``"on"`` (default): the paper's law with the guards of README "Safety
         beyond the envelope" (error clamp S1, integral freeze S2, joint damping and
         manipulability ascent through the damped null-space projector S3–S4); ``"off"``: the
@@ -356,30 +357,15 @@ class WorkspaceController:
         self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
             raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
-        (self.terms, self.momentum, self.terms_measured,
-         self.output_jacobian) = self._routes(robot, dynamics)
-        self.law = (_numba_law() if dynamics == "fast" else None) or control_law
+        if dynamics not in DYNAMICS:
+            raise GainError(f"dynamics must be one of {', '.join(DYNAMICS)}, got '{dynamics}'")
+        self.model: DynamicsModel = dynamics_model(robot, dynamics)
+        self.dynamics = self.model.dynamics
+        self.law = (_numba_law() if self.dynamics == "numba" else None) or control_law
         self.tau_max = np.asarray(robot.effort_limits, dtype=float)
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
         self.reset()
-
-    @staticmethod
-    def _routes(robot: RobotModel, dynamics: str) -> tuple:
-        """
-        Return (terms(phi, dq, mu), momentum(phi, dphi), measured(phi, dphi) or None,
-        output_jacobian(phi)).
-        """
-        if dynamics == "paper":
-            return (lambda phi, dq, mu: control_terms_paper(robot, phi, dq, mu),
-                    lambda phi, dphi: spatial_momentum(robot, phi, dphi), None,
-                    lambda phi: Kinematics(robot, phi).J_out)
-        if dynamics == "fast":
-            from .fast import FastModel  # noqa: PLC0415 - optional route
-
-            fm = FastModel(robot)
-            return fm.control_terms, fm.momentum, fm.control_terms_measured, fm.output_jacobian
-        raise GainError(f"dynamics must be 'paper' or 'fast', got '{dynamics}'")
 
     def reset(self) -> None:
         """Clear the integral state ``F_i`` (eq. 109)."""
@@ -413,17 +399,14 @@ class WorkspaceController:
             return self._safe("non-finite measurement or reference")
         try:
             if self.fixed_mu is not None:
-                mu, T = self.fixed_mu, self.terms(phi, dphi[6:], self.fixed_mu)
-            elif self.terms_measured is not None:  # one kinematics pass for both
-                mu, T = self.terms_measured(phi, dphi)
+                mu, T = self.fixed_mu, self.model.control_terms(phi, dphi[6:], self.fixed_mu)
             else:
-                mu = self.momentum(phi, dphi)
-                T = self.terms(phi, dphi[6:], mu)
+                mu, T = self.model.control_terms_measured(phi, dphi)
         except (np.linalg.LinAlgError, SingularBaseError) as exc:
             return self._safe(f"model evaluation failed: {exc}")
         out = self._out
         # The arm's body Jacobian feeds the manipulability ascent (S4) only.
-        J_arm = (self.output_jacobian(phi)[:, 6:] if self.guards is not None
+        J_arm = (self.model.output_jacobian(phi)[:, 6:] if self.guards is not None
                  and self.guards.manipulability_gain > 0.0 else self._no_jacobian)
         try:
             self.law(T, dphi[6:], J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,

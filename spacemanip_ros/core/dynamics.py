@@ -131,16 +131,17 @@ class Dynamics:
         return self.M_dot(dphi) @ dphi - 0.5 * np.einsum("s,rsc,c->r", dphi, self.dM, dphi)
 
 
-def mass_matrix(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
+def mass_matrix(robot: RobotModel, phi: np.ndarray, kin: Kinematics | None = None) -> np.ndarray:
     """
     Return the system inertia matrix ``bar M(phi) = J^T D J``, eqs. (34)–(39).
 
     Erratum: eq. (34) sums from k = 1; the base (k = 0) belongs in the sum, as (36)–(38) show.
 
     :param phi: Generalized coordinates ``[theta; q]``, shape (n_dof,).
+    :param kin: Kinematics at ``phi`` if already computed.
     :returns: Symmetric positive-definite matrix, shape (n_dof, n_dof).
     """
-    kin = Kinematics(robot, phi)
+    kin = kin if kin is not None else Kinematics(robot, phi)
     return sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D, strict=True))
 
 

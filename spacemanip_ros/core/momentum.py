@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .dynamics import mass_matrix
 from .kinematics import Kinematics
 from .lie import Ad_inv
 from .robot import RobotModel
@@ -25,7 +26,7 @@ def spatial_momentum(robot: RobotModel, phi: np.ndarray, dphi: np.ndarray,
     """
     kin = kin if kin is not None else Kinematics(robot, phi)
     if M is None:
-        M = sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D, strict=True))
+        M = mass_matrix(robot, phi, kin)
     P_bar = M[:6] @ np.asarray(dphi, dtype=float)  # eq. (64)
     return np.linalg.solve(kin.base_spatial_jacobian().T, P_bar)
 

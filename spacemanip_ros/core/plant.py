@@ -35,31 +35,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .dynamics import Dynamics
 from .errors import PlantDivergedError, SingularBaseError
-from .fast import FastModel
 from .integrator import make_rk4_step
-from .kinematics import Kinematics
-from .momentum import spatial_momentum
-from .reduction import momentum_map
+from .model import DynamicsModel, dynamics_model
 from .robot import RobotModel
-from .terms import resolve_dynamics
 
 #: Signature of a forward-dynamics function: (phi, dphi, tau_arm) -> ddphi.
 ForwardDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 #: Default velocity scale of the smoothed Coulomb friction (rad/s or m/s).
 FRICTION_VELOCITY = 1e-2
-
-
-def paper_forward_dynamics(robot: RobotModel) -> ForwardDynamics:
-    """Return eq. (51) solved for ``ddphi`` with the paper's route (``dM/dphi`` tensors)."""
-
-    def fd(phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray) -> np.ndarray:
-        dyn = Dynamics(robot, phi)
-        tau = np.concatenate([np.zeros(6), tau_arm])
-        return np.linalg.solve(dyn.M, tau - dyn.bias(dphi))
-
-    return fd
 
 
 class Plant:
@@ -73,10 +57,11 @@ class Plant:
     :param project: Project onto the momentum level set after every sub-step.
     :param forward: Forward-dynamics function ``(phi, dphi, tau_arm) -> ddphi`` used instead
         of that of ``dynamics`` (joint dissipation is added to its ``tau_arm``).
-    :param dynamics: ``"fast"`` (default: :class:`~spacemanip_ros.core.fast.FastModel`, CRBA +
+    :param dynamics: The route of the plant's model
+        (:func:`~spacemanip_ros.core.model.dynamics_model`): ``"fast"`` (default: CRBA +
         RNEA, numba where installed), ``"numba"`` or ``"numpy"`` (a fast backend), or
-        ``"paper"`` (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70); see
-        :data:`~spacemanip_ros.core.terms.DYNAMICS`.
+        ``"paper"`` (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70); the model is the attribute
+        ``model`` and its resolved route ``dynamics``.
     :param friction_velocity: Velocity scale ``v_f`` of the smoothed Coulomb friction.
     """
 
@@ -91,8 +76,8 @@ class Plant:
         self.robot = robot
         self.substep = float(substep)
         self.project = project
-        self.dynamics = resolve_dynamics(dynamics)
-        self.fast = FastModel(robot, self.dynamics) if self.dynamics != "paper" else None
+        self.model: DynamicsModel = dynamics_model(robot, dynamics)
+        self.dynamics = self.model.dynamics
         self.friction_velocity = float(friction_velocity)
         dissipative = bool(np.any(robot.joint_damping > 0.0) or np.any(robot.joint_friction > 0.0))
         #: ``()`` or ``(damping, friction, v_f)`` of the arm joints.
@@ -100,10 +85,7 @@ class Plant:
                              self.friction_velocity) if dissipative else ())
         # The whole step in one compiled call where the fast path runs on numba.
         self._compiled = forward is None and self.dynamics == "numba"
-        if forward is None:
-            forward = (self.fast.forward_dynamics if self.fast is not None
-                       else paper_forward_dynamics(robot))
-        self.fd = forward
+        self.fd = forward if forward is not None else self.model.forward_dynamics
         self.reset(phi0, dphi0)
 
     def joint_dissipation(self, dq: np.ndarray) -> np.ndarray:
@@ -124,12 +106,7 @@ class Plant:
 
     def project_velocity(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         """Return ``dphi`` with the base part replaced by ``B - S dq`` (eq. 68) for ``mu``."""
-        if self.fast is not None:
-            S, B = self.fast.momentum_map(phi, self.mu)
-        else:
-            kin = Kinematics(self.robot, phi)
-            M = sum(J.T @ D @ J for J, D in zip(kin.J_body, self.robot.body_D, strict=True))
-            S, B = momentum_map(kin, M, self.mu)
+        S, B = self.model.momentum_map(phi, self.mu)
         out = dphi.copy()
         out[:6] = B - S @ dphi[6:]
         return out
@@ -137,7 +114,7 @@ class Plant:
     def _integrate(self, tau: np.ndarray, h: float, n_sub: int) -> tuple[np.ndarray, np.ndarray]:
         """Return the state after ``n_sub`` (projected) RK4 steps of ``h``."""
         if self._compiled:
-            return self.fast.integrate(self.phi, self.dphi, tau, h, n_sub, self.mu,
+            return self.model.integrate(self.phi, self.dphi, tau, h, n_sub, self.mu,
                                        self.project, self.dissipation)
         rk4_step = make_rk4_step(self._fd if self.dissipation else self.fd)
         phi, dphi = self.phi, self.dphi
@@ -197,8 +174,7 @@ class Plant:
             if arr.shape != (self.robot.n_dof,) or not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} must be {self.robot.n_dof} finite numbers, got {arr}")
         self.phi, self.dphi = phi, dphi
-        self.mu = (self.fast.momentum(phi, dphi) if self.fast is not None
-                   else spatial_momentum(self.robot, phi, dphi))
+        self.mu = self.model.momentum(phi, dphi)
         self.t = 0.0
         #: Why the plant stopped ("" while it runs): set by a diverging :meth:`step`.
         self.stopped = ""

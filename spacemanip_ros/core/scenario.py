@@ -17,6 +17,7 @@ from .control import WorkspaceController, as_gain, check_gains
 from .control_defaults import Guards, guards_from
 from .errors import GainError, ScenarioError, SpacemanipError
 from .robot import MASS_VARIANTS, RobotModel, config_path, load_robot
+from .terms import DYNAMICS
 from .trajectory import Hold, Trajectory, Trapezoid
 
 
@@ -40,6 +41,7 @@ class Scenario:
     feedforward: str
     momentum: np.ndarray | None
     dynamics: str
+    plant_dynamics: str
     phi0: np.ndarray
     dphi0: np.ndarray
     trajectory: dict
@@ -194,12 +196,14 @@ def load_scenario(name_or_path: str) -> Scenario:
         plant_masses=_masses(plant_d.get("masses"), path, "plant.masses"),
         controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
         substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
+        plant_dynamics=_dynamics(plant_d.get("dynamics", D.DYNAMICS), path, "plant.dynamics"),
         dt=_positive(_get(ctrl_d, "dt", path, "controller"), path, "controller.dt"),
         kp=kp, kd=kd, ki=ki,
         w_t=_positive(ctrl_d.get("w_t", D.W_T), path, "controller.w_t"),
         lambda0=_positive(ctrl_d.get("lambda0", D.LAMBDA0), path, "controller.lambda0", True),
         feedforward=str(ctrl_d.get("feedforward", D.FEEDFORWARD)),
-        momentum=momentum, dynamics=str(ctrl_d.get("dynamics", D.DYNAMICS)),
+        momentum=momentum,
+        dynamics=_dynamics(ctrl_d.get("dynamics", D.DYNAMICS), path, "controller.dynamics"),
         safety=_safety(ctrl_d.get("safety", D.SAFETY), path),
         guards=_guards(ctrl_d.get("guards"), path),
         phi0=np.concatenate([translation, rotation, np.zeros(0)]),
@@ -215,10 +219,13 @@ def load_scenario(name_or_path: str) -> Scenario:
     if scen.feedforward not in ("corrected", "paper"):
         raise ScenarioError(path, "controller.feedforward",
                             f"must be 'corrected' or 'paper', got {scen.feedforward!r}")
-    if scen.dynamics not in ("paper", "fast"):
-        raise ScenarioError(path, "controller.dynamics",
-                            f"must be 'paper' or 'fast', got {scen.dynamics!r}")
     return scen
+
+
+def _dynamics(val: object, path: str, name: str) -> str:
+    if val not in DYNAMICS:
+        raise ScenarioError(path, name, f"must be one of {', '.join(DYNAMICS)}, got {val!r}")
+    return str(val)
 
 
 def _safety(val: object, path: str) -> str:

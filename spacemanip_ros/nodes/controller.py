@@ -52,6 +52,7 @@ from spacemanip_ros.core.control import (
     as_gain,
     check_gains,
 )
+from spacemanip_ros.core.terms import DYNAMICS
 
 from .common import (
     AUTOSTART,
@@ -110,8 +111,9 @@ PARAMS = [
           f"{D.LAMBDA0:g}); settable at run time", low=-1.0, high=1e9),
     Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
           "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
-    Param("dynamics", "", "Dynamics route: fast or paper (empty: the scenario's, else fast)",
-          choices=("", "paper", "fast"), read_only=True),
+    Param("dynamics", "", "Route of the controller's model: fast (numba where it imports, "
+          "else numpy), numba, numpy or paper (empty: the scenario's controller.dynamics, else "
+          "fast)", choices=("", *DYNAMICS), read_only=True),
     Param("safety", "", "Safe law: on (the paper's law with the guards of README 'Safety beyond "
           "the envelope') or off (the paper's law exactly) (empty: the scenario's, else on; quote "
           "it on the command line: safety:=\"'off'\")",

@@ -42,7 +42,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 import spacemanip_ros as sm
+from spacemanip_ros.core import control_defaults as D
 from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
+from spacemanip_ros.core.terms import DYNAMICS
 
 from .common import (
     AUTOSTART,
@@ -89,6 +91,9 @@ PARAMS = [
           "else 0.01)", low=0.0, high=10.0, read_only=True),
     Param("substep", 0.0, "Largest integration sub-step [s] (0: the scenario's, else 0.001)",
           low=0.0, high=1.0, read_only=True),
+    Param("dynamics", "", "Route of the plant's model: fast (numba where it imports, else "
+          "numpy), numba, numpy or paper (empty: the scenario's plant.dynamics, else fast)",
+          choices=("", *DYNAMICS), read_only=True),
     Param("duration", 0.0, "Simulated time to run [s], then stop (0: the scenario's, else "
           "until stopped)", low=0.0, high=1e9, read_only=True),
     Param("mode", "lockstep", "Stepping: lockstep (wait for the command of each state) or "
@@ -176,7 +181,8 @@ class SimulatorNode(LifecycleNode):
             substep = p["substep"] or (scen.substep if scen else 1e-3)
             duration = p["duration"] or (scen.duration if scen else 0.0)
             self.n_steps = int(round(duration / self.dt)) if duration > 0.0 else None
-            self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep)
+            dynamics = p["dynamics"] or (scen.plant_dynamics if scen else D.DYNAMICS)
+            self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep, dynamics=dynamics)
             self.sensor = SensorActuator(sensor_model(p.values), self.robot)
             self.urdf = p["robot_description"] or self._read_urdf(self.robot.urdf_path)
         except (ValueError, OSError) as exc:  # SpacemanipError is a ValueError
