@@ -1,7 +1,8 @@
 """
-Full-pose workspace controller, paper §7–9: feedback linearization on se(3) (eq. 95) of the
-momentum-reduced dynamics, feedforward + PID on SE(3) (eqs. 97–110), Lyapunov monitor (111),
-singularity-robust inverse (126–128).
+Full-pose workspace controller of the paper's sections 7–9.
+
+Feedback linearization on se(3) (eq. 95) of the momentum-reduced dynamics, feedforward + PID on
+SE(3) (eqs. 97–110), Lyapunov monitor (111), singularity-robust inverse (126–128).
 
 Errata applied by default (``feedforward="corrected"``; ``"paper"`` keeps (107)/(110) as printed):
 
@@ -178,9 +179,9 @@ def manipulability_gradient(J_b: np.ndarray) -> np.ndarray:
 
 def clamp_factors(grad: np.ndarray, guards: Guards) -> tuple[float, float]:
     """
-    Return the limits ``(c_p, c_r)`` of the error clamp (eq. S1); the law scales the whole
-    ``grad psi`` by ``min(c_p, c_r)``, which keeps its direction.
+    Return the limits ``(c_p, c_r)`` of the error clamp (eq. S1).
 
+    The law scales the whole ``grad psi`` by ``min(c_p, c_r)``, which keeps its direction.
     ``c_p = min(1, e_p / |grad_p|)`` with ``|grad_p| = |p_e|`` and ``c_r = min(1, e_r /
     |grad_r|)`` with ``|grad_r| = sin(angle(R_e))``.
     """
@@ -191,8 +192,10 @@ def clamp_factors(grad: np.ndarray, guards: Guards) -> tuple[float, float]:
 
 def self_motion(J: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
     """
-    Return ``(sigma_min(J), |(1 - J^+ J) dq|)``: the smallest singular value of ``J`` and the
-    speed of the self-motion (the part of ``dq`` in the null space of ``J``).
+    Return ``(sigma_min(J), |(1 - J^+ J) dq|)``.
+
+    That is the smallest singular value of ``J`` and the speed of the self-motion (the part of
+    ``dq`` in the null space of ``J``).
     """
     e, Q = np.linalg.eigh(J @ J.T)
     proj = Q.T @ (J @ dq)

@@ -163,8 +163,10 @@ class NumpyData:
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        Return ``J_s`` (n, 6), ``F`` (n, 6) with ``F_i = I^c_i J_i`` (CRBA, Featherstone §6.2)
-        and ``I^c_0`` (6, 6), the whole system's world inertia (views of work arrays).
+        Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays).
+
+        ``F_i = I^c_i J_i`` (CRBA, Featherstone §6.2); ``I^c_0`` is the whole system's world
+        inertia.
         """
         J = self._kinematics(phi)
         F = (self._inertias() @ J[:, :, None])[:, :, 0]
@@ -218,8 +220,9 @@ class NumpyData:
 
     def control_terms(self, phi: np.ndarray, v: np.ndarray, mu: np.ndarray | None) -> tuple:
         """
-        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)``, see ``FastModel``; ``v``
-        is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
+        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)``, see ``FastModel``.
+
+        ``v`` is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
         """
         J, F, _ = self.crba(phi)
         Fm = F[6:]
@@ -264,8 +267,10 @@ BACKENDS = ("numba", "numpy")
 
 class FastModel:
     """
-    The fast dynamic terms of one robot: constant model arrays plus work arrays (a
-    Pinocchio-style Model/Data pair), with the kinematics computed once per call.
+    The fast dynamic terms of one robot, the fast route of :mod:`~spacemanip_ros.core.model`.
+
+    Constant model arrays plus work arrays (a Pinocchio-style Model/Data pair), with the
+    kinematics computed once per call.
 
     Two backends compute the same algorithms: ``"numba"`` (compiled loops,
     :mod:`~spacemanip_ros.core.fast_numba`) and ``"numpy"`` (batched prefix/suffix sums,
@@ -297,7 +302,10 @@ class FastModel:
         return x
 
     def _check_base(self, phi: np.ndarray) -> None:
-        """:raises SingularBaseError: Where ``bar J_0^s`` (eq. 62) is singular."""
+        """Refuse a base pose where ``bar J_0^s`` (eq. 62) is singular.
+
+        :raises SingularBaseError: Where the base Euler angles are singular.
+        """
         if abs(np.cos(phi[self._rot])) < BASE_SINGULARITY_COS:
             raise SingularBaseError(float(phi[self._rot]))
 
@@ -346,9 +354,10 @@ class FastModel:
                   n_sub: int, mu: np.ndarray, project: bool,
                   dissipation: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return the state after ``n_sub`` RK4 steps of ``h`` of eq. (51), each projected onto
-        the momentum level set ``mu`` (eq. 68) when ``project``; one compiled call (numba
-        backend only: :class:`~spacemanip_ros.core.plant.Plant` loops in Python otherwise).
+        Return the state after ``n_sub`` RK4 steps of ``h`` of eq. (51), in one compiled call.
+
+        Each step is projected onto the momentum level set ``mu`` (eq. 68) when ``project``.
+        Numba backend only: :class:`~spacemanip_ros.core.plant.Plant` loops in Python otherwise.
         ``dissipation`` is ``()`` or the arm joints' ``(damping, friction, v_friction)``
         (see :meth:`~spacemanip_ros.core.plant.Plant.dissipation`).
 
@@ -401,9 +410,11 @@ class FastModel:
     def control_terms_measured(self, phi: np.ndarray,
                                dphi: np.ndarray) -> tuple[np.ndarray, ControlTerms]:
         """
-        Return ``(mu, terms)`` for a measured state: the momentum of ``dphi`` with this model
-        (eq. 65, as :meth:`momentum`) and :meth:`control_terms` on its level set — on which
-        ``dphi`` lies by construction — from one kinematics pass.
+        Return ``(mu, terms)`` for a measured state, from one kinematics pass.
+
+        ``mu`` is the momentum of ``dphi`` with this model (eq. 65, as :meth:`momentum`) and
+        ``terms`` are :meth:`control_terms` on its level set, on which ``dphi`` lies by
+        construction.
 
         :raises SingularBaseError: Where the base Euler angles are singular.
         """

@@ -1,6 +1,7 @@
 """
-Compiled (numba) kernels of the fast path: the algorithms of :mod:`~spacemanip_ros.core.fast`
-written as scalar loops, one kernel call per public term.
+Compiled (numba) kernels of the fast path, one kernel call per public term.
+
+The algorithms of :mod:`~spacemanip_ros.core.fast` written as scalar loops.
 
 Same mathematics as the numpy backend (:class:`~spacemanip_ros.core.fast.NumpyData`): world-frame
 CRBA for ``bar M`` (Featherstone 2008, §6.2), RNEA with zero acceleration for ``bar C dphi``
@@ -201,9 +202,10 @@ def _output(P, out_l, out_g0):  # pragma: no cover - compiled
 def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P,
              J, I_body, I_comp, F, VA, f_comp):  # pragma: no cover - compiled
     """
-    Level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``. ``v`` is ``dq``
-    with ``mu`` given, or (``measured``) the measured ``dphi``, whose momentum ``sum F_i
-    dphi_i`` (eq. 65) is then ``mu`` and which is on that level set by construction.
+    Compute the level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``.
+
+    ``v`` is ``dq`` with ``mu`` given, or (``measured``) the measured ``dphi``, whose momentum
+    ``sum F_i dphi_i`` (eq. 65) is then ``mu`` and which is on that level set by construction.
     """
     n = phi.shape[0]
     na = n - 6
@@ -254,8 +256,11 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
 def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, body_l, c0,
                          mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
                          f_comp):  # pragma: no cover - compiled
-    """:func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation
-    (``Plant.dissipation``: viscous ``damping dq`` + Coulomb ``friction tanh(dq / v)``).
+    """
+    Return :func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation.
+
+    The dissipation is ``Plant.dissipation``: viscous ``damping dq`` + Coulomb
+    ``friction tanh(dq / v)``.
     """
     dq = dphi[6:]
     tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
@@ -275,12 +280,14 @@ def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, dissipat
                dissipation, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
                VA, f_comp):  # pragma: no cover - compiled
     """
-    ``n_sub`` RK4 steps (:func:`~spacemanip_ros.core.integrator.make_rk4_step`) of eq. (51), each
-    followed (``project``) by the momentum projection ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T
-    dq)`` (eq. 68, as ``FastModel.momentum_map``). With ``dissipative`` the forward dynamics
-    is :func:`_forward_dissipative` with ``dissipation = (damping, friction, v_friction)``,
-    else :func:`_forward`. Returns ``(phi, dphi, ok)``; ``ok`` is False where the base Euler
-    angles reach their singularity (nothing is projected then).
+    Take ``n_sub`` RK4 steps of eq. (51) (:func:`~spacemanip_ros.core.integrator.make_rk4_step`).
+
+    Each is followed (``project``) by the momentum projection
+    ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)`` (eq. 68, as ``FastModel.momentum_map``).
+    With ``dissipative`` the forward dynamics is :func:`_forward_dissipative` with
+    ``dissipation = (damping, friction, v_friction)``, else :func:`_forward`. Returns
+    ``(phi, dphi, ok)``; ``ok`` is False where the base Euler angles reach their singularity
+    (nothing is projected then).
     """
     a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp)
     n = phi.shape[0]
@@ -369,8 +376,9 @@ class NumbaData:
 
     def control_terms(self, phi: np.ndarray, v: np.ndarray, mu: np.ndarray | None) -> tuple:
         """
-        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)`` of eqs. (68)–(91); ``v``
-        is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
+        Return ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)`` of eqs. (68)–(91).
+
+        ``v`` is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
         """
         measured = mu is None
         return _control(phi, v, self._zero6 if measured else mu, measured, *self.out,
@@ -380,7 +388,8 @@ class NumbaData:
             n_sub: int, mu: np.ndarray, project: bool, rot: int, cos_min: float,
             dissipation: tuple) -> tuple[np.ndarray, np.ndarray, bool]:
         """
-        Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``);
+        Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``).
+
         ``dissipation`` is ``()`` or ``(damping, friction, v_friction)`` of the arm joints.
         """
         if dissipation:

@@ -80,8 +80,10 @@ class PaperModel:
     def control_terms_measured(self, phi: np.ndarray,
                                dphi: np.ndarray) -> tuple[np.ndarray, ControlTerms]:
         """
-        Return ``(mu, terms)`` for a measured state: its momentum (eq. 65) and the terms on
-        its level set (on which ``dphi`` lies by construction).
+        Return ``(mu, terms)`` for a measured state.
+
+        ``mu`` is its momentum (eq. 65) and ``terms`` the control terms on its level set (on
+        which ``dphi`` lies by construction).
 
         :raises SingularBaseError: Where the base Euler angles are singular.
         """

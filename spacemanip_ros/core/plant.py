@@ -90,8 +90,10 @@ class Plant:
 
     def joint_dissipation(self, dq: np.ndarray) -> np.ndarray:
         """
-        Return the joint dissipation torque ``d dq + f tanh(dq / v_f)`` (subtracted from the
-        arm torque), shape (n_arm,); its power ``dq . (...)`` is the energy lost per second.
+        Return the joint dissipation torque ``d dq + f tanh(dq / v_f)``, shape (n_arm,).
+
+        It is subtracted from the arm torque; its power ``dq . (...)`` is the energy lost per
+        second.
         """
         if not self.dissipation:
             return np.zeros(self.robot.n_arm)
@@ -154,10 +156,11 @@ class Plant:
 
     def out_of_range(self) -> str:
         """
-        Return why the state is no longer valid ("" while it is): the plant diverged
-        (:attr:`stopped`), or an arm joint is above its URDF velocity limit (a real arm's speed
-        protection would trip; past it the fixed-step integration is not accurate either).
-        Simulators stop on it.
+        Return why the state is no longer valid ("" while it is); simulators stop on it.
+
+        Either the plant diverged (:attr:`stopped`), or an arm joint is above its URDF velocity
+        limit (a real arm's speed protection would trip; past it the fixed-step integration is
+        not accurate either).
         """
         if self.stopped:
             return self.stopped

@@ -1,13 +1,12 @@
 """
-What both dynamics routes share: the result type of the control terms and the one name for the
-choice of route.
+What both dynamics routes share: the control terms' result type and the name of the route.
 
-The paper's route (:mod:`~spacemanip_ros.core.dynamics`, :mod:`~spacemanip_ros.core.reduction`,
-``dM/dphi`` tensors) and the fast route (:mod:`~spacemanip_ros.core.fast`, CRBA + RNEA, on the
-``numba`` or ``numpy`` backend) compute the same quantities; neither imports the other's types.
-The choice is called ``dynamics`` everywhere: :class:`~spacemanip_ros.core.plant.Plant`,
-:class:`~spacemanip_ros.core.fast.FastModel`, the controller, the scenario key and the
-controller node's parameter.
+The paper's route (:class:`~spacemanip_ros.core.paper.PaperModel`, ``dM/dphi`` tensors) and the
+fast route (:class:`~spacemanip_ros.core.fast.FastModel`, CRBA + RNEA, on the ``numba`` or
+``numpy`` backend) compute the same quantities behind one interface
+(:mod:`~spacemanip_ros.core.model`); neither imports the other's types. The choice is called
+``dynamics`` everywhere: :class:`~spacemanip_ros.core.plant.Plant`, the controller, the
+scenario keys ``plant.dynamics`` and ``controller.dynamics`` and the nodes' parameter.
 """
 
 from __future__ import annotations
