@@ -227,3 +227,44 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
         assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
     assert b[L.DAMPING] > 0.0  # the second case is damped
     assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp
+
+
+def _moving_step(ctrl, robot):
+    phi = np.concatenate([np.zeros(6), np.deg2rad([0, 20, -25, -60, 10, 20, 30])])
+    dphi = np.full(robot.n_dof, 0.05)
+    g = sm.forward_kinematics(robot, phi) @ exp_se3_general(np.full(6, 0.01))
+    return ctrl.step(phi, dphi, sm.Reference(g, np.full(6, 0.02), np.zeros(6)))[0]
+
+
+def test_set_gains_between_steps_equals_a_fresh_controller():
+    robot = sm.load_robot()
+    ctrl = sm.WorkspaceController(robot, **GAINS)
+    ctrl.set_gains(kp=[80, 80, 80, 70, 70, 70], kd=20.0, w_t=2.0, lambda0=150.0,
+                   effort_limits=5.0)
+    fresh = sm.WorkspaceController(robot, kp=[80, 80, 80, 70, 70, 70], kd=20.0, ki=10.0,
+                                   w_t=2.0, lambda0=150.0)
+    fresh.tau_max = np.full(robot.n_arm, 5.0)
+    tau = _moving_step(ctrl, robot)
+    assert np.array_equal(tau, _moving_step(fresh, robot))
+    assert np.abs(tau).max() <= 5.0
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"ki": 20.0}, r"Theorem 1.*Kd - Ki is not positive definite"),
+    ({"kp": [60.0] * 5}, "kp: expected a scalar, 6 values or a 6x6 matrix"),
+    ({"w_t": 0.0}, "w_t must be positive"),
+    ({"lambda0": -1.0}, "lambda0 must be >= 0"),
+    ({"effort_limits": [1.0, 2.0]}, "effort_limits must be 1 or 7 positive numbers"),
+    ({"kd": 30.0, "effort_limits": -1.0}, "effort_limits"),
+])
+def test_set_gains_refuses_naming_the_value_and_changes_nothing(change, message):
+    robot = sm.load_robot()
+    ctrl = sm.WorkspaceController(robot, **GAINS)
+    before = (ctrl.kp.copy(), ctrl.kd.copy(), ctrl.ki.copy(), ctrl.w_t, ctrl.lambda0,
+              ctrl.tau_max.copy())
+    with pytest.raises(sm.GainError, match=message):
+        ctrl.set_gains(**change)
+    with pytest.raises(sm.GainError, match=message):
+        ctrl.set_gains(**change, check_only=True)
+    after = (ctrl.kp, ctrl.kd, ctrl.ki, ctrl.w_t, ctrl.lambda0, ctrl.tau_max)
+    assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))

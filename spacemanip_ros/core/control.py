@@ -330,33 +330,25 @@ class WorkspaceController:
         if robot.n_arm < 6:
             raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "
                             "(Assumption 1)")
-        self.kp, self.kd, self.ki = as_gain(kp, "kp"), as_gain(kd, "kd"), as_gain(ki, "ki")
-        problems = check_gains(self.kp, self.kd, self.ki)
-        if problems and not allow_unsafe_gains:
-            raise GainError("gains refused: " + "; ".join(problems)
-                            + " (set allow_unsafe_gains to override)")
-        if problems:
-            warnings.warn("unsafe gains accepted: " + "; ".join(problems), stacklevel=2)
-        for name, val in (("dt", dt), ("w_t", w_t)):
-            if not (np.isfinite(val) and val > 0.0):
-                raise GainError(f"{name} must be positive and finite, got {val}")
-        if not (np.isfinite(lambda0) and lambda0 >= 0.0):
-            raise GainError(f"lambda0 must be >= 0 and finite, got {lambda0}")
+        self.robot = robot
+        self.allow_unsafe_gains = bool(allow_unsafe_gains)
+        self.kp = self.kd = self.ki = self.kp_inv = None
+        self.set_gains(kp, kd, ki, w_t, lambda0, robot.effort_limits)
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise GainError(f"dt must be positive and finite, got {dt}")
         if feedforward not in ("corrected", "paper"):
             raise GainError(f"feedforward must be 'corrected' or 'paper', got '{feedforward}'")
         if safety not in D.SAFETY_CHOICES:
             raise GainError(f"safety must be 'on' or 'off', got {safety!r}")
-        self.robot = robot
         self.safety = safety
         self.guards = (None if safety == "off" else
                        guards if isinstance(guards, Guards) else guards_from(guards))
         if self.guards is not None and not dt * self.guards.integral_leak <= 1.0:
             raise GainError(f"guard integral_leak * dt must be <= 1, got "
                             f"{self.guards.integral_leak} * {dt}")
-        self.dt, self.w_t, self.lambda0 = float(dt), float(w_t), float(lambda0)
+        self.dt = float(dt)
         self.literal = feedforward == "paper"
         self.integral_hold = bool(integral_hold)
-        self.kp_inv = np.linalg.inv(self.kp)
         self.fixed_mu = None if momentum is None else np.asarray(momentum, dtype=float)
         if self.fixed_mu is not None and self.fixed_mu.shape != (6,):
             raise GainError(f"momentum must have 6 entries, got shape {self.fixed_mu.shape}")
@@ -365,10 +357,56 @@ class WorkspaceController:
         self.model: DynamicsModel = dynamics_model(robot, dynamics)
         self.dynamics = self.model.dynamics
         self.law = (_numba_law() if self.dynamics == "numba" else None) or control_law
-        self.tau_max = np.asarray(robot.effort_limits, dtype=float)
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
         self.reset()
+
+    def set_gains(self, kp: float | np.ndarray | None = None, kd: float | np.ndarray | None = None,
+                  ki: float | np.ndarray | None = None, w_t: float | None = None,
+                  lambda0: float | None = None, effort_limits: float | np.ndarray | None = None,
+                  check_only: bool = False) -> None:
+        """
+        Set gains, damping and torque limits between steps; None keeps a value.
+
+        All values are checked before any is set, so a refused call changes nothing: the gains
+        against Theorem 1 (``allow_unsafe_gains`` turns a violation into a warning), ``w_t > 0``
+        and ``lambda0 >= 0`` (eq. 128), the limits positive, one or ``n_arm`` values. The
+        integral ``F_i`` is kept: the next :meth:`step` uses the new values.
+
+        :param check_only: Check the values and set nothing.
+        :raises GainError: For a refused value, naming it and the condition.
+        """
+        new_kp, new_kd, new_ki = (getattr(self, name) if k is None else as_gain(k, name)
+                                  for k, name in ((kp, "kp"), (kd, "kd"), (ki, "ki")))
+        problems = check_gains(new_kp, new_kd, new_ki)
+        if problems and not self.allow_unsafe_gains:
+            raise GainError("gains refused (Theorem 1): " + "; ".join(problems)
+                            + " (set allow_unsafe_gains to override)")
+        for name, val in (("w_t", w_t), ("lambda0", lambda0)):
+            if val is not None and not (np.isfinite(val) and (val > 0.0 if name == "w_t"
+                                                               else val >= 0.0)):
+                raise GainError(f"{name} must be {'positive' if name == 'w_t' else '>= 0'} "
+                                f"and finite, got {val}")
+        tau_max = None
+        if effort_limits is not None:
+            n = self.robot.n_arm
+            lim = np.asarray(effort_limits, dtype=float).ravel()
+            if lim.size not in (1, n) or not np.all(lim > 0.0):
+                raise GainError(f"effort_limits must be 1 or {n} positive numbers, got "
+                                f"{lim.tolist()}")
+            tau_max = np.broadcast_to(lim, (n,)).copy()
+        if check_only:
+            return
+        if problems:
+            warnings.warn("unsafe gains accepted: " + "; ".join(problems), stacklevel=2)
+        self.kp, self.kd, self.ki = new_kp, new_kd, new_ki
+        self.kp_inv = np.linalg.inv(self.kp)
+        if w_t is not None:
+            self.w_t = float(w_t)
+        if lambda0 is not None:
+            self.lambda0 = float(lambda0)
+        if tau_max is not None:
+            self.tau_max = tau_max
 
     def reset(self) -> None:
         """Clear the integral state ``F_i`` (eq. 109)."""

@@ -49,8 +49,6 @@ from spacemanip_ros.core.control import (
     TELEMETRY_FIELDS,
     WorkspaceController,
     active_guards,
-    as_gain,
-    check_gains,
 )
 from spacemanip_ros.core.terms import DYNAMICS
 
@@ -175,19 +173,19 @@ class ControllerNode(LifecycleNode):
             dynamics=pick("dynamics", "", D.DYNAMICS), safety=pick("safety", "", D.SAFETY),
             guards=guards)
         if v["effort_limits"]:
-            ctrl.tau_max = self._limits(v["effort_limits"])
+            ctrl.set_gains(effort_limits=v["effort_limits"])
         return ctrl
 
     # ---- run-time parameters ----------------------------------------------------------------
 
-    def _limits(self, values: list) -> np.ndarray:
-        n = self.robot.n_arm
-        if len(values) not in (1, n):
-            raise ValueError(f"parameter 'effort_limits' = {values}: needs 1 or {n} numbers")
-        lim = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
-        if not np.all(lim > 0.0):
-            raise ValueError(f"parameter 'effort_limits' = {values}: must be positive")
-        return lim
+    @staticmethod
+    def _gain_args(v: dict, names: tuple[str, ...] | set[str]) -> dict:
+        """Return the parameters ``names`` of ``v`` as ``WorkspaceController.set_gains`` args.
+
+        A list of one value is a scalar (one gain for every axis, one limit for every joint).
+        """
+        return {k: (v[k][0] if isinstance(v[k], list) and len(v[k]) == 1 else v[k])
+                for k in names}
 
     def _check_live(self, v: dict) -> str | None:
         """Why the run-time parameters ``v`` are refused (Theorem 1, limits), or None."""
@@ -197,17 +195,9 @@ class ControllerNode(LifecycleNode):
         if unset:
             return f"{', '.join(unset)}: a value is needed while configured (no unset)"
         try:
-            gains = [as_gain(v[k][0] if len(v[k]) == 1 else v[k], k) for k in ("kp", "kd", "ki")]
-            self._limits(v["effort_limits"])
+            self.ctrl.set_gains(**self._gain_args(v, LIVE), check_only=True)
         except ValueError as exc:  # GainError is a ValueError
             return str(exc)
-        problems = check_gains(*gains)
-        if problems:
-            return "Theorem 1: " + "; ".join(problems)
-        if v["w_t"] is not None and v["w_t"] <= 0.0:
-            return "w_t must be > 0"
-        if v["lambda0"] is not None and v["lambda0"] < 0.0:
-            return "lambda0 must be >= 0"
         return None
 
     def _on_params(self, names: set[str]) -> None:
@@ -216,15 +206,8 @@ class ControllerNode(LifecycleNode):
             self.pending |= live  # applied at the next control step
 
     def _apply_pending(self) -> None:
-        v, ctrl = self.params.values, self.ctrl
-        for k in sorted(self.pending):
-            if k in ("kp", "kd", "ki"):
-                setattr(ctrl, k, as_gain(v[k][0] if len(v[k]) == 1 else v[k], k))
-            elif k == "effort_limits":
-                ctrl.tau_max = self._limits(v[k])
-            else:
-                setattr(ctrl, k, float(v[k]))
-        ctrl.kp_inv = np.linalg.inv(ctrl.kp)
+        v = self.params.values
+        self.ctrl.set_gains(**self._gain_args(v, self.pending))
         self.get_logger().info("parameters applied at this step: " + ", ".join(
             f"{k}={v[k]}" for k in sorted(self.pending)))
         self.pending = set()
