@@ -1,6 +1,8 @@
 """
-spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipulators with
-non-zero momentum (ROS 2 Jazzy package). Public API re-exports only.
+spacemanip_ros: full-pose SE(3) workspace control of free-floating space manipulators.
+
+The manipulator's momentum need not be zero. A ROS 2 Jazzy package; this module holds public
+API re-exports only.
 """
 
 from .core.base_state import (
@@ -36,9 +38,10 @@ __all__ = [
 
 
 def __getattr__(name: str) -> object:
-    """Load ``run_campaign`` on first use: importing the package (every node does) must not
-    import the campaign tool, and ``python -m spacemanip_ros.tools.campaign`` must not find it
-    imported already (runpy warns).
+    """Load ``run_campaign`` on first use, not when the package is imported.
+
+    Importing the package (every node does) must not import the campaign tool, and
+    ``python -m spacemanip_ros.tools.campaign`` must not find it imported already (runpy warns).
     """
     if name == "run_campaign":
         from .tools.campaign import run_campaign  # noqa: PLC0415 - tools layer, on demand

@@ -1,5 +1,6 @@
-"""The rosbag2 bag directory: ``<run>/<run>_0.mcap`` (then ``_1``, ... at splits) and
-``<run>/metadata.yaml``.
+"""The rosbag2 bag directory: its MCAP files and its ``metadata.yaml``.
+
+A run's bag is ``<run>/<run>_0.mcap`` (then ``_1``, ... at splits) and ``<run>/metadata.yaml``.
 """
 
 from __future__ import annotations
@@ -27,8 +28,10 @@ def mcap_name(bag_dir: str | os.PathLike, index: int = 0) -> str:
 
 def mcap_files(bag_dir: str | os.PathLike) -> list[Path]:
     """
-    List the MCAP files of a bag directory, in split order (``ros2 bag reindex``'s pattern
-    ``<anything>_<digits>.mcap`` first, then any other ``.mcap``).
+    List the MCAP files of a bag directory, in split order.
+
+    The order is ``ros2 bag reindex``'s: its pattern ``<anything>_<digits>.mcap`` first, then any
+    other ``.mcap``.
 
     :param bag_dir: Bag directory.
     :returns: Paths of the storage files.

@@ -152,8 +152,10 @@ def type_hash(type_name: str) -> str:
 
 def message_class(type_name: str) -> type:
     """
-    Import the generated Python class of a message type (``rosidl_runtime_py`` is not shipped
-    in the PyPI ROS wheels, so this replaces its ``get_message``).
+    Import the generated Python class of a message type.
+
+    ``rosidl_runtime_py`` is not shipped in the PyPI ROS wheels, so this replaces its
+    ``get_message``.
 
     :param type_name: ``pkg/msg/Type``.
     :returns: The rosidl-generated class, usable with rclpy (de)serialization and publishers.

@@ -117,8 +117,10 @@ def profile_from_rclpy(qos: Any) -> QosProfile:
 
 def playback_qos(profiles: list[QosProfile], depth: int = 10) -> Any:
     """
-    Choose the QoS a player offers, as rosbag2 does: the recorded reliability and durability when
-    every offer agrees on them, else reliable/volatile; history keep_last(depth) either way.
+    Choose the QoS a player offers, as rosbag2 does.
+
+    Reliability and durability are the recorded ones when every offer agrees on them, else
+    reliable/volatile; history is keep_last(depth) either way.
 
     :param profiles: Offered profiles recorded for the topic.
     :param depth: Keep-last depth of the player's publisher.

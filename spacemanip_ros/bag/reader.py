@@ -71,7 +71,11 @@ class TopicData:
         return int(self.t.shape[0])
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """:returns: ``fields[name]``. :raises BagError: naming the topic if absent."""
+        """
+        Return ``fields[name]``.
+
+        :raises BagError: Naming the topic, if the field is absent.
+        """
         if name not in self.fields:
             raise BagError(self.topic, f"field {name}",
                            f"not in {self.type} data; have {sorted(self.fields)}")

@@ -51,6 +51,8 @@ EXIT_WRITE_FAILED = 1
 
 def subscription_qos(best_effort: bool = False) -> QoSProfile:
     """
+    Return the QoS profile of the recorder's readers.
+
     :param best_effort: Match best-effort publishers too (reliable readers cannot).
     :returns: KEEP_ALL, volatile, reliable (or best-effort) QoS of the recorder's readers.
     """
@@ -155,8 +157,9 @@ class Recorder(Node):
     # ------------------------------------------------------------------------- shutdown
     def drain(self, executor: Any, quiet_s: float = 0.2, limit_s: float = 3.0) -> None:
         """
-        Process messages DDS already holds, until none arrived for ``quiet_s`` (at most
-        ``limit_s``).
+        Process the messages DDS already holds, until none arrived for ``quiet_s``.
+
+        It stops after ``limit_s`` at most.
 
         :param executor: Executor the node is added to.
         """
@@ -169,13 +172,13 @@ class Recorder(Node):
 
 
 def write_failure_text(bag: BagWriter, err: BagWriteError) -> str:
-    """:returns: The one ERROR line of a recording the storage cut short."""
+    """Return the one ERROR line of a recording the storage cut short."""
     return (f"bag incomplete: {err}; {bag.message_count} messages written "
             f"into {len(bag.files)} file(s) ({bag.bytes_on_disk} bytes on disk)")
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-    """:returns: Parsed command line (ROS arguments removed)."""
+    """Parse the command line (ROS arguments removed)."""
     parser = argparse.ArgumentParser(
         prog="recorder", description="Record topics into a rosbag2-layout MCAP bag directory.")
     parser.add_argument("--output", "-o", required=True, help="bag directory, e.g. bags/run1")

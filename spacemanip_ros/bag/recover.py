@@ -49,6 +49,8 @@ class FileRecovery:
 
 def is_finished(path: Path) -> bool:
     """
+    Tell whether an MCAP file is finished.
+
     :param path: MCAP file.
     :returns: Whether a seeking reader finds its footer and summary.
     """

@@ -147,7 +147,7 @@ class Player(Node):
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-    """:returns: Parsed command line (ROS arguments removed)."""
+    """Parse the command line (ROS arguments removed)."""
     parser = argparse.ArgumentParser(prog="replay", description="Republish a bag's messages.")
     parser.add_argument("bag", help="bag directory (bags/<run>) or .mcap file")
     parser.add_argument("--rate", "-r", type=float, default=1.0, help="rate factor (> 0)")
@@ -163,6 +163,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def select_topics(bag: str | os.PathLike, wanted: Sequence[str] | None) -> list[TopicInfo]:
     """
+    Return the bag's topics, only the ``wanted`` ones unless it is None.
+
     :returns: The bag's topics, filtered.
     :raises BagError: If a wanted topic is not in the bag.
     """
@@ -176,8 +178,10 @@ def select_topics(bag: str | os.PathLike, wanted: Sequence[str] | None) -> list[
 
 
 def with_recorded_clock(bag: str | os.PathLike, topics: list[TopicInfo]) -> list[TopicInfo]:
-    """Return ``topics`` plus the bag's recorded ``/clock`` when it has one (``--clock auto``:
-    a filtered replay keeps the messages' own time base, e.g. simulation time).
+    """Return ``topics`` plus the bag's recorded ``/clock`` when it has one.
+
+    This is ``--clock auto``: a filtered replay keeps the messages' own time base, e.g.
+    simulation time.
     """
     if any(t.name == CLOCK_TOPIC for t in topics):
         return topics

@@ -1,6 +1,8 @@
 """
-Raw access to a finished bag directory: its topics (type, QoS, hash) and its serialized messages
-in log-time order, straight from the MCAP files (``mcap`` package, no rclpy).
+Raw access to a finished bag directory: its topics and its serialized messages.
+
+Topics come with their type, QoS and hash, messages in log-time order, straight from the MCAP
+files (``mcap`` package, no rclpy).
 """
 
 from __future__ import annotations

@@ -117,7 +117,7 @@ class _DirectFile:
         return self._file.tell()
 
     def size(self) -> int:
-        """:returns: Bytes on disk (also after a partial write)."""
+        """Return the bytes on disk (also after a partial write)."""
         return os.fstat(self._file.fileno()).st_size
 
     def flush(self) -> None:
@@ -225,8 +225,7 @@ class BagWriter:
 
     def open(self) -> None:
         """
-        Create the directory and the first MCAP file, write the header and the first rosbag2
-        record.
+        Create the directory and the first MCAP file; write its header and first rosbag2 record.
 
         :raises BagError: If the MCAP file already exists or cannot be created.
         :raises BagWriteError: If the storage refuses the first writes.
@@ -243,8 +242,10 @@ class BagWriter:
 
     def close(self) -> None:
         """
-        Finish the current MCAP (final rosbag2 record, summary, footer), close it, write
-        metadata.yaml. After a write failure, only close the file (see the module docstring).
+        Finish the current MCAP, close it and write metadata.yaml.
+
+        Finishing writes the final rosbag2 record, the summary and the footer. After a write
+        failure, only close the file (see the module docstring).
 
         Safe to call twice; the second call does nothing.
 
@@ -316,7 +317,7 @@ class BagWriter:
         return channel.channel_id
 
     def has_topic(self, topic: str) -> bool:
-        """:returns: Whether ``topic`` is registered."""
+        """Return whether ``topic`` is registered."""
         return topic in self._channels
 
     @property
@@ -433,7 +434,7 @@ class BagWriter:
                       "topic_type_hash": channel.info.type_description_hash})
 
     def _finish_file(self) -> None:
-        """Final rosbag2 record, summary and footer of the current file; close it."""
+        """Write the final rosbag2 record, summary and footer of the current file; close it."""
         current = self._current()
         done = self._finished + [current.info()]
         try:

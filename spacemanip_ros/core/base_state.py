@@ -1,6 +1,8 @@
 """
-Conversions between the base coordinates ``theta`` (eq. 15, first six screws) and the base
-pose and body twist that a navigation filter or ``nav_msgs/Odometry`` carries.
+Conversions between the base coordinates ``theta`` (eq. 15) and the base pose and body twist.
+
+``theta`` are the coordinates of the first six screws; the pose and body twist are what a
+navigation filter or ``nav_msgs/Odometry`` carries.
 
 The base coordinates are three translations along the world axes followed by three rotations
 about the base centre of mass (any order of each kind; the paper's is z, y, x then z, y, x), so

@@ -1,6 +1,8 @@
 """
-Offline closed loop (section 10): the plant integrated between control instants, the
-controller at ``dt`` with zero-order hold.
+Offline closed loop (section 10): plant and controller stepped together, without ROS.
+
+The plant is integrated between control instants, the controller runs at ``dt`` with
+zero-order hold.
 
 Semantics (the lockstep node set reproduces them): ``t_k = k dt`` for ``k = 0 .. K-1``;
 ``ref_k = traj(t_k)``; ``tau_k = controller(phi_k, dphi_k, ref_k)``; the plant then integrates

@@ -74,7 +74,7 @@ def _jacobi_eig(A, Q, e):  # pragma: no cover - compiled
 
 @_jit
 def _gram(J, A):  # pragma: no cover - compiled
-    """``A = J J^T`` (6x6)."""
+    """Write the Gram matrix ``A = J J^T`` (6x6) into ``A``."""
     for i in range(6):
         for j in range(6):
             acc = 0.0
@@ -122,8 +122,9 @@ def _transport(Rt, q, a, out):  # pragma: no cover - compiled
 @_jit
 def _manipulability_gradient(J_b, G, Qg, eg, P, out):  # pragma: no cover - compiled
     """
-    ``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``);
-    ``G, Qg, eg, P`` scratch for ``J_b J_b^T``, its eigen-decomposition and ``G^-1 J_b``.
+    Write ``d w_a / d q`` into ``out`` (eq. S4, as ``control.manipulability_gradient``).
+
+    ``G, Qg, eg, P`` are scratch for ``J_b J_b^T``, its eigen-decomposition and ``G^-1 J_b``.
     """
     _gram(J_b, G)
     _jacobi_eig(G, Qg, eg)
@@ -157,7 +158,8 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_re
                     kp, kd, ki, kp_inv, w_t, lambda0, literal, guards, m6, v6, vn, m6n,
                     out):  # pragma: no cover - compiled
     """
-    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law;
+    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law.
+
     ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``m6, v6, vn, m6n``: a :class:`Scratch`.
     """
     n = J_star.shape[1]

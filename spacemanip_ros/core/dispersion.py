@@ -1,7 +1,8 @@
 """
-Dispersions: what is uncertain in a campaign and how it is distributed (a validated
-:class:`DispersionSpec`), the draws of one run, and the plant, initial state and sensor models
-they give.
+Dispersions: what is uncertain in a campaign, the draws of one run and the models they give.
+
+What is uncertain and how it is distributed is a validated :class:`DispersionSpec`; a run's
+draws give its plant, initial state and sensor models.
 
 The controller keeps the scenario's nominal model: only the plant (masses, inertias, centres of
 mass), the initial state and the sensor/actuator models between them are dispersed.
@@ -35,8 +36,9 @@ _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 @dataclass(frozen=True)
 class Dist:
-    """One distribution: ``uniform`` (a = low, b = high), ``normal`` (a = mean, b = sigma),
-    ``fixed`` (a = value).
+    """One distribution of a dispersed quantity: its ``kind`` and parameters ``a, b``.
+
+    ``uniform`` (a = low, b = high), ``normal`` (a = mean, b = sigma), ``fixed`` (a = value).
     """
 
     kind: str
@@ -156,10 +158,12 @@ class Draw:
 
 def dispersed_urdf(nominal: RobotModel, draw: Draw) -> str:
     """
-    Return the URDF of the plant ``nominal`` with the draw's masses, inertias and centres of
-    mass written into its ``<inertial>`` elements (masses as the nominal model carries them,
-    e.g. Table 3's, times the mass scale; inertias scaled with the nominal mass, as eq. 129
-    implies, times the inertia scale; CoM origins moved by the offset, in the link frame).
+    Return the URDF of the plant ``nominal`` with the draw's mass properties in ``<inertial>``.
+
+    The draw's masses, inertias and centres of mass are written into its ``<inertial>`` elements:
+    masses as the nominal model carries them (e.g. Table 3's) times the mass scale; inertias
+    scaled with the nominal mass, as eq. 129 implies, times the inertia scale; CoM origins moved
+    by the offset, in the link frame.
     """
     root = ET.parse(nominal.urdf_path).getroot()
     for link in root.findall("link"):
@@ -202,8 +206,9 @@ def initial_state(scenario: Scenario, draw: Draw) -> tuple[np.ndarray, np.ndarra
 
 class SampledTrajectory:
     """
-    A trajectory whose samples are computed once and reused (read-only) by every run that
-    starts at the same pose: sampling is pure Python and a third of an offline run's time.
+    A trajectory sampled once and reused (read-only) by every run that starts at the same pose.
+
+    Sampling is pure Python and a third of an offline run's time.
     """
 
     def __init__(self, trajectory: Trajectory) -> None:
@@ -221,8 +226,10 @@ class SampledTrajectory:
 def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
              trajectories: dict | None = None) -> tuple[ClosedLoopResult, RobotModel]:
     """
-    Run a scenario offline with a draw: dispersed plant and initial state, the draw's sensor
-    and actuator models, the scenario's nominal controller (as :func:`run_scenario`).
+    Run a scenario offline with a draw (as :func:`run_scenario`).
+
+    The run has the dispersed plant and initial state, the draw's sensor and actuator models
+    and the scenario's nominal controller.
 
     The trajectory starts at the output pose of the draw's true initial state (the controller's
     kinematics), as the trajectory node does with the initial-state parameters.

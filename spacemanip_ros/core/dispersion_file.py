@@ -1,7 +1,8 @@
 """
-Dispersion files (``config/campaigns/*.yaml``): loading and validation into a
-:class:`~.dispersion.DispersionSpec`; every error names the file, the key and the value, and
-comes before any run.
+Dispersion files (``config/campaigns/*.yaml``): loading and validation.
+
+A file loads into a :class:`~.dispersion.DispersionSpec`; every error names the file, the key
+and the value, and comes before any run.
 
 File layout (every key optional except that distributions need their parameters)::
 
@@ -53,7 +54,7 @@ class DispersionError(SpacemanipError):
 
 
 def _number(path: str, key: str, val: object) -> float:
-    """A finite number; also ``1e-3`` written without a dot (a string to YAML 1.1)."""
+    """Return a finite number; also ``1e-3`` written without a dot (a string to YAML 1.1)."""
     x = None
     if isinstance(val, (int, float)) and not isinstance(val, bool):
         x = float(val)

@@ -1,6 +1,7 @@
 """
-The one fixed-step integrator of the plant: a classical fourth-order Runge–Kutta step of
-eq. (51) written as first-order ODE ``d/dt (phi, dphi) = (dphi, ddphi)``.
+The one fixed-step integrator of the plant: a classical fourth-order Runge–Kutta step.
+
+It integrates eq. (51) written as first-order ODE ``d/dt (phi, dphi) = (dphi, ddphi)``.
 
 :func:`make_rk4_step` builds the step as plain Python that numba can also compile: the Python
 plant loop builds it around a Python forward-dynamics function, the compiled plant loop
@@ -17,8 +18,10 @@ import numpy as np
 
 def make_rk4_step(fd: Callable) -> Callable:
     """
-    Return ``rk4_step(phi, dphi, tau, h, args) -> (phi, dphi)``: one RK4 step of length ``h``
-    with ``ddphi = fd(phi, dphi, tau, *args)`` held at the zero-order-hold torque ``tau``.
+    Return ``rk4_step(phi, dphi, tau, h, args) -> (phi, dphi)``, one RK4 step of length ``h``.
+
+    The step integrates ``ddphi = fd(phi, dphi, tau, *args)`` held at the zero-order-hold
+    torque ``tau``.
 
     A closure over ``fd`` (not a function argument) so that numba compiles the call to a
     compiled ``fd`` directly and can cache the kernels that use the step.

@@ -337,7 +337,11 @@ def _parse_tree(urdf_xml: str, path: str) -> _Tree:
 
 
 def _base_link(tree: _Tree) -> str:
-    """An inertia-less root joined by one floating joint is a 'world' frame: use its child."""
+    """
+    Return the base link: the root, or the child of a 'world' root.
+
+    An inertia-less root joined by one floating joint is a 'world' frame: use its child.
+    """
     root_children = tree.children_of[tree.root_link]
     if (tree.links[tree.root_link].find("inertial") is None and len(root_children) == 1
             and root_children[0].get("type") == "floating"):
@@ -374,8 +378,10 @@ def _joint_screws(j: ET.Element, g: np.ndarray, order: tuple[str, ...],
 
 def _walk_chain(tree: _Tree, base_link: str, order: tuple[str, ...], path: str) -> _Chain:
     """
-    Walk the tree from the base: each link's pose at the zero configuration (relative to the
-    base link frame), the coordinates preceding it, the screws, limits and ``<dynamics>``.
+    Walk the tree from the base, collecting the chain.
+
+    The chain holds each link's pose at the zero configuration (relative to the base link
+    frame), the coordinates preceding it, the screws, limits and ``<dynamics>``.
     """
     chain = _Chain({base_link: np.eye(4)}, {base_link: 6}, {base_link: base_link}, [])
     stack = [base_link]
@@ -409,8 +415,9 @@ def _walk_chain(tree: _Tree, base_link: str, order: tuple[str, ...], path: str) 
 
 def _rigid_groups(tree: _Tree, chain: _Chain, path: str) -> list[str]:
     """
-    Return the head links of the rigid groups in visit order, checking the chain is serial:
-    each rigid group carries at most one moving child group.
+    Return the head links of the rigid groups in visit order, checking the chain is serial.
+
+    The chain is serial when each rigid group carries at most one moving child group.
     """
     heads = [n for n in chain.visit_order if chain.group_of[n] == n]
     child_groups: dict[str, list[str]] = {}
@@ -428,9 +435,10 @@ def _merge_group(tree: _Tree, chain: _Chain, links: list[str], masses: dict | No
                  link_mass: dict, body_names: list, path: str,
                  ) -> tuple[float, np.ndarray, np.ndarray]:
     """
-    Merge the links of one rigid group: return its mass, centre of mass and inertia about it
-    (base-link frame), recording each link's mass in ``link_mass`` and massive links in
-    ``body_names``.
+    Merge the links of one rigid group: return its mass, centre of mass and inertia about it.
+
+    The centre of mass and inertia are in the base-link frame. Each link's mass is recorded in
+    ``link_mass`` and massive links in ``body_names``.
     """
     m_tot, first_moment, parts = 0.0, np.zeros(3), []
     for ln in links:
@@ -507,8 +515,9 @@ def _assemble(tree: _Tree, chain: _Chain, heads: list[str], base_link: str,
 
 def _dynamics(joint: ET.Element, path: str) -> tuple[float, float]:
     """
-    Return ``(damping, friction)`` of the joint's ``<dynamics>`` (URDF: viscous damping in
-    N·m·s/rad or N·s/m, Coulomb friction in N·m or N); both 0 if absent.
+    Return ``(damping, friction)`` of the joint's ``<dynamics>``; both 0 if absent.
+
+    URDF units: viscous damping in N·m·s/rad or N·s/m, Coulomb friction in N·m or N.
     """
     el = joint.find("dynamics")
     if el is None:

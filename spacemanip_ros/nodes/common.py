@@ -1,6 +1,8 @@
 """
-Plumbing shared by the nodes: QoS profiles, counted and gated outputs, the diagnostics
-reporter, the executor and the ``main()`` skeleton (``run_node``).
+Plumbing shared by the nodes.
+
+QoS profiles, counted and gated outputs, the diagnostics reporter, the executor and the
+``main()`` skeleton (``run_node``).
 """
 
 from __future__ import annotations
@@ -83,16 +85,18 @@ class CountingPublisher:
         self.count += 1
 
     def get_subscription_count(self) -> int:
-        """Number of matched subscriptions."""
+        """Return the number of matched subscriptions."""
         return self.pub.get_subscription_count()
 
 
 class Outputs:
     """
-    A node's publishers, counted, and gated on a recorder: with ``wait_for`` set (a node
-    name, e.g. ``recorder``), :meth:`ready` is False until that node subscribes to every output
-    topic and every subscription the graph shows is matched — so a recorded run loses nothing.
-    Once ready it stays ready. Nodes publish nothing while not ready.
+    A node's publishers, counted, and gated on a recorder.
+
+    With ``wait_for`` set (a node name, e.g. ``recorder``), :meth:`ready` is False until that
+    node subscribes to every output topic and every subscription the graph shows is matched — so
+    a recorded run loses nothing. Once ready it stays ready. Nodes publish nothing while not
+    ready.
     """
 
     def __init__(self, node: Node, wait_for: str = "") -> None:
@@ -109,7 +113,7 @@ class Outputs:
         return pub
 
     def ready(self) -> bool:
-        """True once every output topic is matched with the awaited subscriber node."""
+        """Return True once every output topic is matched with the awaited subscriber node."""
         if self._ready:
             return True
         for pub in self.pubs:
@@ -189,8 +193,10 @@ class Diagnostics:
 def plumbing(node: Node, params: list[Param],
              label: str) -> tuple[ParamTable, Outputs, Diagnostics]:
     """
-    Declare a node's parameters (``params`` must include :data:`WAIT_FOR_RECORDER`) and create
-    its counted, recorder-gated outputs and its diagnostics reporter.
+    Declare a node's parameters and create its outputs and its diagnostics reporter.
+
+    ``params`` must include :data:`WAIT_FOR_RECORDER`; the outputs are counted and gated on the
+    recorder.
     """
     table = ParamTable(node, params)
     outputs = Outputs(node, table["wait_for_recorder"])
@@ -199,8 +205,10 @@ def plumbing(node: Node, params: list[Param],
 
 def make_executor() -> Executor:
     """
-    Return rclpy's C++ ``EventsExecutor`` (``rclpy.experimental`` in Jazzy), or the
-    ``SingleThreadedExecutor`` where it is missing or ``SPACEMANIP_EXECUTOR=single``.
+    Return rclpy's C++ ``EventsExecutor``, else the ``SingleThreadedExecutor``.
+
+    The ``EventsExecutor`` is in ``rclpy.experimental`` in Jazzy; the ``SingleThreadedExecutor``
+    is returned where it is missing or ``SPACEMANIP_EXECUTOR=single``.
 
     The events executor dispatches each message without rebuilding a wait set of every entity
     (a lifecycle node has ~15 services) for each callback.
@@ -227,7 +235,7 @@ STOP_GRACE = 2.0
 
 
 def _in_ctypes_callback(frame: FrameType | None) -> bool:
-    """True inside llvmlite's ctypes callbacks (numba compiling), which swallow exceptions."""
+    """Return True inside llvmlite's ctypes callbacks (numba compiling): they swallow errors."""
     while frame is not None:
         if LLVMLITE_BINDING in frame.f_code.co_filename:
             return True
@@ -237,9 +245,11 @@ def _in_ctypes_callback(frame: FrameType | None) -> bool:
 
 class StopSignals:
     """
-    SIGINT and SIGTERM of a node process, replacing rclpy's handlers (which shut the context
-    down under running callbacks: their publishes then fail with "publisher's context is
-    invalid" and every later log line with "Failed to publish log message to rosout").
+    SIGINT and SIGTERM of a node process, replacing rclpy's handlers.
+
+    rclpy's handlers shut the context down under running callbacks: their publishes then fail
+    with "publisher's context is invalid" and every later log line with "Failed to publish log
+    message to rosout".
 
     While ``phase`` is ``"starting"`` (init, node construction, autostart: a first run may
     compile kernels for seconds) a signal raises :class:`KeyboardInterrupt` at once. While
@@ -274,8 +284,10 @@ class StopSignals:
         raise KeyboardInterrupt
 
     def exiting(self) -> None:
-        """Ignore both signals from now on: the process is exiting (Python's finalization would
-        otherwise restore the default handlers, and a signal then kills it, status -15).
+        """Ignore both signals from now on: the process is exiting.
+
+        Python's finalization would otherwise restore the default handlers, and a signal then
+        kills it (status -15).
         """
         self.phase = "closing"
         for sig in (signal.SIGINT, signal.SIGTERM):

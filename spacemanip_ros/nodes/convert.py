@@ -1,7 +1,8 @@
 """
-Message conversions of the topic contract (README, "ROS 2 node set"): numpy <-> ROS messages,
-with every incoming field checked. A bad message raises :class:`InputError` whose text names
-the topic, the field and (for joint states) the joint, so a node can log it and publish a
+Message conversions of the topic contract (README, "ROS 2 node set"): numpy <-> ROS messages.
+
+Every incoming field is checked. A bad message raises :class:`InputError` whose text names the
+topic, the field and (for joint states) the joint, so a node can log it and publish a
 diagnostic.
 
 Poses are 4x4 matrices here and position + quaternion (x, y, z, w) on the wire; twists are
@@ -217,8 +218,10 @@ def reference_msg(ref: Reference, frame: str, stamp_ns: int, world: str = WORLD_
 
 def check_frame(topic: str, field: str, given: str, expected: str, prefix: str = "") -> None:
     """
-    Check that a message's frame names ``expected`` (bare or with the robot's ``prefix``; an
-    empty ``header.frame_id`` counts as the expected frame); else ``InputError``.
+    Check that a message's frame names ``expected``; else raise ``InputError``.
+
+    The name may be bare or carry the robot's ``prefix``; an empty ``header.frame_id`` counts as
+    the expected frame.
     """
     if field == "header.frame_id" and not given:
         return
@@ -231,8 +234,10 @@ def check_frame(topic: str, field: str, given: str, expected: str, prefix: str =
 def parse_reference(msg: MultiDOFJointTrajectory, topic: str, world: str = WORLD_FRAME,
                     output: str | None = None, prefix: str = "") -> Reference:
     """
-    Return the :class:`Reference` of the first point, checked to be in frame ``world`` and for
-    the joint (frame) ``output`` when given; else ``InputError``.
+    Return the :class:`Reference` of the first point of a reference message.
+
+    The point is checked to be in frame ``world`` and for the joint (frame) ``output`` when
+    given; else ``InputError`` is raised.
     """
     check_frame(topic, "header.frame_id", msg.header.frame_id, world)
     if output is not None:

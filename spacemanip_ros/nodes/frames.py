@@ -1,7 +1,9 @@
 """
-Frames of a robot on the ROS graph (REP 103/105): the ``world_frame`` and ``frame_prefix``
-parameters, and the TF tree of the URDF chain as the simulator publishes it — what
-robot_state_publisher would publish, which cannot place a floating base from /joint_states.
+Frames of a robot on the ROS graph (REP 103/105).
+
+The ``world_frame`` and ``frame_prefix`` parameters, and the TF tree of the URDF chain as the
+simulator publishes it — what robot_state_publisher would publish, which cannot place a floating
+base from /joint_states.
 
 ``world_frame -> <prefix>base_link`` is the base link's pose, then one transform per URDF joint
 (parent link -> child link); fixed joints go on ``/tf_static`` once, the others on ``/tf`` with
@@ -64,8 +66,10 @@ def _vec(text: str | None, default: str) -> np.ndarray:
 
 class TfTree:
     """
-    The URDF chain as TF edges, computed as robot_state_publisher does: each joint's transform
-    is its ``<origin>`` followed by the motion about (along) its axis by the joint value.
+    The URDF chain as TF edges, computed as robot_state_publisher does.
+
+    Each joint's transform is its ``<origin>`` followed by the motion about (along) its axis by
+    the joint value.
 
     :param robot: The model (its links are the tree's nodes; it was loaded from ``urdf_xml``,
         so the URDF is valid).

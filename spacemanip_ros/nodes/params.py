@@ -1,8 +1,9 @@
 """
-Declarative parameter tables for the nodes: one :class:`Param` per parameter, declared once
-with a full ``ParameterDescriptor`` (description, range, read-only) and a validator whose
-message names the parameter and the value. Values are cached on the node and refreshed only
-when a parameter changes (never read per tick).
+Declarative parameter tables for the nodes: one :class:`Param` per parameter.
+
+Each is declared once with a full ``ParameterDescriptor`` (description, range, read-only) and a
+validator whose message names the parameter and the value. Values are cached on the node and
+refreshed only when a parameter changes (never read per tick).
 
 Floating-point parameters (and lists of them) are declared with dynamic typing and coerced:
 ``-p kp:=60``, ``kp:=60.0``, ``kp:=[60, 60, 60, 60, 60, 60]`` and (for a list) the scalar
@@ -69,13 +70,16 @@ class Param:
         return Parameter(self.name, value=self.default).type_
 
     def numeric(self) -> bool:
-        """True for a float or float-list parameter (dynamically typed, coerced)."""
+        """Return True for a float or float-list parameter (dynamically typed, coerced)."""
         return self.ptype() in NUMERIC
 
     def coerce(self, value: Any) -> Any:
         """
-        Return ``value`` as the declared type: an int as a float, a number or numbers as a
-        float list. :raises ValueError: naming the parameter, for a value of another type.
+        Return ``value`` as the declared type.
+
+        An int becomes a float; a number or numbers become a float list.
+
+        :raises ValueError: Naming the parameter, for a value of another type.
         """
         if value is None or not self.numeric():
             return value

@@ -1,6 +1,8 @@
 """
-Resolution of the model-related node parameters: a scenario supplies defaults, explicit
-parameters override them. Shared by the simulator, trajectory and controller nodes.
+Resolution of the model-related node parameters.
+
+A scenario supplies defaults, explicit parameters override them. Shared by the simulator,
+trajectory and controller nodes.
 """
 
 from __future__ import annotations

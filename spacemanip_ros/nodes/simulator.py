@@ -381,9 +381,11 @@ class SimulatorNode(LifecycleNode):
 
     def _realtime_tick(self) -> None:
         """
-        One real-time step. Deadlines missed = periods without a step: a tick that comes
-        ``n dt`` after the previous one (n >= 2, rounded) missed ``n - 1`` (the timer drops the
-        periods it could not serve; the ticks after it are on their new schedule).
+        Take one real-time step, counting the deadlines missed since the previous one.
+
+        Deadlines missed = periods without a step: a tick that comes ``n dt`` after the previous
+        one (n >= 2, rounded) missed ``n - 1`` (the timer drops the periods it could not serve;
+        the ticks after it are on their new schedule).
         """
         now = time.monotonic()
         missed = round((now - self.last_tick) / self.dt) - 1 if self.last_tick < now else 0

@@ -1,10 +1,12 @@
 """
-Trajectory node: publishes the desired output state on ``ee/reference`` (one-point
-``MultiDOFJointTrajectory``: pose, body twist, body acceleration; stamp = the time it is for),
-``ee/desired_pose`` and the TF ``world_frame -> <prefix>ee_desired`` for every new stamp of
-its robot's ``joint_states`` (``time_source: joint_states``, default: two robots in one domain
-each follow their own simulator) or of ``/clock`` (``time_source: clock``). ``ee/goal`` must be
-in ``world_frame``. Robot topics are relative (``__ns`` moves them).
+Trajectory node: publishes the desired output state for every new stamp of its time source.
+
+Outputs are ``ee/reference`` (one-point ``MultiDOFJointTrajectory``: pose, body twist, body
+acceleration; stamp = the time it is for), ``ee/desired_pose`` and the TF
+``world_frame -> <prefix>ee_desired``. The stamps are those of its robot's ``joint_states``
+(``time_source: joint_states``, default: two robots in one domain each follow their own
+simulator) or of ``/clock`` (``time_source: clock``). ``ee/goal`` must be in ``world_frame``.
+Robot topics are relative (``__ns`` moves them).
 
 The trajectory is the scenario's (from the output pose at the initial state), or a hold of that
 pose. A ``/ee/goal`` pose starts a smooth feasible SE(3) move from the current reference

@@ -78,8 +78,10 @@ def load_task(task: CampaignTask) -> tuple[Scenario, DispersionSpec]:
 
 def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult | None]:
     """
-    Run ``index`` of the campaign: its table row and its closed-loop arrays (None, and an
-    error row, when the run raised: e.g. a noisy base pose on the Euler singularity).
+    Run ``index`` of the campaign; return its table row and its closed-loop arrays.
+
+    The arrays are None, and the row an error row, when the run raised (e.g. a noisy base pose
+    on the Euler singularity).
     """
     scen, spec, trajectories = _loaded(task)
     draw = spec.draw(task.seed, index)
@@ -282,8 +284,10 @@ def replay_offline(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResu
 
 def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
     """
-    Return the node parameters that make the three nodes run the draw of run ``index``: the
-    dispersed plant URDF (written to ``out_dir``), the initial state, the sensor model.
+    Return the node parameters that make the three nodes run the draw of run ``index``.
+
+    They set the dispersed plant URDF (written to ``out_dir``), the initial state and the sensor
+    model.
     """
     scen, spec = load_task(task)
     draw = spec.draw(task.seed, index)
@@ -304,9 +308,10 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
 
 def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
     """
-    Run the draw of run ``index`` through the three nodes (lockstep, recorded) and compare the
-    recorded torque commands, paired with the offline instants by the stamp they answer, with
-    the offline replay.
+    Run the draw of run ``index`` through the three nodes and compare it with the offline replay.
+
+    The nodes run in lockstep, recorded; the recorded torque commands, paired with the offline
+    instants by the stamp they answer, are compared with the offline replay.
 
     :returns: ``{"bag": path, "steps": instants with a recorded command, "offline_steps": K,
         "max_torque_difference": Nm}`` (inf when an instant has no command).

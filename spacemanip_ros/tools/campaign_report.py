@@ -1,6 +1,8 @@
 """
-Campaign results: the metrics of one run (a table row), the tables (Parquet, CSV), the summary
-(``summary.md``: success rate with its Wilson interval, percentiles, worst runs) and the figures.
+Campaign results: metrics of one run (a table row), tables (Parquet, CSV), summary, figures.
+
+The summary (``summary.md``) gives the success rate with its Wilson interval, percentiles and
+the worst runs.
 
 Errors over time are the controller's telemetry (its measured state, its nominal kinematics);
 the final errors are the true ones (the plant's state and kinematics against the reference):
@@ -59,8 +61,9 @@ def _row(draw: Draw, joint_names: tuple[str, ...], stop_reason: str, failed: lis
 def run_metrics(result: ClosedLoopResult, plant_robot: RobotModel, spec: DispersionSpec,
                 draw: Draw, completed_steps: int) -> dict:
     """
-    Return one table row: run index, success, stop reason, metrics, per-joint maximum torques
-    and the drawn values (columns ``d.<name>``).
+    Return one table row: run index, success, stop reason, metrics, torques, drawn values.
+
+    The torques are the per-joint maxima; the drawn values are in columns ``d.<name>``.
 
     :param completed_steps: The scenario's number of steps (a shorter run stopped early).
     """

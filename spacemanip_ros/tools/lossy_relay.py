@@ -1,6 +1,8 @@
 """
-A slow, lossy link in user space: ``python -m spacemanip_ros.tools.lossy_relay --tun DEV
---delay-ms 20 --jitter-ms 5 --loss 0.02 [--seed 1]``.
+A slow, lossy link in user space, relaying the datagrams routed into a TUN device.
+
+``python -m spacemanip_ros.tools.lossy_relay --tun DEV --delay-ms 20 --jitter-ms 5 --loss 0.02
+[--seed 1]``.
 
 This kernel has no ``netem`` qdisc and no iptables, so :mod:`.two_hosts` routes the traffic
 between its two hosts through a middle namespace whose policy routing sends every forwarded

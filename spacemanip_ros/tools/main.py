@@ -1,6 +1,7 @@
 """
-The main job: the paper's section-10 scenarios through the three ROS 2 nodes, recorded, then
-the report computed from the bags and written next to them.
+The main job: the paper's section-10 scenarios through the three ROS 2 nodes, then the report.
+
+The runs are recorded; the report is computed from the bags and written next to them.
 
 ``python -m spacemanip_ros.tools.main [--out DIR]`` (README command (a)):
 

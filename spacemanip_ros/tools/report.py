@@ -132,7 +132,7 @@ def singularity_rows(run: RunData, pinv: RunData | None = None) -> list[Row]:
 
 
 def feedforward_rows(corrected: RunData, literal: RunData) -> list[Row]:
-    """The corrected law (default) beside eqs. (107)/(110) as printed, on the same run."""
+    """Return rows comparing the corrected law (default) and eqs. (107)/(110) as printed."""
     rows = []
     for label, run in (("corrected (default)", corrected), ("as printed", literal)):
         V = run.telemetry["lyapunov"]
@@ -232,9 +232,10 @@ def figures(tr: RunData, sg: RunData, sg_pinv: RunData | None, out_dir: str) -> 
 
 def offline_runs() -> dict:
     """
-    Run the section-10 scenarios offline with the paper's law (``safety="off"``): 10.2.1 (both
-    feedforward laws) and 10.2.2 (λ0 = 200 and 0). The safe law is compared separately
-    (:mod:`~spacemanip_ros.tools.safety_report`).
+    Run the section-10 scenarios offline with the paper's law (``safety="off"``).
+
+    10.2.1 runs with both feedforward laws, 10.2.2 with λ0 = 200 and 0. The safe law is compared
+    separately (:mod:`~spacemanip_ros.tools.safety_report`).
     """
     tr = load_scenario("trapezoid")
     sg = load_scenario("singularity")

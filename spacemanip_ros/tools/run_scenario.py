@@ -178,7 +178,11 @@ def _wait_simulator(kids: Children) -> int | None:
 
 
 def _check_recording(rc: int | None, out: str) -> None:
-    """:raises RuntimeError: If the recorder's exit code says the bag is incomplete."""
+    """
+    Check that the recorder's exit code says the bag is complete.
+
+    :raises RuntimeError: If the recorder's exit code says the bag is incomplete.
+    """
     if rc != 0:
         raise RuntimeError(
             f"recorder exited with {rc}: the bag {out}/bag is INCOMPLETE (see {out}/recorder.log;"

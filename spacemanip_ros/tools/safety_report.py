@@ -1,7 +1,9 @@
 """
-The safety part of the section-10 report: the paper's law (``safety="off"``) beside the safe law
-(``safety="on"``) on 10.2.1, 10.2.2 and ``singularity_return``, with the paper's statements, and
-figures of the manipulability, damping, smallest singular value and torques.
+The safety part of the section-10 report: the paper's law beside the safe law.
+
+The paper's law (``safety="off"``) and the safe law (``safety="on"``) on 10.2.1, 10.2.2 and
+``singularity_return``, with the paper's statements, and figures of the manipulability, damping,
+smallest singular value and torques.
 
 Works on offline closed-loop results (it needs the joint speeds, which a bag's telemetry lacks).
 """

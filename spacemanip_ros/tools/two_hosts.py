@@ -128,7 +128,7 @@ class Link:
                             "dev", self.dev["b"]], capture_output=True, check=False)
 
     def placement(self, name: str) -> tuple[list[str], dict[str, str]]:
-        """:returns: Command prefix and DDS environment of process ``name`` on its host."""
+        """Return the command prefix and DDS environment of process ``name`` on its host."""
         host = HOST_OF[name]
         env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
         if self.relay:
@@ -138,7 +138,7 @@ class Link:
 
 
 def partition_after_start(link: Link, at: float, length: float, log: list[str]):
-    """:returns: A ``during`` hook of :func:`.run_scenario.run` that cuts the link once."""
+    """Return a ``during`` hook of :func:`.run_scenario.run` that cuts the link once."""
 
     def during(out: str) -> None:
         path = os.path.join(out, "simulator.log")
