@@ -27,11 +27,13 @@ def _prepend(path: str, variable: str) -> str:
 
 class InstallPrecompiled(install):
     """
-    ``setup.py install`` (what ``colcon build`` runs), then compile the numba kernels of the
-    installed copy into its ``__pycache__`` (``spacemanip_ros.tools.precompile``), so the first
-    ``ros2 run`` loads them instead of compiling for 20-60 s. Skipped for staged installs (a
-    wheel build: the files are not at their final place) and with SPACEMANIP_NO_PRECOMPILE=1.
-    A failed precompile only warns: the kernels are then compiled on first use.
+    ``setup.py install`` (what ``colcon build`` runs), then the numba kernels precompiled.
+
+    After the install, the kernels of the installed copy are compiled into its ``__pycache__``
+    (``spacemanip_ros.tools.precompile``), so the first ``ros2 run`` loads them instead of
+    compiling for 20-60 s. Skipped for staged installs (a wheel build: the files are not at
+    their final place) and with SPACEMANIP_NO_PRECOMPILE=1. A failed precompile only warns: the
+    kernels are then compiled on first use.
     """
 
     def run(self) -> None:

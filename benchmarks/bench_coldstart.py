@@ -1,6 +1,8 @@
 """
-Cold start of the nodes: seconds from starting a node process to its first published state,
-after a fresh ``colcon build`` (cold: the first run; warm: the next), beside the 3 s target.
+Cold start of the nodes: seconds from starting a node process to its first published state.
+
+Measured after a fresh ``colcon build`` (cold: the first run; warm: the next), beside the 3 s
+target.
 
 ``python benchmarks/bench_coldstart.py [--runs N] [--no-precompile]`` builds the package in a
 temporary colcon workspace (``--no-precompile``: without compiling the numba kernels at build
@@ -83,8 +85,10 @@ def ready_after(log_path: str, text: str, started_wall: float) -> float | None:
 
 def run_once(ws: str) -> tuple[dict[str, float | None], dict[str, float | None]]:
     """
-    Start the probe, then the three nodes; return each node's seconds to its first state as
-    the probe saw it, and to its ready log line (which excludes the probe's DDS discovery).
+    Start the probe, then the three nodes; return each node's seconds to its first state.
+
+    Two figures per node: to its first state as the probe saw it, and to its ready log line
+    (which excludes the probe's DDS discovery).
     """
     env = install_env(ws)
     probe = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--probe"], env=env,

@@ -37,7 +37,7 @@ CHAIN_DOFS = (7, 14, 28, 56)
 
 
 def start_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference]:
-    """A generic state (base spinning, arm moving) and a reference near the output."""
+    """Return a generic state (base spinning, arm moving) and a reference near the output."""
     rng = np.random.default_rng(1)
     phi = rng.uniform(-0.4, 0.4, robot.n_dof)
     dphi = rng.normal(0.0, 0.1, robot.n_dof)
@@ -46,7 +46,7 @@ def start_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference
 
 
 def damped_state(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, sm.Reference]:
-    """A state near the straight elbow (damped inverse active) with a target beyond reach."""
+    """Return a state near the straight elbow (damped inverse active) and a target beyond reach."""
     phi = np.zeros(robot.n_dof)
     phi[8], phi[9] = np.deg2rad(10.0), np.deg2rad(-3.0)
     dphi = np.full(robot.n_dof, 0.1)
@@ -90,7 +90,7 @@ def law_allocations(robot: RobotModel, safety: str) -> int:
 
 
 def controller_table() -> None:
-    """Controller step on the paper's robot: both routes, both laws, undamped and damped."""
+    """Time the controller step on the paper's robot: both routes, both laws, (un)damped."""
     robot = sm.load_robot()
     print("\nController step on the paper's robot (13 DOF), single calls")
     print(f"{'route':<8}{'law':<12}{'state':<10}{'median':>10}{'p99':>10}{'calls':>8}")
@@ -145,7 +145,7 @@ def closed_loop_table() -> None:
 
 
 def chain_table(budget: float) -> None:
-    """Controller step and one plant sub-step on generated chains, both routes."""
+    """Time the controller step and one plant sub-step on generated chains, both routes."""
     print("\nGenerated chains on the paper's base: controller step / plant RK4 sub-step")
     print(f"{'arm DOF':<9}" + "".join(f"{d:>12}" for d in CHAIN_DOFS) + f"{'exponent':>11}")
     tmp = tempfile.mkdtemp(prefix="spacemanip_chains_")

@@ -1,8 +1,10 @@
 """
-Lockstep loop rate over DDS (simulator, trajectory and controller: three processes) and the
-latency from state publication to command receipt (median, p99), as measured by the simulator;
-then the loop rate with TF on and off (``/tf`` from the simulator and the trajectory node),
-alternating runs so that a change of machine load hits both alike.
+Lockstep loop rate over DDS, state-to-command latency, and the loop rate with TF on and off.
+
+The loop is the simulator, trajectory and controller: three processes. The latency is from state
+publication to command receipt (median, p99), as measured by the simulator. Then the loop rate
+with TF on and off (``/tf`` from the simulator and the trajectory node), alternating runs so
+that a change of machine load hits both alike.
 
 ``python benchmarks/bench_lockstep.py [scenario] [--duration S] [--tf-runs N]`` prints the
 figures and the machine; nothing is asserted.
@@ -55,8 +57,9 @@ def loop_rate(scenario: str, tf: bool, duration: float | None) -> float:
 
 
 def tf_cost_us(scenario: str, n: int = 2000) -> float:
-    """Return the simulator's TF work per state [us]: build the transforms and publish them
-    (in this process, one rclpy node, no subscriber): the CPU share TF adds to a step.
+    """Return the simulator's TF work per state [us]: build the transforms and publish them.
+
+    Measured in this process (one rclpy node, no subscriber): the CPU share TF adds to a step.
     """
     import numpy as np
     import rclpy

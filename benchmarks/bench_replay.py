@@ -1,7 +1,9 @@
 """
-Replay timing over DDS: a 30-message bag (40 ms apart) replayed at rate 1 and 2 and received by
-a separate subscriber process; prints the median and total inter-arrival time against the
-schedule. The wall-time figures the replay tests print but do not assert (shared machine).
+Replay timing over DDS: inter-arrival times of a replayed bag against its schedule.
+
+A 30-message bag (40 ms apart) is replayed at rate 1 and 2 and received by a separate subscriber
+process; prints the median and total inter-arrival time against the schedule. The wall-time
+figures the replay tests print but do not assert (shared machine).
 
 ``python benchmarks/bench_replay.py`` (after ``source scripts/ros_env.sh``); nothing is asserted.
 """

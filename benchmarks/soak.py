@@ -38,7 +38,7 @@ WARM_UP = 30.0
 
 
 def hold_scenario(folder: str, duration: float) -> str:
-    """The 10.2.1 set-up at rest, holding its initial output pose for ``duration`` s."""
+    """Write the 10.2.1 set-up at rest, holding its initial output pose for ``duration`` s."""
     with open(config_path("scenarios", "trapezoid.yaml"), encoding="utf-8") as f:
         doc = yaml.safe_load(f)
     doc.update(name="soak", duration=duration, trajectory={"type": "hold"})
@@ -50,7 +50,7 @@ def hold_scenario(folder: str, duration: float) -> str:
 
 
 def find_pids(out: str) -> dict[str, int]:
-    """The run's processes: their command lines name the run directory."""
+    """Find the run's processes: their command lines name the run directory."""
     pids = {}
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
@@ -84,7 +84,7 @@ def bag_bytes(out: str) -> int:
 
 
 def sampler(samples: list, done: threading.Event):
-    """A ``during`` hook: sample RSS and bag size every PERIOD s until ``done``."""
+    """Return a ``during`` hook: sample RSS and bag size every PERIOD s until ``done``."""
 
     def during(out: str) -> None:
         pids: dict[str, int] = {}
