@@ -1,6 +1,8 @@
 """
-Shared test helpers: the paper's robot, random states, one central-difference helper, and the
-numba kernels compiled once per session before the first DDS test starts node processes.
+Shared test helpers: the paper's robot, random states, central differences, compiled kernels.
+
+There is one central-difference helper; the numba kernels are compiled once per session before
+the first DDS test starts node processes.
 
 ``test/`` is on ``sys.path`` (pytest's rootdir-relative import, made explicit here), so tests
 import their helpers by module name: ``from test_nodes_support import node, Probe``.
@@ -54,22 +56,23 @@ def random_state(robot, seed: int, spread: float = 0.6) -> tuple[np.ndarray, np.
 
 @pytest.fixture(scope="session")
 def robot():
-    """The paper's robot (Table 2 masses)."""
+    """Return the paper's robot (Table 2 masses)."""
     return sm.load_robot()
 
 
 @pytest.fixture(scope="session")
 def robot_true():
-    """The paper's plant (Table 3 true masses)."""
+    """Return the paper's plant (Table 3 true masses)."""
     return sm.load_robot(masses="table3")
 
 
 @pytest.fixture(scope="session")
 def compiled_kernels() -> None:
     """
-    Compile (or load from numba's cache) the fast path once per session, before the first
-    node process: node processes then load the cached kernels instead of each compiling them.
-    Only DDS tests request it (the in-process tests compile lazily, where they need it).
+    Compile (or load from numba's cache) the fast path once, before the first node process.
+
+    Once per session: node processes then load the cached kernels instead of each compiling
+    them. Only DDS tests request it (the in-process tests compile lazily, where they need it).
     """
     robot = sm.load_robot()
     ctrl = sm.WorkspaceController(robot, 60.0, 15.0, 10.0)

@@ -1,6 +1,8 @@
 """
-The console scripts declared in setup.py (no tests here): read from its ``entry_points`` with
-``ast``, so the tests check exactly what ``colcon build`` and ``pip`` install.
+The console scripts declared in setup.py (no tests here).
+
+They are read from its ``entry_points`` with ``ast``, so the tests check exactly what
+``colcon build`` and ``pip`` install.
 """
 
 from __future__ import annotations

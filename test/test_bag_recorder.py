@@ -134,7 +134,11 @@ def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------------------------ publisher
 def publish_main(argv: list[str]) -> int:
-    """Publisher process: ``publish --n N [--period S] --topics /t[=/contract_topic] ...``."""
+    """
+    Run the publisher process.
+
+    Its command line is ``publish --n N [--period S] --topics /t[=/contract_topic] ...``.
+    """
     parser = argparse.ArgumentParser()
     parser.add_argument("--n", type=int, required=True)
     parser.add_argument("--period", type=float, default=0.0)

@@ -1,8 +1,10 @@
 """
-Replay over real DDS: a bag is republished by the replay process and received by a separate
-plain rclpy subscriber process (this file run as ``python test_bag_replay.py subscribe ...``),
-which checks every payload byte for byte, the order and the /clock (inter-arrival timing is
-wall time: printed here, measured by benchmarks/bench_replay.py).
+Replay over real DDS: a bag republished by the replay process, received by another process.
+
+The receiver is a separate plain rclpy subscriber process (this file run as
+``python test_bag_replay.py subscribe ...``), which checks every payload byte for byte, the
+order and the /clock (inter-arrival timing is wall time: printed here, measured by
+benchmarks/bench_replay.py).
 """
 
 from __future__ import annotations
@@ -114,7 +116,11 @@ def test_replay_start_offset_topic_filter_no_clock(tmp_path: Path) -> None:
 
 # ----------------------------------------------------------------------------- subscriber
 def subscribe_main(argv: list[str]) -> int:
-    """Subscriber process: raw subscriptions; writes [{topic, t, data|clock_ns}] as JSON."""
+    """
+    Run the subscriber process: raw subscriptions.
+
+    It writes [{topic, t, data|clock_ns}] as JSON.
+    """
     parser = argparse.ArgumentParser()
     parser.add_argument("--expect", type=int, required=True)
     parser.add_argument("--out", required=True)

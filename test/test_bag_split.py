@@ -1,7 +1,8 @@
 """
-Split bags (rosbag2 ``--max-bag-size`` / ``--max-bag-duration``): file layout, metadata.yaml of
-a split bag, no message lost or duplicated at a split, readers (rosbags too), recovery of a split
-bag whose last file was cut.
+Split bags (rosbag2 ``--max-bag-size`` / ``--max-bag-duration``).
+
+File layout, metadata.yaml of a split bag, no message lost or duplicated at a split, readers
+(rosbags too), recovery of a split bag whose last file was cut.
 """
 
 from __future__ import annotations

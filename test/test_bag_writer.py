@@ -188,8 +188,10 @@ def anyreader_count(bag_dir: Path) -> int:
 
 def encode(topic: str, msg: Any) -> bytes:
     """
-    CDR-encode an rclpy message with mcap_ros2's exact-length encoder (as on the wire), through
-    its public API: write it into an in-memory MCAP and read the record's bytes back.
+    CDR-encode an rclpy message with mcap_ros2's exact-length encoder (as on the wire).
+
+    It goes through mcap_ros2's public API: write the message into an in-memory MCAP and read
+    the record's bytes back.
     """
     type_name = CONTRACT_TOPICS[topic]
     buf = io.BytesIO()

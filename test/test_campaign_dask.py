@@ -1,5 +1,6 @@
-"""Campaigns on Dask distributed (localhost only): same table as local, a killed worker loses
-nothing.
+"""Campaigns on Dask distributed (localhost only).
+
+The table is the same as a local campaign's, and a killed worker loses nothing.
 """
 
 from __future__ import annotations

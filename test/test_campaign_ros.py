@@ -1,6 +1,7 @@
-"""A campaign run replayed through the three nodes (lockstep, recorded) equals its offline
-replay: the dispersed plant, initial state and the seeded sensor/actuator model all reach the
-simulator node.
+"""A campaign run replayed through the three nodes (lockstep, recorded) equals its offline replay.
+
+The dispersed plant, initial state and the seeded sensor/actuator model all reach the simulator
+node.
 """
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
 """
-ROS packaging: ``colcon build`` of a copy of the package in a temporary workspace installs every
-console script of setup.py as an executable ``ros2 run`` finds (``lib/<package>/<name>``), each
-of which starts from the install alone (``--help`` exits 0), the package manifest, the ament
-resource index marker and the params files; and it compiles the numba kernels into the
-install (cold start: the first ``ros2 run`` loads them instead of compiling).
+ROS packaging: ``colcon build`` of a copy of the package installs what ``ros2 run`` needs.
+
+Built in a temporary workspace, it installs every console script of setup.py as an executable
+``ros2 run`` finds (``lib/<package>/<name>``), each of which starts from the install alone
+(``--help`` exits 0), the package manifest, the ament resource index marker and the params
+files; and it compiles the numba kernels into the install (cold start: the first ``ros2 run``
+loads them instead of compiling).
 """
 
 from __future__ import annotations

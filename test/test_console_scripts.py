@@ -1,6 +1,8 @@
 """
-Every console script of setup.py starts: ``--help`` exits 0 and prints a usage line, without
-starting ROS (no DDS traffic) — the node executables print their parameters.
+Every console script of setup.py starts: ``--help`` exits 0 and prints a usage line.
+
+This happens without starting ROS (no DDS traffic); the node executables print their
+parameters.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
-"""The controller: error function (97–107), feedforward (110, corrected), Lyapunov (111),
-feedback linearization (95–96), SR-inverse (123–128), gain checks (Theorem 1), saturation.
+"""The controller, eqs. (95)–(128): its terms, gain checks and saturation.
+
+Error function (97–107), feedforward (110, corrected), Lyapunov (111), feedback linearization
+(95–96), SR-inverse (123–128), gain checks (Theorem 1), saturation.
 """
 
 from pathlib import Path
@@ -100,7 +102,11 @@ def test_unsafe_gains_override_warns(robot):
 
 
 def _on_trajectory_start(robot, spin=0.2):
-    """A state whose output is at rest although the base spins (mu != 0): dq in J*'s range."""
+    """
+    Return a state whose output is at rest although the base spins (mu != 0).
+
+    dq is in J*'s range.
+    """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
     dphi = np.zeros(13)

@@ -1,6 +1,8 @@
 """
-Disk full while recording: the writer, the recorder process and ``run_scenario`` on a storage
-that runs out (a 150 KiB tmpfs when root, else a 150 KiB file-size limit, RLIMIT_FSIZE).
+Disk full while recording: the writer, the recorder process and ``run_scenario``.
+
+They run on a storage that runs out (a 150 KiB tmpfs when root, else a 150 KiB file-size limit,
+RLIMIT_FSIZE).
 
 What must hold: one ERROR naming the file and the bytes written; writing stops cleanly (no empty
 ``metadata.yaml.tmp``, no metadata.yaml claiming messages that are not on disk); a non-zero exit
@@ -69,7 +71,7 @@ def salvage(copy: Path) -> tuple[int, dict]:
 
 
 def assert_prefixes(rows: dict) -> None:
-    """What survives is the first messages of every topic, none twice."""
+    """Assert that what survives is the first messages of every topic, none twice."""
     for topic, items in rows.items():
         assert [SUP.index_of(topic, p) for _, p in items] == list(range(len(items))), topic
 
@@ -125,7 +127,7 @@ def test_writer_stops_cleanly_when_storage_is_full(tmp_path: Path, storage: str)
 
 # ------------------------------------------------------------------------------- processes
 def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str):
-    """The recorder process, with RLIMIT_FSIZE set inside it for ``rlimit``."""
+    """Start the recorder process, with RLIMIT_FSIZE set inside it for ``rlimit``."""
     code = ("import resource, sys; "
             + (f"resource.setrlimit(resource.RLIMIT_FSIZE, ({LIMIT}, resource.RLIM_INFINITY)); "
                if storage == "rlimit" else "")

@@ -1,6 +1,8 @@
 """
-Killed processes during a recorded realtime run: SIGKILL each of simulator, controller,
-trajectory and recorder at seeded random times, one after the other.
+Killed processes during a recorded realtime run: each node and the recorder, one after another.
+
+Each of simulator, controller, trajectory and recorder gets SIGKILL at a seeded random time, one
+after the other.
 
 What must hold: the others keep running; no non-finite or over-limit command is ever published
 (checked on every command and every applied effort the probe saw); a restarted process takes
@@ -32,7 +34,7 @@ VICTIMS = ("simulator", "controller", "trajectory", "recorder")
 
 
 def start_recorder(bag_dir: Path, logs: str) -> Proc:
-    """The recorder (contract topics, small chunks flushed every 0.2 s), once it is ready."""
+    """Start the recorder (contract topics, small chunks flushed every 0.2 s); wait until ready."""
     proc = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir),
                  "--chunk-size", "4096", "--flush-period", "0.2"], DOMAIN,
                 os.path.join(logs, f"recorder-{time.monotonic_ns()}.log"))

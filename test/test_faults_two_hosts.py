@@ -1,6 +1,8 @@
 """
-Two emulated hosts (network namespaces joined by a veth pair, ``tools/two_hosts.py``):
-simulator + recorder on host a, trajectory + controller on host b, DDS over UDP on the link only.
+Two emulated hosts: simulator + recorder on host a, trajectory + controller on host b.
+
+The hosts are network namespaces joined by a veth pair (``tools/two_hosts.py``); DDS runs over
+UDP on the link only.
 
 Cases: a clean realtime run; a 1 s partition in realtime (the simulator applies zero torque
 after ``command_timeout`` and reports it, the controller reports stale input, both recover by
@@ -42,7 +44,7 @@ def two_hosts(domain: int, *args: str) -> tuple[subprocess.CompletedProcess, str
 
 
 def assert_recorder_counts_equal_bag(out: str) -> dict[str, int]:
-    """The recorder's final line (its counts per topic) equals the bag's metadata."""
+    """Assert that the recorder's final line (its counts per topic) equals the bag's metadata."""
     with open(os.path.join(out, "recorder.out"), encoding="utf-8") as f:
         line = [ln for ln in f if ln.startswith("recorded ")][-1]
     logged = {t: int(n) for t, n in re.findall(r"(/\S+)=(\d+)", line.split(";", 1)[1])}
@@ -56,7 +58,8 @@ def assert_recorder_counts_equal_bag(out: str) -> dict[str, int]:
 
 def final_tracking_error(out: str) -> float:
     """
-    Position error [m] between the last output pose and the desired pose of the same stamp;
+    Return the position error [m] at the last stamp with both an output and a desired pose.
+
     NaN when no stamp has both (a lossy link can leave none: the figure is printed only).
     """
     from spacemanip_ros.bag.reader import read_bag
@@ -74,7 +77,7 @@ def final_tracking_error(out: str) -> float:
 
 def levels(out: str, node: str) -> list[int]:
     """
-    The diagnostic levels a node reported while the simulator ran, in the recorded order.
+    Return the diagnostic levels a node reported while the simulator ran, in the recorded order.
 
     Reports received after the simulator's last state are left out: once the run has ended the
     controller rightly reports stale input before it is stopped.
@@ -102,7 +105,11 @@ def test_two_hosts_clean_realtime() -> None:
 
 
 def partition_realtime(domain: int, scenario: str, duration: float) -> tuple[str, str, int]:
-    """A realtime run with the link down for 1 s, 2 s after the start; (stdout, dir, timeouts)."""
+    """
+    Run in realtime with the link down for 1 s, 2 s after the start.
+
+    :returns: ``(stdout, dir, timeouts)``.
+    """
     proc, out = two_hosts(domain, "--partition", "2:1", scenario, "--mode", "realtime",
                           "--duration", str(duration), "-p", "simulator:command_timeout=0.3",
                           "-p", "controller:input_timeout=0.3")

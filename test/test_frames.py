@@ -1,7 +1,9 @@
 """
-The TF tree (robot_state_publisher's way: URDF joint origins then the joint motion) against
-the model's product of exponentials (``link_poses``): two independent computations of every
-link's world pose; and the frame prefix of a namespace.
+The TF tree against the model's product of exponentials; the frame prefix of a namespace.
+
+The TF tree is built robot_state_publisher's way (URDF joint origins then the joint motion), the
+product of exponentials is ``link_poses``: two independent computations of every link's world
+pose.
 """
 
 from __future__ import annotations

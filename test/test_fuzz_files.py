@@ -1,6 +1,8 @@
 """
-Fuzzed files (hypothesis): random mutations of the paper arm's URDF into ``load_robot`` and of
-the 10.2.1 scenario YAML into ``load_scenario`` (and on into the controller it builds).
+Fuzzed files (hypothesis): mutated URDF and scenario YAML into the package's loaders.
+
+Random mutations of the paper arm's URDF go into ``load_robot`` and of the 10.2.1 scenario YAML
+into ``load_scenario`` (and on into the controller it builds).
 
 What must hold: a file is either accepted, giving a model whose masses and effort limits are
 finite and positive (so no torque can be unbounded), or rejected with the package's own error
@@ -160,7 +162,7 @@ UNNAMED: set[str] = set()
 
 
 def scen_urdf_named(err: Exception) -> bool:
-    """An error about the robot's URDF names the URDF file instead of the scenario."""
+    """Return whether an error about the robot's URDF names the URDF file, not the scenario."""
     return bool(re.search(r"\.urdf", str(err)))
 
 

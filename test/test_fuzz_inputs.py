@@ -1,8 +1,9 @@
 """
-Fuzzed messages (hypothesis) into the nodes' public conversion functions and on into the control
-law, as the controller node chains them: JointState, Odometry, MultiDOFJointTrajectory,
-PoseStamped and Float64MultiArray with random field values (NaN, +-Inf, 1e308, subnormals) and
-lengths (empty, short, long) and wrong joint names.
+Fuzzed messages (hypothesis) into the nodes' conversion functions and on into the control law.
+
+The public conversion functions are chained as the controller node chains them: JointState,
+Odometry, MultiDOFJointTrajectory, PoseStamped and Float64MultiArray with random field values
+(NaN, +-Inf, 1e308, subnormals) and lengths (empty, short, long) and wrong joint names.
 
 What must hold: a conversion either returns finite arrays of the right shape or raises the
 package's ``InputError`` naming the topic and field; nothing else escapes; whenever every input
@@ -234,7 +235,9 @@ def test_fuzzed_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> N
 
 @pytest.mark.parametrize("safety", ["on", "off"])
 def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
-    """Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
+    """A finite but huge joint velocity gives a fault and zero torque, not a LinAlgError.
+
+    Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
     parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque.
     """
     from spacemanip_ros.core.trajectory import Reference

@@ -1,7 +1,8 @@
 """
-The package's layers import only downwards: core <- nodes <- bag <- tools, and core never
-imports rclpy (it must run on a machine without ROS). Fast: parses the sources, imports nothing
-of ROS.
+The package's layers import only downwards: core <- nodes <- bag <- tools.
+
+And core never imports rclpy (it must run on a machine without ROS). Fast: parses the sources,
+imports nothing of ROS.
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
 """
-Acceptance (4): bad and stale input over the wire. A probe process plays simulator and
-trajectory node for the controller process; every bad message gives a log line naming the
-problem, an ERROR diagnostic and a zero-torque command (never NaN), and good input recovers.
+Acceptance (4): bad and stale input over the wire.
+
+A probe process plays simulator and trajectory node for the controller process; every bad
+message gives a log line naming the problem, an ERROR diagnostic and a zero-torque command
+(never NaN), and good input recovers.
 """
 
 from __future__ import annotations

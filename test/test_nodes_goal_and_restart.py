@@ -1,6 +1,8 @@
 """
-Acceptance (3) and (5) over real DDS, in lockstep on a hold scenario (the 10.2.1 set-up with
-its spinning base, holding the initial output pose), as follows.
+Acceptance (3) and (5) over real DDS, in lockstep on a hold scenario.
+
+The hold scenario is the 10.2.1 set-up with its spinning base, holding the initial output pose.
+The cases are as follows.
 
 (3) a goal published on ``/ee/goal`` by a separate plain rclpy process (the probe) is reached
     within 1 mm and 1 mrad;

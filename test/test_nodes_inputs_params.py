@@ -1,7 +1,8 @@
 """
-Issue 10 items 9, 10 and 4 over real DDS: a probe plays simulator and trajectory for a
-controller process (``use_sim_time:=true``, no /clock ever published: its watchdog must still
-run on wall time).
+Issue 10 items 9, 10 and 4 over real DDS: a probe plays simulator and trajectory.
+
+The controller process runs with ``use_sim_time:=true`` and no /clock is ever published: its
+watchdog must still run on wall time.
 
 - item 9: extra joints in /joint_states are ignored, a 4-digit quaternion is normalised, a
   quaternion beyond 1e-3 is refused naming its norm, a reference in a frame other than

@@ -1,7 +1,8 @@
 """
-Acceptance (1) and (2): the three nodes, each its own process over real DDS, run the 10.2.1
-scenario in lockstep; the run equals the offline closed loop to 1e-9, and a second run gives
-bit-identical numbers.
+Acceptance (1) and (2): the three nodes in lockstep equal the offline closed loop, repeatably.
+
+Each node is its own process over real DDS; they run the 10.2.1 scenario in lockstep; the run
+equals the offline closed loop to 1e-9, and a second run gives bit-identical numbers.
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """
-Issue 10 acceptance over real DDS: two complete robots, ``__ns:=/robot1`` and ``/robot2``, in
-one domain (lockstep; the second simulator with ``publish_clock:=false``), as follows.
+Issue 10 acceptance over real DDS: two complete robots in one domain.
+
+The robots are ``__ns:=/robot1`` and ``/robot2`` (lockstep; the second simulator with
+``publish_clock:=false``), tested as follows.
 
 - goals sent to ``/robot1/ee/goal`` and ``/robot2/ee/goal`` (different) are each reached within
   1 mm / 1 mrad, with no cross-talk (no "time jumped back" on either controller);

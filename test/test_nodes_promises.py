@@ -1,9 +1,10 @@
 """
-README promises of the controller node, over real DDS with a probe playing simulator and
-trajectory node: a bad parameter is refused, ``sync: latest`` pairs a state with the latest
-reference, a fixed ``momentum`` is used as given, an Euler-singular base pose gives an ERROR
-and zero torque, deactivating publishes zero torque, and a reference that arrives just after a
-simulator reset (time jumping back) is used without a re-send.
+README promises of the controller node, over real DDS.
+
+A probe plays simulator and trajectory node: a bad parameter is refused, ``sync: latest`` pairs
+a state with the latest reference, a fixed ``momentum`` is used as given, an Euler-singular base
+pose gives an ERROR and zero torque, deactivating publishes zero torque, and a reference that
+arrives just after a simulator reset (time jumping back) is used without a re-send.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def _send(probe: Probe, msgs: dict, keys=("js", "odom", "ref")) -> None:
 
 
 def _offline(scen: sm.Scenario, robot, msgs: dict, **overrides) -> np.ndarray:
-    """The command a fresh offline controller computes from the same messages."""
+    """Return the command a fresh offline controller computes from the same messages."""
     ctrl = scen.make_controller(**overrides)
     ref = msgs["ref"]
     g = np.eye(4)
@@ -111,6 +112,8 @@ def test_singular_base_pose_is_an_error_with_zero_torque(rig):
 
 def test_reference_right_after_a_reset_is_used(rig):
     """
+    A reference that arrives just after a simulator reset is used without a re-send.
+
     After stamps up to 5, time jumps back to 0 (a simulator reset) and the reference for t = 0
     arrives before the state: the controller answers t = 0 from it, without a re-send.
     """

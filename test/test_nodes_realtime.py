@@ -1,7 +1,9 @@
 """
-The simulator alone in realtime mode (no controller): it runs at its wall-clock rate with zero
-torque (reported: WARN "no command yet"), publishes the robot as markers (one CUBE
-per URDF box, the output-frame triad), and ``~/reset`` returns it to t = 0.
+The simulator alone in realtime mode (no controller): zero torque, markers and ``~/reset``.
+
+It runs at its wall-clock rate with zero torque (reported: WARN "no command yet"), publishes the
+robot as markers (one CUBE per URDF box, the output-frame triad), and ``~/reset`` returns it to
+t = 0.
 """
 
 from __future__ import annotations
@@ -65,6 +67,8 @@ CLIENT = textwrap.dedent("""
 
 def test_realtime_zero_torque_markers_and_reset():
     """
+    Zero torque, markers and reset as seen by a client that subscribed before the start.
+
     The client subscribes first and the simulator starts only then (no start-up race: the
     client sees the clock from its first samples). The realtime rate is wall time: printed
     (run with ``-s``), not asserted.

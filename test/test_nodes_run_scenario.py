@@ -1,5 +1,6 @@
-"""The launcher runs a (shortened) scenario end to end with the recorder and returns its run
-directory; the bag holds exactly what every node published, topic by topic (nothing lost).
+"""The launcher runs a (shortened) scenario end to end with the recorder; nothing is lost.
+
+It returns its run directory; the bag holds exactly what every node published, topic by topic.
 """
 
 from __future__ import annotations

@@ -44,9 +44,11 @@ def dds_env(domain_id: int) -> dict:
 
 class Proc:
     """
-    The one child-process helper of the tests: a process in its own process group on a
-    localhost DDS domain, its stdout lines collected by a thread: :attr:`lines` is the queue of
-    lines not yet consumed (``""`` at EOF), :attr:`output` keeps them all.
+    The one child-process helper of the tests: a process on a localhost DDS domain.
+
+    The process is in its own process group, its stdout lines collected by a thread:
+    :attr:`lines` is the queue of lines not yet consumed (``""`` at EOF), :attr:`output` keeps
+    them all.
 
     :param args: Command line (``[PY, ...]``).
     :param log_path: File for its stderr (the ROS log); None → stderr merged into stdout.
@@ -137,8 +139,10 @@ class Proc:
 def node(name: str, domain_id: int, log_dir: str, ns: str = "", params_file: str = "",
          **params: object) -> Proc:
     """
-    Start ``python -m spacemanip_ros.nodes.<name>`` with ``-p`` parameters, in namespace
-    ``ns`` (``-r __ns:=``) and with ``--params-file params_file`` when given.
+    Start ``python -m spacemanip_ros.nodes.<name>`` with ``-p`` parameters.
+
+    The node runs in namespace ``ns`` (``-r __ns:=``) and with ``--params-file params_file``
+    when given.
     """
     args = [PY, "-m", f"spacemanip_ros.nodes.{name}", "--ros-args"]
     if ns:
@@ -153,9 +157,10 @@ def node(name: str, domain_id: int, log_dir: str, ns: str = "", params_file: str
 
 class Probe(Proc):
     """
-    The probe process: :meth:`events` yields the JSON messages it reports. ``topics`` may
-    carry a namespace (``/robot1/ee/pose``); with ``ns`` the probe's publishers (js, odom, ref,
-    goal) are in that namespace.
+    The probe process: :meth:`events` yields the JSON messages it reports.
+
+    ``topics`` may carry a namespace (``/robot1/ee/pose``); with ``ns`` the probe's publishers
+    (js, odom, ref, goal) are in that namespace.
     """
 
     def __init__(self, domain_id: int, log_dir: str, topics: list[str], ns: str = "") -> None:

@@ -1,8 +1,10 @@
 """
-Cross-check against an independent rigid-body engine: Pinocchio builds its own model from the
-same URDF, with the base as an explicit chain of six 1-DOF joints on massless links in the
-paper's order (translations z, y, x, then rotations z, y, x — a composite base joint has a
-wrong Coriolis matrix in pin 4.1.0, stack-of-tasks/pinocchio#2053).
+Cross-check against an independent rigid-body engine: Pinocchio, on the same URDF.
+
+Pinocchio builds its own model from the same URDF, with the base as an explicit chain of six
+1-DOF joints on massless links in the paper's order (translations z, y, x, then rotations z, y,
+x — a composite base joint has a wrong Coriolis matrix in pin 4.1.0,
+stack-of-tasks/pinocchio#2053).
 """
 
 from __future__ import annotations

@@ -1,8 +1,10 @@
 """
-The README's ``ros2 run`` commands work exactly as printed: the three node commands of its code
-blocks, run as the console scripts ``ros2 run`` starts (same entry points, same arguments, from
-the repository root, each in its own process over DDS on this machine), complete a run: the
-simulator reaches the end of its duration and exits 0, and the other two then stop with 0.
+The README's ``ros2 run`` commands work exactly as printed: together they complete a run.
+
+The three node commands of its code blocks, run as the console scripts ``ros2 run`` starts (same
+entry points, same arguments, from the repository root, each in its own process over DDS on
+this machine), complete a run: the simulator reaches the end of its duration and exits 0, and
+the other two then stop with 0.
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ NODES = ("controller", "trajectory", "simulator")
 
 
 def readme_node_commands() -> list[list[str]]:
-    """Return the README's ``ros2 run spacemanip_ros <node> ...`` code-block lines that run a
-    node (not ``--help``), split.
+    """Return the README's ``ros2 run spacemanip_ros <node> ...`` code-block lines, split.
+
+    Only the lines that run a node (not ``--help``).
     """
     with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
         text = f.read()
@@ -38,8 +41,10 @@ def readme_node_commands() -> list[list[str]]:
 
 
 def params_wait_for_a_recorder() -> bool:
-    """True while a shipped params file makes the simulator wait for more subscriber nodes
-    than the README commands start (trajectory and controller): issue 10, item 2.
+    """Return True while a shipped params file makes the simulator wait for a recorder.
+
+    That is, for more subscriber nodes than the README commands start (trajectory and
+    controller): issue 10, item 2.
     """
     folder = os.path.join(ROOT, "config", "params")
     for name in os.listdir(folder):

@@ -1,7 +1,9 @@
 """
-Issue 10 item 12 over real DDS: a replay filtered with ``--topics /joint_states`` of a bag that
-recorded ``/clock`` (simulation time) publishes that ``/clock``, in the time base of the
-messages' stamps, not the recording's log time.
+Issue 10 item 12 over real DDS: a filtered replay publishes the bag's recorded ``/clock``.
+
+A replay filtered with ``--topics /joint_states`` of a bag that recorded ``/clock`` (simulation
+time) publishes that ``/clock``, in the time base of the messages' stamps, not the recording's
+log time.
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
 """
-The safe law (``safety="on"``, README "Safety beyond the envelope"): each guard term against an
-independent computation, the reduction to the paper's law where nothing is guarded, the guard
-parameters' validation, and the out-and-back trajectory of ``singularity_return``.
+The safe law (``safety="on"``, README "Safety beyond the envelope").
+
+Each guard term against an independent computation, the reduction to the paper's law where
+nothing is guarded, the guard parameters' validation, and the out-and-back trajectory of
+``singularity_return``.
 """
 
 import inspect
@@ -48,8 +50,9 @@ def test_manipulability_gradient_equals_finite_differences(robot, seed):
 
 
 def test_self_motion_speed_and_sigma_min(robot):
-    """sigma_min equals the SVD's; the self-motion speed is |dq| for a null-space dq, 0 in the
-    row space.
+    """sigma_min equals the SVD's, and the self-motion speed measures the null-space motion.
+
+    The self-motion speed is |dq| for a null-space dq, 0 in the row space.
     """
     phi, _ = _state(4)
     J = control_terms_paper(robot, phi, np.zeros(7), np.zeros(6)).J_star
@@ -67,8 +70,10 @@ def _step_pair(robot, phi, dphi, ref):
 
 
 def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot):
-    """Lambda = 0, error below the clamp: tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J;
-    the output acceleration J* ddq is the paper's.
+    """Lambda = 0, error below the clamp: the safe law is the paper's plus null-space damping.
+
+    tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J; the output acceleration J* ddq is the
+    paper's.
     """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
@@ -88,8 +93,9 @@ def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot
 
 
 def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
-    """A 0.5 m error: the P term acts on e_p = 5 cm along the same direction (S1); F_i is
-    frozen (S2) and bleeds off at the leak rate; the paper's law integrates.
+    """A 0.5 m error: the P term acts on e_p = 5 cm along the same direction (S1).
+
+    F_i is frozen (S2) and bleeds off at the leak rate; the paper's law integrates.
     """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
@@ -114,8 +120,9 @@ def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
 
 
 def test_damped_step_damps_joint_speed_and_flags_out_of_reach(robot):
-    """Near the straight elbow with a far target: lambda > 0, the joint damping has ramped up,
-    and out_of_reach = damped and clamped.
+    """Near the straight elbow with a far target: the step is damped and flagged out of reach.
+
+    lambda > 0, the joint damping has ramped up, and out_of_reach = damped and clamped.
     """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(10.0), np.deg2rad(-3.0)
@@ -171,8 +178,10 @@ def test_scenario_safety_and_guards_fields(tmp_path):
 
 
 def test_out_and_back_trajectory_returns_exactly_and_is_consistent():
-    """The reversed path: back at the start pose at rest at return_time + duration; its twist
-    and acceleration are the derivatives of its pose (numerical differentiation).
+    """The reversed path returns exactly to the start and is consistent with its derivatives.
+
+    Back at the start pose at rest at return_time + duration; its twist and acceleration are the
+    derivatives of its pose (numerical differentiation).
     """
     scen = sm.load_scenario("singularity_return")
     g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
@@ -226,8 +235,10 @@ print(law_allocations(robot, "on"))
 
 
 def test_safe_kernel_body_allocates_nothing():
-    """Numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
-    and nothing more: the safe law's hot path allocates no memory per step.
+    """The safe law's hot path allocates no memory per step.
+
+    Numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
+    and nothing more.
     """
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, NUMBA_NRT_STATS="1")
@@ -244,8 +255,10 @@ def test_safe_kernel_body_allocates_nothing():
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2 ** 31 - 1), st.floats(-0.3, 0.3), st.floats(0.0, 2.0))
 def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elbow, reach):
-    """Random states around the straight elbow (w -> 0) and targets up to 2 m away: the
-    allocation-free kernel (Jacobi decomposition) equals the numpy reference (LAPACK).
+    """Near the straight elbow (w -> 0) the allocation-free kernel equals the numpy reference.
+
+    Random states around the straight elbow and targets up to 2 m away: the allocation-free
+    kernel (Jacobi decomposition) equals the numpy reference (LAPACK).
     """
     from spacemanip_ros.core import control_layout as L
     from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel

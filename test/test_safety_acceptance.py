@@ -1,8 +1,10 @@
 """
-Acceptance of the safe law (issue 11) on closed loops: 10.2.2 and ``singularity_return`` with
-``safety="on"`` complete safely and re-converge, 10.2.1 keeps the paper's accuracy, with the
-printed feedforward, the nominal plant masses and the trajectory time-scaled by 0.5 and 1.5;
-``safety="off"`` is the paper's law as before (bit-for-bit on 10.2.1).
+Acceptance of the safe law (issue 11) on closed loops.
+
+10.2.2 and ``singularity_return`` with ``safety="on"`` complete safely and re-converge, 10.2.1
+keeps the paper's accuracy, with the printed feedforward, the nominal plant masses and the
+trajectory time-scaled by 0.5 and 1.5; ``safety="off"`` is the paper's law as before
+(bit-for-bit on 10.2.1).
 """
 
 import os
@@ -81,8 +83,10 @@ def test_time_scaled_paths_complete_without_saturation(scale, tau_bound, return_
 
 
 def test_safety_off_is_the_papers_law_as_before():
-    """10.2.1 bit-for-bit against the torques of the law before the guards existed (recorded at
-    the commit named in the file), and 10.2.2 stops at 1.87 s as it did.
+    """safety="off" is the paper's law as before: 10.2.1 bit-for-bit, 10.2.2 stops at 1.87 s.
+
+    10.2.1 against the torques of the law before the guards existed (recorded at the commit
+    named in the file), and 10.2.2 stops at 1.87 s as it did.
     """
     before = np.load(os.path.join(HERE, "data", "paper_law_10_2_1.npz"))
     r = _run("trapezoid", safety="off")
@@ -95,8 +99,10 @@ def test_safety_off_is_the_papers_law_as_before():
 
 
 def test_report_compares_both_laws(tmp_path):
-    """The report's safety table: the paper's law stops on 10.2.2 and the return, the safe law
-    completes both and re-converges on the return; numbers are those of the runs.
+    """The report's safety table compares both laws, with the numbers of the runs.
+
+    The paper's law stops on 10.2.2 and the return, the safe law completes both and re-converges
+    on the return; numbers are those of the runs.
     """
     from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
 
@@ -112,8 +118,10 @@ def test_report_compares_both_laws(tmp_path):
 
 
 def test_numpy_reference_and_compiled_safe_law_agree_on_the_whole_return():
-    """Paper route + numpy safe law against fast route + allocation-free compiled kernel:
-    two independent computations of the same closed loop through the singular region.
+    """Paper route + numpy safe law agree with fast route + compiled kernel on the whole return.
+
+    Paper route + numpy safe law against fast route + allocation-free compiled kernel: two
+    independent computations of the same closed loop through the singular region.
     """
     fast = _run("singularity_return")
     paper = _run("singularity_return", dynamics="paper")
