@@ -9,18 +9,22 @@ publishes N messages per topic, waits until all are acknowledged, prints ``publi
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "150")
-
 import pytest
+import rclpy
 import test_bag_writer as sup
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from test_nodes_support import PY, Proc
+
+from spacemanip_ros.bag.msgdef import message_class
+from spacemanip_ros.bag.recover import is_finished, recover_bag
+from spacemanip_ros.bag.source import bag_topics
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 
 
 def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
@@ -60,7 +64,6 @@ def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
         assert [sup.index_of(topic, p) for _, p in rows[topic]] == list(range(n)), topic
         assert rows[topic][5][1] == sup.to_plain(sup.contract_message(topic, 5)), topic
     assert sup.anyreader_count(bag_dir) == n * len(sup.TEST_TOPICS)
-    from spacemanip_ros.bag.source import bag_topics
     for info in bag_topics(bag_dir):
         assert info.type_description_hash.startswith("RIHS01_"), info.name
         assert [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles] == [
@@ -109,7 +112,6 @@ def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
     finally:
         pub.kill()
         rec.kill()
-    from spacemanip_ros.bag.recover import is_finished, recover_bag
     assert not is_finished(path) and not (bag_dir / "metadata.yaml").exists()
     chunks = sup.chunk_message_counts(path)
     on_disk = sum(c for _, c in chunks)
@@ -144,13 +146,6 @@ def publish_main(argv: list[str]) -> int:
     parser.add_argument("--period", type=float, default=0.0)
     parser.add_argument("--topics", nargs="+", required=True)
     args = parser.parse_args(argv)
-
-    import rclpy
-    from rclpy.duration import Duration
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    from spacemanip_ros.bag.msgdef import message_class
-    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 
     rclpy.init()
     try:

@@ -11,18 +11,22 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "160")
-
 import numpy as np
 import pytest
+import rclpy
 import test_bag_writer as sup
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from test_nodes_support import PY, Proc
+
+from spacemanip_ros.bag.msgdef import message_class
+from spacemanip_ros.bag.qos import make_profile
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.bag.writer import BagWriter
 
 T0 = 1_700_000_000_000_000_000
 JS_PERIOD = 40_000_000   # ns between /joint_states messages in the bag
@@ -31,10 +35,6 @@ N_JS, N_POSE = 30, 15    # /ee/pose every 80 ms
 
 def make_bag(bag_dir: Path) -> list[tuple[str, int, bytes]]:
     """Write the bag to replay; return its (topic, log_time, payload) in log-time order."""
-    from spacemanip_ros.bag.qos import make_profile
-    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
-    from spacemanip_ros.bag.writer import BagWriter
-
     rows = []
     with BagWriter(bag_dir, chunk_size=4096) as bag:
         for topic in ("/joint_states", "/ee/pose"):
@@ -127,13 +127,6 @@ def subscribe_main(argv: list[str]) -> int:
     parser.add_argument("--topics", nargs="+", required=True)
     parser.add_argument("--timeout", type=float, default=40.0)
     args = parser.parse_args(argv)
-
-    import rclpy
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import deserialize_message
-
-    from spacemanip_ros.bag.msgdef import message_class
-    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 
     received: list[dict] = []
     clock_cls = message_class("rosgraph_msgs/msg/Clock")

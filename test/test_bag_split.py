@@ -7,11 +7,7 @@ File layout, metadata.yaml of a split bag, no message lost or duplicated at a sp
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "150")
 
 import pytest
 import test_bag_writer as SUP

@@ -10,22 +10,29 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import os
 import shutil
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "150")
-
 import numpy as np
 import pytest
 import yaml
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Transform, Twist
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
+from nav_msgs.msg import Odometry
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from spacemanip_ros.bag.errors import BagError
 from spacemanip_ros.bag.layout import mcap_files
@@ -46,14 +53,6 @@ TELEMETRY_LABELS = ["manipulability", "damping", "psi", "lyapunov"]
 
 def contract_message(topic: str, i: int) -> Any:
     """Build message ``i`` of a contract topic as an rclpy object; every value depends on i."""
-    from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import PoseStamped, Transform, Twist
-    from nav_msgs.msg import Odometry
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
-
     stamp = Time(sec=1000 + i // 100, nanosec=(i % 100) * 10_000_000)
     x = float(i)
     if topic == "/joint_states":
@@ -125,9 +124,6 @@ def to_plain(obj: Any) -> Any:
 
 def read_rosbags(bag_dir: Path) -> list[tuple[str, int, dict]]:
     """Route 1: rosbags' rosbag2 Reader; types registered from the bag's own definitions."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
     store = get_typestore(Stores.EMPTY)
     out = []
     with Reader(bag_dir) as reader:
@@ -178,9 +174,6 @@ def three_routes(bag_dir: Path) -> dict[str, list[tuple[int, dict]]]:
 
 def anyreader_count(bag_dir: Path) -> int:
     """Rosbags AnyReader (checks the type hashes in metadata.yaml against the definitions)."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
     with AnyReader([bag_dir], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         return sum(1 for conn, _, raw in reader.messages()
                    if reader.deserialize(raw, conn.msgtype) is not None)
@@ -221,9 +214,6 @@ def write_offline_bag(bag_dir: Path, n: int, chunk_size: int = 4096,
 
 def chunk_message_counts(path: Path) -> list[tuple[int, int]]:
     """(end offset, messages) of every complete chunk of a (possibly truncated) MCAP file."""
-    from mcap.records import Chunk
-    from mcap.stream_reader import breakup_chunk
-
     out = []
     with open(path, "rb") as f:
         stream = StreamReader(f, emit_chunks=True)

@@ -9,6 +9,8 @@ import signal
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 import spacemanip_ros as sm
@@ -356,11 +358,9 @@ def test_replay_detects_a_row_that_differs(tmp_path):
     out = os.path.join(tmp_path, "camp")
     campaign.run_campaign("trapezoid", "table3_masses", 2, seed=2, output=out, workers=1,
                           duration=0.05, figures=False)
-    import pyarrow.parquet as pq
 
     table = pq.read_table(os.path.join(out, "results.parquet")).to_pydict()
     table["max_torque"][1] += 1e-12
-    import pyarrow as pa
 
     pq.write_table(pa.table(table), os.path.join(out, "results.parquet"))
     assert campaign.main(["--replay-run", "1", "--output", out]) == 1

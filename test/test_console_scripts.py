@@ -37,7 +37,7 @@ def test_console_script_help_exits_0(name: str) -> None:
 
 @pytest.mark.parametrize("name", ("simulator", "trajectory", "controller"))
 def test_node_help_lists_its_parameters(name: str) -> None:
-    listing = subprocess.run(  # the test process never imports rclpy
+    listing = subprocess.run(  # the node module is imported in a child, not in the test process
         [sys.executable, "-c", f"import json; from spacemanip_ros.nodes.{name} import PARAMS; "
          "print(json.dumps([p.name for p in PARAMS]))"],
         cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120, check=True)

@@ -12,9 +12,12 @@ from conftest import central_difference
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
+from spacemanip_ros.core import control_layout as L
+from spacemanip_ros.core.control_defaults import Guards
 from spacemanip_ros.core.dynamics import Dynamics
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6
+from spacemanip_ros.core.reduction import control_terms_paper
 
 GAINS = {"kp": 60.0, "kd": 15.0, "ki": 10.0}
 
@@ -200,11 +203,8 @@ def test_saturation_and_non_finite_input(robot):
 def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     """control_numba's kernel and the numpy reference fill the same output vector."""
     pytest.importorskip("numba")
-    from spacemanip_ros.core import control_layout as L
-    from spacemanip_ros.core.control_defaults import Guards
-    from spacemanip_ros.core.control_numba import control_law_kernel
-    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel
-    from spacemanip_ros.core.reduction import control_terms_paper
+    from spacemanip_ros.core.control_numba import control_law_kernel  # noqa: PLC0415 - numba optional
+    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - numba optional
 
     rng = np.random.default_rng(seed)
     phi = rng.uniform(-0.5, 0.5, 13)

@@ -23,16 +23,17 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "150")
-
 import pytest
 import test_bag_recorder as rec_mod
 import test_bag_writer as SUP
 import test_nodes_support as support
 
+from spacemanip_ros.bag.qos import make_profile
+from spacemanip_ros.bag.reader import read_bag
 from spacemanip_ros.bag.recover import recover_bag
-from spacemanip_ros.bag.writer import BagWriteError
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.bag.writer import BagWriteError, BagWriter
+from spacemanip_ros.tools import main as main_job
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -78,10 +79,6 @@ def assert_prefixes(rows: dict) -> None:
 
 def fill(bag_dir: Path) -> tuple[object, BagWriteError, int]:
     """Write rounds of the test topics until the storage refuses; return (bag, error, tried)."""
-    from spacemanip_ros.bag.qos import make_profile
-    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
-    from spacemanip_ros.bag.writer import BagWriter
-
     payloads = [(t, SUP.encode(t, SUP.contract_message(t, i)))
                 for i in range(400) for t in SUP.TEST_TOPICS]  # ~4x the limit; built first
     bag = BagWriter(bag_dir, chunk_size=4096, compression="none")
@@ -190,7 +187,6 @@ def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path) -> None:
         assert "bytes" in errors[0]
         shutil.copytree(out / "bag", tmp_path / "copy")
         chunks = SUP.chunk_message_counts(out / "bag" / "bag_0.mcap")
-    from spacemanip_ros.bag.reader import read_bag
     kept = sum(r.messages for r in recover_bag(tmp_path / "copy"))
     data = read_bag(tmp_path / "copy", keep_messages=False)
     assert kept == sum(c for _, c in chunks) == sum(len(t) for t in data.values()) > 0
@@ -201,8 +197,6 @@ def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path) -> None:
 def test_main_job_fails_when_a_recording_is_lost(monkeypatch: pytest.MonkeyPatch,
                                                  capsys: pytest.CaptureFixture,
                                                  tmp_path: Path) -> None:
-    from spacemanip_ros.tools import main as main_job
-
     def lost(argv: list[str]) -> str:
         raise RuntimeError("recorder exited with 1: the bag x/bag is INCOMPLETE")
 

@@ -21,10 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_bag_writer import chunk_message_counts
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import PY, Probe, Proc, log_dir, node
 
 import spacemanip_ros as sm
+from spacemanip_ros.bag.reader import read_bag
+from spacemanip_ros.bag.recover import recover_bag
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -52,11 +55,6 @@ def start_recorder(bag_dir: Path, logs: str) -> Proc:
 
 def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
                                               tmp_path: Path) -> None:
-    from test_bag_writer import chunk_message_counts
-
-    from spacemanip_ros.bag.reader import read_bag
-    from spacemanip_ros.bag.recover import recover_bag
-
     rng = random.Random(SEED)
     d = log_dir("kill")
     scen_path = hold_scenario(d, 1000.0, spin=True)  # spinning base: real torques

@@ -27,6 +27,8 @@ import yaml
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import ROOT, dds_env, log_dir
 
+from spacemanip_ros.bag.reader import read_bag
+
 pytestmark = [
     pytest.mark.dds, pytest.mark.slow,
     pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
@@ -62,8 +64,6 @@ def final_tracking_error(out: str) -> float:
 
     NaN when no stamp has both (a lossy link can leave none: the figure is printed only).
     """
-    from spacemanip_ros.bag.reader import read_bag
-
     data = read_bag(os.path.join(out, "bag"), ["/ee/pose", "/ee/desired_pose"],
                     keep_messages=False)
     pose, want = data["/ee/pose"], data["/ee/desired_pose"]
@@ -82,8 +82,6 @@ def levels(out: str, node: str) -> list[int]:
     Reports received after the simulator's last state are left out: once the run has ended the
     controller rightly reports stale input before it is stopped.
     """
-    from spacemanip_ros.bag.reader import read_bag
-
     data = read_bag(os.path.join(out, "bag"), ["/diagnostics", "/joint_states"])
     diag, end = data["/diagnostics"], data["/joint_states"].t[-1]
     return [int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level)
@@ -170,8 +168,6 @@ def test_two_hosts_partition_lockstep_finishes() -> None:
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_two_hosts_delay_and_loss(mode: str) -> None:
     """20 +- 5 ms and 2 % loss on every datagram (lossy_relay in a routing namespace)."""
-    from spacemanip_ros.bag.reader import read_bag
-
     scen = ("trapezoid" if mode == "lockstep"
             else hold_scenario(log_dir("two_hosts_relay"), 4.0, spin=False))
     duration = "1" if mode == "lockstep" else "4"

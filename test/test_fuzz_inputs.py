@@ -13,11 +13,6 @@ cases run is printed.
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before any rclpy import
-os.environ.setdefault("ROS_DOMAIN_ID", "150")
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -33,6 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from spacemanip_ros.core.trajectory import Reference
 from spacemanip_ros.nodes.convert import (
     InputError,
     parse_command,
@@ -240,8 +236,6 @@ def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
     Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
     parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque.
     """
-    from spacemanip_ros.core.trajectory import Reference
-
     dphi = np.zeros(6 + N)
     dphi[8] = 1e200
     tau, info = SCEN.make_controller(safety=safety).step(

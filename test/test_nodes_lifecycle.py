@@ -10,7 +10,7 @@ Lifecycle and exit of the node processes over real DDS (issue 10, items 3 and 5)
   controller is still compiling its kernels during configure.
 
 Run as ``python test_nodes_lifecycle.py client <node>`` this file is the lifecycle client
-process (it imports rclpy; the test process never does).
+process (it initializes rclpy; the test process never does).
 """
 
 from __future__ import annotations
@@ -25,7 +25,13 @@ import sys
 import time
 
 import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from test_nodes_support import PY, ROOT, Proc, dds_env, log_dir, node
+
+from spacemanip_ros.nodes.common import QOS_STREAM
 
 #: What must never appear on a node's stderr.
 NOISE = ("Traceback", "Failed to publish", "[FATAL]", "RCLError", "Exception")
@@ -158,16 +164,9 @@ def test_signal_while_compiling_during_configure(sig, tmp_path, monkeypatch) -> 
     assert_clean("controller", log)
 
 
-# ---- the lifecycle client process (imports rclpy: only ever run as a child with dds_env) ----
+# ---- the lifecycle client process (rclpy initialized only here, in a child with dds_env) ----
 
 def _client_main(target: str) -> None:  # pragma: no cover - runs in a child process
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from lifecycle_msgs.msg import Transition
-    from lifecycle_msgs.srv import ChangeState, GetState
-
-    from spacemanip_ros.nodes.common import QOS_STREAM
-
     rclpy.init()
     nd = rclpy.create_node("lifecycle_client")
     diags: list = []

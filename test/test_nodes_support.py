@@ -2,8 +2,9 @@
 Support for the node tests (no tests here): node processes over real DDS and a probe process.
 
 Every child process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the test's own
-``ROS_DOMAIN_ID`` in its environment, so rclpy sees them at import. The test process itself
-never imports rclpy.
+``ROS_DOMAIN_ID`` in its environment, so rclpy sees them at import. The test process imports
+rclpy (this module does, for the probe) but never initializes it; test/conftest.py keeps its DDS
+environment local all the same.
 
 Run as ``python test_nodes_support.py`` this file is the probe: it prints every message of the
 contract topics as one JSON line on stdout and publishes what JSON lines on stdin ask for.
@@ -20,6 +21,31 @@ import sys
 import tempfile
 import threading
 import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from lifecycle_msgs.srv import ChangeState
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from spacemanip_ros.core.lie import rot_from_quat
+from spacemanip_ros.core.trajectory import Reference
+from spacemanip_ros.nodes.common import QOS_LATCHED, QOS_STREAM
+from spacemanip_ros.nodes.convert import (
+    joint_state_msg,
+    odom_msg,
+    parse_command,
+    reference_msg,
+    time_to_ns,
+)
+from spacemanip_ros.nodes.frames import tf_message_type
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = sys.executable
@@ -204,33 +230,9 @@ class Probe(Proc):
                 return ev
 
 
-# ---- the probe process (imports rclpy: only ever run as a child with dds_env) ---------------
+# ---- the probe process (rclpy initialized only here, in a child with dds_env) ---------------
 
 def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a child process
-    import numpy as np
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Odometry
-    from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import GetParameters, SetParameters
-    from rclpy.qos import QoSProfile
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray, String
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from spacemanip_ros.core.lie import rot_from_quat
-    from spacemanip_ros.core.trajectory import Reference
-    from spacemanip_ros.nodes.common import QOS_LATCHED, QOS_STREAM
-    from spacemanip_ros.nodes.convert import (
-        joint_state_msg,
-        odom_msg,
-        parse_command,
-        reference_msg,
-        time_to_ns,
-    )
-    from spacemanip_ros.nodes.frames import tf_message_type
-
     out = sys.stdout
     ns = next((a[len("--ns="):] for a in topics if a.startswith("--ns=")), "")
     topics = [t for t in topics if not t.startswith("--ns=")]
@@ -353,8 +355,6 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 return
             emit({"event": "subscribed"})
         elif op == "transition":  # lifecycle transition of node c["node"] (id c["id"])
-            from lifecycle_msgs.srv import ChangeState
-
             cli = clients.setdefault(c["node"], nd.create_client(
                 ChangeState, f"/{c['node']}/change_state"))
             if not cli.service_is_ready():

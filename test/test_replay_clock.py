@@ -13,6 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from spacemanip_ros.bag.qos import make_profile
+from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.bag.writer import BagWriter
+
 HERE = Path(__file__).resolve().parent
 T0 = 1_797_000_000_000_000_000  # log time: the recorder's wall clock
 PERIOD = 40_000_000
@@ -30,9 +34,6 @@ def _load(name: str, file: str):  # returns a module
 def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path) -> None:
     sup = _load("_bag_test_support", "test_bag_writer.py")
     replay_test = _load("_bag_test_replay", "test_bag_replay.py")
-    from spacemanip_ros.bag.qos import make_profile
-    from spacemanip_ros.bag.topics import CONTRACT_TOPICS
-    from spacemanip_ros.bag.writer import BagWriter
 
     bag_dir = tmp_path / "simtime"
     sim_ns = []

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
+from spacemanip_ros.core import control_layout as L
 from spacemanip_ros.core.control_defaults import Guards, guards_from
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
@@ -240,12 +241,13 @@ def test_safe_kernel_body_allocates_nothing():
     Numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
     and nothing more.
     """
+    pytest.importorskip("numba")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, NUMBA_NRT_STATS="1")
     out = subprocess.run([sys.executable, "-c", ALLOCATIONS], cwd=root, env=env,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    from spacemanip_ros.core.control_safe_numba import safe_law_kernel
+    from spacemanip_ros.core.control_safe_numba import safe_law_kernel  # noqa: PLC0415 - numba optional
 
     n_args = len(inspect.signature(safe_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
@@ -260,8 +262,8 @@ def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elb
     Random states around the straight elbow and targets up to 2 m away: the allocation-free
     kernel (Jacobi decomposition) equals the numpy reference (LAPACK).
     """
-    from spacemanip_ros.core import control_layout as L
-    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel
+    pytest.importorskip("numba")
+    from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - numba optional
 
     rng = np.random.default_rng(seed)
     phi = rng.uniform(-0.5, 0.5, 13)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import spacemanip_ros as sm
+from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
 
 pytestmark = pytest.mark.slow
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -104,8 +105,6 @@ def test_report_compares_both_laws(tmp_path):
     The paper's law stops on 10.2.2 and the return, the safe law completes both and re-converges
     on the return; numbers are those of the runs.
     """
-    from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
-
     runs = comparison_runs()
     text = "\n".join(safety_section(str(tmp_path), runs))
     stop = runs["singularity", "off"]
