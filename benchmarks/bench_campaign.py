@@ -83,7 +83,7 @@ def campaign_figures(runs: int, workers: int, dask: bool) -> None:
           f"{runs / wall:.1f} runs/s (1000 runs: ~{1000 * wall / runs:.0f} s)")
     if not dask:
         return
-    from dask.distributed import LocalCluster
+    from dask.distributed import LocalCluster  # noqa: PLC0415 - optional (--no-dask runs without)
 
     t0 = time.monotonic()
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -28,6 +28,8 @@ import threading
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: The probe process: its own module, which imports rclpy and the installed package at top level.
+PROBE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "coldstart_probe.py")
 COPY = ("setup.py", "setup.cfg", "package.xml", "resource", "spacemanip_ros", "config", "launch")
 #: The first published state of each node.
 FIRST = {"simulator": "/joint_states", "trajectory": "/ee/reference",
@@ -91,8 +93,7 @@ def run_once(ws: str) -> tuple[dict[str, float | None], dict[str, float | None]]
     (which excludes the probe's DDS discovery).
     """
     env = install_env(ws)
-    probe = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--probe"], env=env,
-                             stdout=subprocess.PIPE, text=True)
+    probe = subprocess.Popen([sys.executable, PROBE], env=env, stdout=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(x) for x in probe.stdout], daemon=True).start()
     assert lines.get(timeout=120).strip() == "ready", "probe did not start"
@@ -132,48 +133,13 @@ def report(label: str, times: dict[str, float | None]) -> None:
           flush=True)
 
 
-def probe_main() -> None:  # pragma: no cover - child process
-    """Print ``ready``, then ``<topic> <monotonic s>`` at the first message of each topic."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64MultiArray
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-    from spacemanip_ros.nodes.common import QOS_STREAM
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    nd = rclpy.create_node("coldstart_probe")
-    seen: set[str] = set()
-
-    def note(topic: str) -> None:
-        if topic not in seen:
-            seen.add(topic)
-            print(topic, time.monotonic(), flush=True)
-
-    for topic, kind in (("/joint_states", JointState), ("/ee/reference", MultiDOFJointTrajectory),
-                        ("/effort_controller/commands", Float64MultiArray)):
-        nd.create_subscription(kind, topic, lambda _m, t=topic: note(t), QOS_STREAM)
-    print("ready", flush=True)
-    while not stop:
-        rclpy.spin_once(nd, timeout_sec=0.1)
-    nd.destroy_node()
-    rclpy.try_shutdown()
-
-
 def main() -> None:
     """Build, then time the cold and the warm runs."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=2, help="runs after the build (first = cold)")
     ap.add_argument("--no-precompile", action="store_true",
                     help="build without compiling the kernels (the state before issue 10)")
-    ap.add_argument("--probe", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.probe:
-        probe_main()
-        return
     print(f"machine: {platform.node()} {platform.machine()} {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}, load average "
           + " ".join(f"{x:.1f}" for x in os.getloadavg()), flush=True)

@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from bench_dynamics import machine, median_seconds, us
 from chain_urdf import load_chain
+from numba.core.runtime import rtsys
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
@@ -72,8 +73,6 @@ def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
 
 def law_allocations(robot: RobotModel, safety: str) -> int:
     """Allocations of numba's runtime in one call of the compiled control law (damped state)."""
-    from numba.core.runtime import rtsys
-
     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
     mu, T = ctrl.model.control_terms_measured(phi, dphi)

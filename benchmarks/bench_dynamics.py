@@ -63,7 +63,7 @@ def machine() -> str:
     except (OSError, StopIteration):
         pass
     try:
-        import numba
+        import numba  # noqa: PLC0415 - optional: reported as "not installed"
 
         numba_version = numba.__version__
     except ImportError:

@@ -22,6 +22,14 @@ import sys
 import tempfile
 import time
 
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before rclpy is imported
+os.environ.setdefault("ROS_DOMAIN_ID", "149")
+
+import numpy as np
+import rclpy
+
+import spacemanip_ros as sm
+from spacemanip_ros.nodes.frames import QOS_TF, TfTree, tf_message_type
 from spacemanip_ros.tools.run_scenario import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -61,12 +69,6 @@ def tf_cost_us(scenario: str, n: int = 2000) -> float:
 
     Measured in this process (one rclpy node, no subscriber): the CPU share TF adds to a step.
     """
-    import numpy as np
-    import rclpy
-
-    import spacemanip_ros as sm
-    from spacemanip_ros.nodes.frames import QOS_TF, TfTree, tf_message_type
-
     scen = sm.load_scenario(scenario)
     robot = scen.plant_robot()
     with open(robot.urdf_path, encoding="utf-8") as f:
@@ -96,8 +98,6 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--tf-runs", type=int, default=3, help="runs each with TF on and off")
     args = ap.parse_args()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", "149")
     argv = [args.scenario, "--no-record", "--mode", "lockstep",
             "--output", tempfile.mkdtemp(prefix="bench_lockstep_")]
     if args.duration:

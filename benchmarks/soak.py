@@ -27,8 +27,11 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # before rclpy is imported
 
+from spacemanip_ros.bag.reader import read_bag  # noqa: E402
 from spacemanip_ros.core.robot import config_path  # noqa: E402
+from spacemanip_ros.nodes.convert import parse_command  # noqa: E402
 from spacemanip_ros.tools import run_scenario as launcher  # noqa: E402
 
 NAMES = ("simulator", "controller", "trajectory", "recorder")
@@ -101,9 +104,6 @@ def sampler(samples: list, done: threading.Event):
 
 def latencies_from_bag(bag: str) -> tuple[np.ndarray, np.ndarray]:
     """(time of each command s, latency s): command receive - receive of its state."""
-    from spacemanip_ros.bag.reader import read_bag
-    from spacemanip_ros.nodes.convert import parse_command
-
     data = read_bag(bag, ["/joint_states", "/effort_controller/commands"])
     js, cmd = data["/joint_states"], data["/effort_controller/commands"]
     state_rx = {int(round(s * 1e9)): t for s, t in zip(js.stamp, js.t, strict=True)}
@@ -124,7 +124,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     duration = args.minutes * 60.0
     scen = hold_scenario(out, duration)
     samples: list = []
@@ -156,9 +155,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"command latency from the bag: p50 {np.median(lat) * 1e3:.2f} ms, "
               f"p99 {np.percentile(lat, 99) * 1e3:.2f} ms, max {lat.max() * 1e3:.1f} ms "
               f"over {lat.size} commands")
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - optional extra "plots", needed only for the final figure
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - after the Agg backend is chosen
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for name in NAMES:
