@@ -97,8 +97,10 @@ def test_forward_dynamics_is_eq_51_of_the_reported_terms(model, robot, seed):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_forward_dynamics_conserves_momentum_and_balances_power(model, robot, seed):
-    """Along ``(phi + t dphi, dphi + t ddphi)``: dP/dt = 0 (no external force on the system)
-    and dK/dt = dq . tau (the torques' power), by 4th-order central differences.
+    """Forward dynamics conserve the momentum and balance the power of the torques.
+
+    Along ``(phi + t dphi, dphi + t ddphi)``: dP/dt = 0 (no external force on the system) and
+    dK/dt = dq . tau (the torques' power), by 4th-order central differences.
     """
     phi, dphi, _, tau = _state(robot, seed)
     ddphi = model.forward_dynamics(phi, dphi, tau)

@@ -1,6 +1,8 @@
 """
-Plant on the fast route (numba, the default, and numpy) against the paper's route; joint
-dissipation from URDF ``<dynamics>``; divergence ends in a stop reason, never a raw exception.
+Plant on the fast route (numba, the default, and numpy) against the paper's route.
+
+Also joint dissipation from URDF ``<dynamics>``, and divergence ends in a stop reason, never a
+raw exception.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def robot():
 
 
 def robot_with_dynamics(damping, friction):
-    """The paper's plant with a ``<dynamics>`` element in each arm joint."""
+    """Return the paper's plant with a ``<dynamics>`` element in each arm joint."""
     with open(config_path("robots/paper_arm.urdf"), encoding="utf-8") as f:
         xml = f.read()
     values = zip(damping, friction, strict=True)
@@ -106,9 +108,11 @@ def test_zero_dynamics_leave_the_plant_bit_identical(robot):
 @pytest.mark.parametrize("dynamics", ["numba", "numpy", "paper"])
 def test_energy_lost_equals_dissipated_power(dynamics):
     """
-    Zero arm torque: ``dK/dt = -dq . (d dq + f tanh(dq / v_f))``. The kinetic energy lost over
-    the run equals the integral of that power (Simpson's rule on 1 ms samples, error ~1e-12
-    relative); momentum stays conserved (the dissipation is internal).
+    Zero arm torque: the kinetic energy lost equals the power dissipated in the joints.
+
+    ``dK/dt = -dq . (d dq + f tanh(dq / v_f))``. The kinetic energy lost over the run equals the
+    integral of that power (Simpson's rule on 1 ms samples, error ~1e-12 relative); momentum
+    stays conserved (the dissipation is internal).
     """
     robot = robot_with_dynamics(DAMPING, FRICTION)
     rng = np.random.default_rng(11)
@@ -159,9 +163,10 @@ def test_coulomb_friction_is_the_smooth_sign(robot):
 @pytest.mark.parametrize("dynamics", DYNAMICS)
 def test_divergence_ends_in_a_stop_reason(robot, dynamics):
     """
-    50 N m on the 0.1 kg wrist blows the state up within a few steps: the plant stops with a
-    reason, keeps its last finite state and refuses further steps with a SpacemanipError
-    (on main the compiled route raised numpy's LinAlgError out of the step).
+    50 N m on the 0.1 kg wrist blows the state up within a few steps: the plant stops cleanly.
+
+    It stops with a reason, keeps its last finite state and refuses further steps with a
+    SpacemanipError (on main the compiled route raised numpy's LinAlgError out of the step).
     """
     phi = np.zeros(robot.n_dof)
     phi[8], phi[9] = 1.0, -1.5

@@ -60,7 +60,7 @@ def _numbers(text: str) -> set[str]:
 
 
 def _section(name: str) -> str:
-    """The quoted results text of section ``name`` ("10.2.1" or "10.2.2")."""
+    """Return the quoted results text of section ``name`` ("10.2.1" or "10.2.2")."""
     text = EXCERPT.read_text(encoding="utf-8")
     return text.split(f"[{name}]\n", 1)[1].split("\n[", 1)[0]
 
@@ -73,8 +73,10 @@ def test_the_excerpt_is_quoted_verbatim():
 
 
 def test_10_2_1_table_holds_every_number_the_paper_states_and_no_other(trapezoid):
-    """The report's rows are derived from the paper: each number of its 'paper' column is in
-    10.2.1's results text, and each number of that text is in a row (quantity, paper or note).
+    """The report's rows are derived from the paper, in both directions.
+
+    Each number of its 'paper' column is in 10.2.1's results text, and each number of that text
+    is in a row (quantity, paper or note).
     """
     results = _numbers(_section("10.2.1"))
     rows = trapezoid_rows(RunData.from_result(trapezoid, sm.load_robot().arm_joint_names))
