@@ -8,6 +8,7 @@ File layout, metadata.yaml of a split bag, no message lost or duplicated at a sp
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import test_bag_writer as SUP
@@ -15,32 +16,14 @@ import yaml
 from mcap.reader import make_reader
 
 from spacemanip_ros.bag.errors import BagError
-from spacemanip_ros.bag.qos import make_profile
 from spacemanip_ros.bag.recover import is_finished, recover_bag
 from spacemanip_ros.bag.source import iter_raw
-from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 from spacemanip_ros.bag.writer import BagWriter
 
-HERE = Path(__file__).resolve().parent
-ROUND_NS = 10_000_000  # one message per topic every 10 ms
-T0 = 1_700_000_000_000_000_000
 
-
-
-
-def write_bag(bag_dir: Path, n: int, close: bool = True, **options: object) -> BagWriter:
-    """N rounds of every test topic through a BagWriter with ``options``."""
-    bag = BagWriter(bag_dir, chunk_size=2048, **options)
-    bag.open()
-    for topic in SUP.TEST_TOPICS:
-        bag.add_topic(topic, CONTRACT_TOPICS[topic], [make_profile()])
-    for i in range(n):
-        for k, topic in enumerate(SUP.TEST_TOPICS):
-            bag.write(topic, SUP.encode(topic, SUP.contract_message(topic, i)),
-                      T0 + i * ROUND_NS + k)
-    if close:
-        bag.close()
-    return bag
+def write_bag(bag_dir: Path, n: int, close: bool = True, **options: Any) -> BagWriter:
+    """N rounds of every test topic, 10 ms apart, in 2 kB chunks, split by ``options``."""
+    return SUP.write_offline_bag(bag_dir, n, chunk_size=2048, close=close, **options)
 
 
 def file_stats(path: Path) -> tuple[int, int, int, list[str]]:
@@ -52,7 +35,9 @@ def file_stats(path: Path) -> tuple[int, int, int, list[str]]:
             sorted(c.topic for c in summary.channels.values()))
 
 
-N = 200
+#: Rounds per test bag: 840 messages give 4 files at max_bag_size=30000 and 3 at
+#: max_bag_duration=0.45 (the synthetic bytes and stamps make the counts deterministic).
+N = 120
 
 
 @pytest.mark.parametrize("options", [{"max_bag_size": 30000}, {"max_bag_duration": 0.45}],

@@ -20,7 +20,7 @@ import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Transform, Twist
 from mcap.reader import make_reader
-from mcap.records import Chunk
+from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType
 from mcap_ros2.decoder import DecoderFactory
@@ -179,27 +179,44 @@ def anyreader_count(bag_dir: Path) -> int:
                    if reader.deserialize(raw, conn.msgtype) is not None)
 
 
-def encode(topic: str, msg: Any) -> bytes:
+class _CdrEncoder:
     """
-    CDR-encode an rclpy message with mcap_ros2's exact-length encoder (as on the wire).
+    Encode messages of one type with mcap_ros2's exact-length CDR encoder (as on the wire).
 
-    It goes through mcap_ros2's public API: write the message into an in-memory MCAP and read
-    the record's bytes back.
+    It goes through mcap_ros2's public API: one in-memory MCAP per type, whose definition is
+    parsed once; with ``chunk_size=0`` every message is flushed in a chunk of its own, read back
+    as the record's bytes.
     """
+
+    def __init__(self, type_name: str) -> None:
+        self._buf = io.BytesIO()
+        self._writer = Ros2Writer(self._buf, chunk_size=0, compression=CompressionType.NONE)
+        self._schema = self._writer.register_msgdef(type_name, message_definition(type_name))
+
+    def __call__(self, topic: str, plain: dict) -> bytes:
+        start = self._buf.tell()
+        self._writer.write_message(topic, self._schema, plain, log_time=0)
+        self._buf.seek(start)
+        written = io.BytesIO(self._buf.read())  # this message's chunk; the stream is at its end
+        records = StreamReader(written, skip_magic=True).records
+        return next(r.data for r in records if isinstance(r, Message))
+
+
+_ENCODERS: dict[str, _CdrEncoder] = {}
+
+
+def encode(topic: str, msg: Any) -> bytes:
+    """CDR-encode an rclpy message of a contract topic (see :class:`_CdrEncoder`)."""
     type_name = CONTRACT_TOPICS[topic]
-    buf = io.BytesIO()
-    writer = Ros2Writer(buf, compression=CompressionType.NONE)
-    schema = writer.register_msgdef(type_name, message_definition(type_name))
-    writer.write_message(topic, schema, to_plain(msg), log_time=0)
-    writer.finish()
-    buf.seek(0)
-    return next(iter(make_reader(buf).iter_messages()))[2].data
+    if type_name not in _ENCODERS:
+        _ENCODERS[type_name] = _CdrEncoder(type_name)
+    return _ENCODERS[type_name](topic, to_plain(msg))
 
 
 def write_offline_bag(bag_dir: Path, n: int, chunk_size: int = 4096,
-                      close: bool = True) -> BagWriter:
-    """Write n messages per test topic, 10 ms apart per round, through BagWriter."""
-    bag = BagWriter(bag_dir, chunk_size=chunk_size)
+                      close: bool = True, **options: Any) -> BagWriter:
+    """Write n messages per test topic, 10 ms apart per round, through BagWriter(**options)."""
+    bag = BagWriter(bag_dir, chunk_size=chunk_size, **options)
     bag.open()
     for topic in TEST_TOPICS:
         bag.add_topic(topic, CONTRACT_TOPICS[topic], [make_profile()])
