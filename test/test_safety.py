@@ -8,7 +8,6 @@ nothing is guarded, the guard parameters' validation, and the out-and-back traje
 
 import inspect
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -26,6 +25,7 @@ from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GAINS = {"kp": 60.0, "kd": 15.0, "ki": 10.0}
 
 
@@ -225,33 +225,33 @@ def test_return_time_before_the_end_of_the_path_is_refused(tmp_path):
         sm.load_scenario(str(bad))
 
 
-ALLOCATIONS = """
-import sys
-sys.path.insert(0, "benchmarks")
-import spacemanip_ros as sm
-from bench_controller import damped_state, law_allocations
-robot = sm.load_robot()
-print(law_allocations(robot, "on"))
-"""
-
-
-def test_safe_kernel_body_allocates_nothing():
+def test_safe_kernel_body_allocates_nothing(monkeypatch):
     """The safe law's hot path allocates no memory per step.
 
     Numba's runtime counts one wrapper per array argument of a call (22 for the safe kernel)
-    and nothing more.
+    and nothing more. Counted in this process: the statistics NUMBA_NRT_STATS=1 switches on at
+    start-up are switched on for the measurement only (as numba's own tests do), instead of in
+    a child Python that imports numba and loads every kernel again.
     """
     pytest.importorskip("numba")
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env = dict(os.environ, NUMBA_NRT_STATS="1")
-    out = subprocess.run([sys.executable, "-c", ALLOCATIONS], cwd=root, env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
+    from numba.core.runtime import _nrt_python as nrt  # noqa: PLC0415 - numba optional
+
     from spacemanip_ros.core.control_safe_numba import safe_law_kernel  # noqa: PLC0415 - numba optional
 
+    monkeypatch.setenv("NUMBA_NRT_STATS", "1")  # the benchmark's module-level default
+    monkeypatch.setattr(sys, "path", [os.path.join(ROOT, "benchmarks"), *sys.path])
+    from bench_controller import law_allocations  # noqa: PLC0415 - benchmarks/ is on sys.path here
+
+    was_on = nrt.memsys_stats_enabled()
+    nrt.memsys_enable_stats()
+    try:
+        allocations = law_allocations(sm.load_robot(), "on")
+    finally:
+        if not was_on:
+            nrt.memsys_disable_stats()
     n_args = len(inspect.signature(safe_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
-    assert int(out.stdout.split()[-1]) == n_args - n_scalars
+    assert allocations == n_args - n_scalars
 
 
 @settings(max_examples=40, deadline=None)
