@@ -20,6 +20,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import yaml
+from conftest import fuzz_budget
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -35,7 +36,7 @@ with open(SCENARIO, encoding="utf-8") as _f:
     SCENARIO_DOC = yaml.safe_load(_f)
 CASES = {"urdf": 0, "urdf accepted": 0, "urdf accepted with no effort limit": 0, "yaml": 0,
          "yaml accepted": 0, "yaml rejected": 0}
-FUZZ = settings(max_examples=200, deadline=None, derandomize=True,
+FUZZ = settings(deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 TOKENS = ["nan", "inf", "-inf", "1e308", "-1", "0", "", "abc", "1 2", "1 2 3 4", "1e-300",
           "-0", "0x10", "NaN NaN NaN", "1,2,3"]
@@ -72,9 +73,13 @@ def write(name: str, text: str) -> str:
     return path
 
 
-@FUZZ
-@given(mutation=urdf_mutations())
-def test_mutated_urdf(mutation: tuple[str, str]) -> None:
+@fuzz_budget(full=200, fast=50)
+def test_mutated_urdf(examples: int) -> None:
+    settings(FUZZ, max_examples=examples)(given(mutation=urdf_mutations())(check_urdf))()
+
+
+def check_urdf(mutation: tuple[str, str]) -> None:
+    """One mutated URDF: accepted with finite positive limits, or rejected naming the file."""
     text, what = mutation
     CASES["urdf"] += 1
     path = write("arm.urdf", text)
@@ -122,9 +127,13 @@ def yaml_mutations(draw: st.DrawFn) -> tuple[dict, tuple, str]:
     return doc, keys, f"= {value!r}"
 
 
-@FUZZ
-@given(mutation=yaml_mutations())
-def test_mutated_scenario_yaml(mutation: tuple[dict, tuple, str]) -> None:
+@fuzz_budget(full=200, fast=50)
+def test_mutated_scenario_yaml(examples: int) -> None:
+    settings(FUZZ, max_examples=examples)(given(mutation=yaml_mutations())(check_scenario))()
+
+
+def check_scenario(mutation: tuple[dict, tuple, str]) -> None:
+    """One mutated scenario: accepted with finite limits, or rejected naming file and field."""
     doc, keys, how = mutation
     CASES["yaml"] += 1
     path = write("fuzzed.yaml", yaml.safe_dump(doc))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import fuzz_budget
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -45,7 +46,7 @@ INDEX = {name: k for k, name in enumerate(NAMES)}
 N = ROBOT.n_arm
 CASES = {"joint_state": 0, "odometry": 0, "reference": 0, "pose": 0, "command": 0,
          "law": 0, "accepted": 0, "law raised (node: zero torque)": 0}
-FUZZ = settings(max_examples=300, deadline=None, derandomize=True,
+FUZZ = settings(deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow])
 
 #: Mostly sane values (so that whole messages do convert), with the nasty ones mixed in.
@@ -173,10 +174,15 @@ def test_joint_names_known() -> None:
     assert len(NAMES) == N > 0
 
 
-@FUZZ
-@given(js=joint_states(), odom=odometries(), ref=references())
-def test_fuzzed_inputs_to_the_law(js: JointState, odom: Odometry,
-                                  ref: MultiDOFJointTrajectory) -> None:
+@fuzz_budget(full=300, fast=75)
+def test_fuzzed_inputs_to_the_law(examples: int) -> None:
+    settings(FUZZ, max_examples=examples)(
+        given(js=joint_states(), odom=odometries(), ref=references())(check_inputs_to_the_law))()
+
+
+def check_inputs_to_the_law(js: JointState, odom: Odometry,
+                            ref: MultiDOFJointTrajectory) -> None:
+    """One fuzzed state and reference, converted and (when all convert) into the law."""
     CASES["joint_state"] += 1
     CASES["odometry"] += 1
     CASES["reference"] += 1
@@ -214,9 +220,14 @@ def test_fuzzed_inputs_to_the_law(js: JointState, odom: Odometry,
     CASES["accepted"] += 1
 
 
-@FUZZ
-@given(pose=poses(), cmd=commands())
-def test_fuzzed_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> None:
+@fuzz_budget(full=300, fast=75)
+def test_fuzzed_pose_and_command(examples: int) -> None:
+    settings(FUZZ, max_examples=examples)(
+        given(pose=poses(), cmd=commands())(check_pose_and_command))()
+
+
+def check_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> None:
+    """One fuzzed goal pose and torque command through their conversions."""
     CASES["pose"] += 1
     CASES["command"] += 1
     g = convert(pose_from_msg, pose.pose, "/ee/goal")
