@@ -34,10 +34,15 @@ def _free_port() -> int:
 
 
 def test_local_cluster_gives_the_local_table():
+    """Tasks and results go over TCP through a Dask scheduler to two workers. The workers run
+    in this process (no spawn re-importing the package and numba's kernels per worker);
+    workers in processes of their own: test_a_worker_killed_mid_campaign_loses_no_result.
+    """
     kw = {"runs": 4, "seed": 5, "duration": SHORT, "chunk_size": 1, "figures": False}
     local = campaign.run_campaign("trapezoid", "sensors_actuators", workers=1, **kw)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp://", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
         dask = campaign.run_campaign("trapezoid", "sensors_actuators", scheduler=cluster, **kw)
     assert dask.meta["engine"].startswith("dask (tcp://127.0.0.1:")
     assert tables_equal(local.rows, dask.rows)
