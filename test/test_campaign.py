@@ -331,18 +331,34 @@ def test_a_local_worker_killed_mid_campaign_loses_no_result(monkeypatch):
     assert tables_equal(result.rows, reference.rows)
 
 
-def test_results_files_replay_and_summary(tmp_path):
+FIGURES = ("histograms.png", "influence.png", "worst_traces.png")
+
+
+def test_results_files_replay_and_summary(tmp_path, monkeypatch):
+    """Tables, summary and replay of a written campaign; the figures' inputs (the worst runs,
+    re-run) without rendering them: matplotlib draws them in test_campaign_figures_are_written.
+    """
+    drawn = []
+    monkeypatch.setattr(campaign.report, "write_figures",
+                        lambda cols, traces, out_dir: drawn.append((cols, traces, out_dir)))
     out = os.path.join(tmp_path, "camp")
     res = campaign.run_campaign("trapezoid", "table3_masses", 5, seed=2, output=out,
                                 workers=1, duration=SHORT)
     for name in ("results.parquet", "results.csv", "summary.md", "campaign.json",
-                 "dispersions.yaml", "histograms.png", "influence.png", "worst_traces.png"):
+                 "dispersions.yaml"):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
     table = campaign_report.read_table(os.path.join(out, "results.parquet"))
     assert table["run"] == [0, 1, 2, 3, 4]
     assert tables_equal(campaign.report_rows(table), res.rows)
     with open(os.path.join(out, "results.csv"), encoding="utf-8") as f:
         assert len(f.read().strip().splitlines()) == 6
+    # The figures get every column and the re-run traces of the worst runs, which reproduce
+    # their rows.
+    ((cols, traces, out_dir),) = drawn
+    assert out_dir == out and cols is res.columns
+    assert sorted(traces) == sorted(campaign_report.worst_runs(res.columns)) == [0, 1, 2, 3, 4]
+    for r, trace in traces.items():
+        assert float(np.abs(trace.tau).max()) == res.rows[r]["max_torque"], r
     # Replay of run 3 from the written campaign equals its row exactly.
     row, _ = campaign.replay_offline(campaign.task_of(out), 3)
     assert tables_equal([row], [res.rows[3]])
@@ -352,6 +368,17 @@ def test_results_files_replay_and_summary(tmp_path):
     lo, hi = campaign_report.wilson_interval(k, 5)
     assert f"Success: {k} / 5" in text and f"{100 * hi:.1f} %" in text
     assert "| max_torque |" in text
+
+
+@pytest.mark.slow
+def test_campaign_figures_are_written(tmp_path):
+    """Matplotlib renders the three figures (their inputs: test_results_files_replay_and_...)."""
+    out = os.path.join(tmp_path, "camp")
+    campaign.run_campaign("trapezoid", "table3_masses", 5, seed=2, output=out, workers=1,
+                          duration=SHORT)
+    for name in FIGURES:
+        with open(os.path.join(out, name), "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n", name
 
 
 def test_replay_detects_a_row_that_differs(tmp_path):
