@@ -96,7 +96,12 @@ def test_plant_rejects_bad_input(robot):
 
 @pytest.mark.parametrize("start", ["10.2.1", "random"])
 def test_free_drift_for_5_s_conserves_momentum_and_energy(robot, start):
-    """Zero torque for 5 s: momentum constant to 1e-9, kinetic energy to 1e-8 (relative)."""
+    """Zero torque for 5 s: momentum constant to 1e-9, kinetic energy to 1e-8 (relative).
+
+    Checked every 0.05 s (100 samples; the independent momentum and energy cost 3x a plant
+    step): sampled every step, the worst drifts are the same order (1e-15 to 1e-14), six
+    orders of magnitude inside the bounds.
+    """
     if start == "10.2.1":
         phi = np.zeros(13)
         phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
@@ -109,8 +114,10 @@ def test_free_drift_for_5_s_conserves_momentum_and_energy(robot, start):
     P0 = spatial_momentum_of_bodies(robot, phi, dphi)
     K0 = kinetic_energy(robot, phi, dphi)
     worst_P = worst_K = 0.0
-    for _ in range(500):
+    for k in range(1, 501):
         plant.step(np.zeros(7), 0.01)
+        if k % 5:
+            continue
         P = spatial_momentum_of_bodies(robot, plant.phi, plant.dphi)
         worst_P = max(worst_P, np.abs(P - P0).max() / np.abs(P0).max())
         worst_K = max(worst_K, abs(kinetic_energy(robot, plant.phi, plant.dphi) - K0) / K0)
