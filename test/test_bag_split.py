@@ -35,12 +35,13 @@ def file_stats(path: Path) -> tuple[int, int, int, list[str]]:
             sorted(c.topic for c in summary.channels.values()))
 
 
-#: Rounds per test bag: 840 messages give 4 files at max_bag_size=30000 and 3 at
-#: max_bag_duration=0.45 (the synthetic bytes and stamps make the counts deterministic).
-N = 120
+#: Rounds per test bag: its 560 messages give 3 files at max_bag_size=30000 and at
+#: max_bag_duration=0.3 (the synthetic bytes and stamps make the counts deterministic).
+N = 80
+SIZE = 30000
 
 
-@pytest.mark.parametrize("options", [{"max_bag_size": 30000}, {"max_bag_duration": 0.45}],
+@pytest.mark.parametrize("options", [{"max_bag_size": SIZE}, {"max_bag_duration": 0.3}],
                          ids=["size", "duration"])
 def test_split_bag_layout_metadata_and_no_loss_at_splits(tmp_path: Path, options: dict) -> None:
     bag_dir = tmp_path / "run"
@@ -91,7 +92,7 @@ def test_split_bag_reads_like_the_unsplit_one(tmp_path: Path) -> None:
 
 def test_recover_split_bag_with_cut_last_file(tmp_path: Path) -> None:
     bag_dir = tmp_path / "cut"
-    bag = write_bag(bag_dir, N, close=False, max_bag_size=30000)  # as after SIGKILL
+    bag = write_bag(bag_dir, N, close=False, max_bag_size=SIZE)  # as after SIGKILL
     files = sorted(bag_dir.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
     last = files[-1]
     assert len(files) >= 3 and not is_finished(last)
