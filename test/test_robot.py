@@ -146,8 +146,10 @@ def test_unknown_output_frame_and_masses(robot):
         sm.load_robot(masses="table9")
     with pytest.raises(sm.URDFError, match=r"unknown link\(s\) \['ghost'\]"):
         sm.load_robot(masses={"ghost": 1.0})
-    with pytest.raises(sm.URDFError, match="non-positive mass"):
-        sm.load_robot(masses={"link1": -1.0})
+    for bad in (-1.0, 0, float("nan"), float("inf"), "2.0", True, None):
+        with pytest.raises(sm.URDFError, match=r"masses\['link1'\]: expected a positive, "
+                           rf"finite mass in kg, got {re.escape(repr(bad))}"):
+            sm.load_robot(masses={"link1": bad})
     with pytest.raises(sm.URDFError, match="cannot read"):
         sm.load_robot("/nonexistent/robot.urdf")
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from numbers import Real
 
 import numpy as np
 
@@ -290,12 +291,16 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
 
 
 def _mass_overrides(masses: dict | str | None, path: str) -> dict | None:
-    """Resolve a mass variant name to its ``{link: kg}`` table."""
+    """Resolve a mass variant name to its ``{link: kg}`` table; check a given table's values."""
     if isinstance(masses, str):
         if masses not in MASS_VARIANTS:
             raise URDFError(path, "masses", f"unknown mass variant '{masses}' "
                             f"(known: {sorted(MASS_VARIANTS)})")
         return MASS_VARIANTS[masses]
+    for link, kg in (masses or {}).items():
+        if isinstance(kg, bool) or not isinstance(kg, Real) or not 0.0 < kg < np.inf:
+            raise URDFError(path, f"masses[{link!r}]", f"expected a positive, finite mass in "
+                            f"kg, got {kg!r}")
     return masses
 
 
@@ -449,8 +454,6 @@ def _merge_group(tree: _Tree, chain: _Chain, links: list[str], masses: dict | No
         m, g_com, I_c = inert
         if masses and ln in masses:
             m_new = float(masses[ln])
-            if not m_new > 0.0:
-                raise URDFError(path, f"masses['{ln}']", f"non-positive mass {m_new}")
             I_c = I_c * (m_new / m)
             m = m_new
         link_mass[ln] = m
@@ -533,11 +536,24 @@ def _dynamics(joint: ET.Element, path: str) -> tuple[float, float]:
 
 
 def _limit(joint: ET.Element, key: str, path: str) -> float:
-    """Bound ``key`` (effort or velocity) of ``<limit>``; unbounded (inf) if absent."""
-    lim = joint.find("limit")
-    if lim is None or lim.get(key) is None:
-        return float("inf")
+    """
+    Bound ``key`` (effort or velocity) of the moving joint's ``<limit>``: finite and positive.
+
+    The URDF format requires ``<limit>`` on revolute and prismatic joints, and ``effort`` and
+    ``velocity`` in every ``<limit>`` (urdfdom refuses the file otherwise). A continuous,
+    planar or floating arm joint needs one here too: every torque the controller commands is
+    bounded by the URDF effort limit, and a joint without one would be unbounded.
+    """
     what = f"joint '{joint.get('name')}'"
+    lim = joint.find("limit")
+    if lim is None:
+        kind = joint.get("type")
+        why = ("required by URDF" if kind in ("revolute", "prismatic") else
+               "required here: its torque would be unbounded")
+        raise URDFError(path, what, f"{kind} joint without <limit effort=... velocity=...> "
+                        f"({why})")
+    if lim.get(key) is None:
+        raise URDFError(path, what, f"<limit> without {key}=... (required by URDF)")
     val = float(_floats(lim.get(key), 1, path, f"{what} limit {key}", "")[0])
     if val <= 0.0:
         raise URDFError(path, what, f"non-positive {key} limit {val}")
