@@ -2,12 +2,13 @@
 Fuzzed files (hypothesis): mutated URDF and scenario YAML into the package's loaders.
 
 Random mutations of the paper arm's URDF go into ``load_robot`` and of the 10.2.1 scenario YAML
-into ``load_scenario`` (and on into the controller it builds).
+into ``load_scenario`` (and on into the controller and plant models it builds).
 
-What must hold: a file is either accepted, giving a model whose masses and effort limits are
-finite and positive (so no torque can be unbounded), or rejected with the package's own error
-type (``SpacemanipError``) whose message names the file; for YAML mutations of one field the
-message also names that field. The number of cases run is printed.
+What must hold: a file is either accepted, giving models whose masses, effort and velocity
+limits are finite and positive (so no torque can be unbounded) and a controller; or rejected
+with the loader's own error type (``URDFError``, ``ScenarioError``) whose message names the file;
+for a YAML mutation of one field the message also names that field's key path. The number of
+cases run is printed. The defects the fuzzer found (issue 12) are pinned by explicit tests.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from conftest import fuzz_budget
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from spacemanip_ros.core.errors import SpacemanipError
+from spacemanip_ros.core.errors import ScenarioError, SpacemanipError, URDFError
 from spacemanip_ros.core.robot import config_path, load_robot
 from spacemanip_ros.core.scenario import load_scenario
 
@@ -34,8 +35,7 @@ with open(URDF, encoding="utf-8") as _f:
     URDF_TEXT = _f.read()
 with open(SCENARIO, encoding="utf-8") as _f:
     SCENARIO_DOC = yaml.safe_load(_f)
-CASES = {"urdf": 0, "urdf accepted": 0, "urdf accepted with no effort limit": 0, "yaml": 0,
-         "yaml accepted": 0, "yaml rejected": 0}
+CASES = {"urdf": 0, "urdf accepted": 0, "yaml": 0, "yaml accepted": 0, "yaml rejected": 0}
 FUZZ = settings(deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 TOKENS = ["nan", "inf", "-inf", "1e308", "-1", "0", "", "abc", "1 2", "1 2 3 4", "1e-300",
@@ -79,23 +79,20 @@ def test_mutated_urdf(examples: int) -> None:
 
 
 def check_urdf(mutation: tuple[str, str]) -> None:
-    """One mutated URDF: accepted with finite positive limits, or rejected naming the file."""
+    """One mutated URDF: accepted with finite positive limits, or a URDFError naming the file."""
     text, what = mutation
     CASES["urdf"] += 1
     path = write("arm.urdf", text)
     try:
         robot = load_robot(path)
     except SpacemanipError as err:
-        assert path in str(err), (what, str(err))
+        assert isinstance(err, URDFError) and path in str(err), (what, repr(err))
         return
     CASES["urdf accepted"] += 1
-    limits = np.asarray(robot.effort_limits, dtype=float)
-    assert not np.isnan(limits).any() and (limits > 0).all(), (what, limits)
-    if not np.isfinite(limits).all():
-        # Found (reported to core/robot.py's owner): a revolute joint without <limit effort>
-        # loads with an unbounded (inf) effort limit, although the URDF format requires one.
-        assert what in ("removed <limit>",) or "effort" in what, (what, limits)
-        CASES["urdf accepted with no effort limit"] += 1
+    for name in ("effort_limits", "velocity_limits"):
+        limits = np.asarray(getattr(robot, name), dtype=float)
+        assert np.isfinite(limits).all() and (limits > 0).all(), (what, name, limits)
+    assert (robot.body_D[:, 0, 0] > 0).all(), what
 
 
 def _leaves(doc: object, prefix: tuple = ()) -> list[tuple]:
@@ -127,71 +124,117 @@ def yaml_mutations(draw: st.DrawFn) -> tuple[dict, tuple, str]:
     return doc, keys, f"= {value!r}"
 
 
+def names_key_path(message: str, keys: tuple) -> bool:
+    """Return whether the message names the key path ``a.b.c``, or ``a.b`` and ``c``."""
+    dotted = ".".join(map(str, keys))
+    parent = ".".join(map(str, keys[:-1]))
+    return dotted in message or (parent in message and str(keys[-1]) in message)
+
+
 @fuzz_budget(full=200, fast=50)
 def test_mutated_scenario_yaml(examples: int) -> None:
     settings(FUZZ, max_examples=examples)(given(mutation=yaml_mutations())(check_scenario))()
 
 
 def check_scenario(mutation: tuple[dict, tuple, str]) -> None:
-    """One mutated scenario: accepted with finite limits, or rejected naming file and field."""
+    """Check one mutated scenario: refused naming file and key path, or it runs.
+
+    Refused: a ScenarioError naming the file and the key path. Accepted: its controller and
+    plant models are built, with finite positive torque limits.
+    """
     doc, keys, how = mutation
     CASES["yaml"] += 1
     path = write("fuzzed.yaml", yaml.safe_dump(doc))
     try:
         scen = load_scenario(path)
-        ctrl = scen.make_controller()
-        limits = scen.controller_robot().effort_limits
     except SpacemanipError as err:
         CASES["yaml rejected"] += 1
-        named_file = path in str(err) or scen_urdf_named(err)
-        named_field = any(str(k) in str(err) for k in keys)
-        if not (named_file and named_field):
-            UNNAMED.add(f"{describe(doc, keys, how)}: {err}"[:160])
-        return
-    except Exception as err:  # a raw exception escaped: a defect, collected
-        FOUND.add(f"{describe(doc, keys, how)}: {type(err).__name__}: {err}"[:160])
+        assert isinstance(err, ScenarioError), (keys, how, repr(err))
+        assert str(err).startswith(f"{path}: ") and names_key_path(str(err), keys), \
+            (keys, how, str(err))
         return
     CASES["yaml accepted"] += 1
-    assert ctrl is not None and np.isfinite(limits).all() and (limits > 0).all()
-
-
-def describe(doc: dict, keys: tuple, how: str) -> str:
-    """``a.b = <type>`` or ``a.b removed``."""
-    value: object = doc
-    for k in keys:
-        value = value.get(k) if isinstance(value, dict) else None
-    return ".".join(map(str, keys)) + (" removed" if how == "removed"
-                                       else f" = <{type(value).__name__}>")
-
-
-#: Defects found (reported, see the xfail tests below): raw exceptions, errors not naming
-#: file and field.
-FOUND: set[str] = set()
-UNNAMED: set[str] = set()
-
-
-def scen_urdf_named(err: Exception) -> bool:
-    """Return whether an error about the robot's URDF names the URDF file, not the scenario."""
-    return bool(re.search(r"\.urdf", str(err)))
+    assert scen.make_controller() is not None
+    for robot in (scen.controller_robot(), scen.plant_robot()):
+        assert np.isfinite(robot.effort_limits).all() and (robot.effort_limits > 0).all()
 
 
 def test_print_case_counts() -> None:
     """Runs after the fuzzing (pytest keeps file order): how many cases each target got."""
     print("fuzzed files: " + ", ".join(f"{k} {v}" for k, v in CASES.items()))
-    for title, found in (("raw exceptions", FOUND), ("errors not naming file and field",
-                                                     UNNAMED)):
-        print(f"load_scenario, {title} ({len(found)}):\n  " + "\n  ".join(sorted(found)))
-    assert CASES["yaml"] == 0 or CASES["yaml rejected"] > 0
+    assert CASES["yaml"] == 0 or 0 < CASES["yaml rejected"] < CASES["yaml"]
+    assert CASES["urdf"] == 0 or 0 < CASES["urdf accepted"] < CASES["urdf"]
 
 
-@pytest.mark.xfail(strict=False, reason="found by the fuzzer (issue 12): load_scenario lets raw "
-                   "AttributeError/TypeError escape for a section of the wrong type (e.g. "
-                   "plant: nan); core/scenario.py belongs to another issue, reported")
-def test_no_raw_exception_from_a_mutated_scenario() -> None:
-    assert not FOUND, sorted(FOUND)
+# ---- what the fuzzer found (issue 12), pinned ----------------------------------------------
+
+def _mutated(keys: tuple, value: object) -> str:
+    """Write the 10.2.1 scenario with the value at ``keys`` set (mappings made as needed)."""
+    doc = yaml.safe_load(yaml.safe_dump(SCENARIO_DOC))
+    parent = doc
+    for k in keys[:-1]:
+        if not isinstance(parent.get(k), dict):
+            parent[k] = {}
+        parent = parent[k]
+    parent[keys[-1]] = value
+    return write("found.yaml", yaml.safe_dump(doc))
 
 
-@pytest.mark.xfail(strict=False, reason="found by the fuzzer (issue 12): some rejections do not "
-                   "name the field (e.g. robot.urdf = nan -> 'config/nan: file: cannot read')")
-def test_every_rejection_names_file_and_field() -> None:
-    assert not UNNAMED, sorted(UNNAMED)
+FOUND = [
+    # Raw TypeError/ValueError/AttributeError escaped load_scenario for these.
+    (("controller", "kp"), "abc"), (("controller", "kp"), ""), (("controller", "kp"), {"a": 1}),
+    (("controller", "kd"), "VÈÿ¡톽"), (("controller", "ki"), "LPT1"),
+    (("initial_state",), 1.0), (("initial_state",), 3), (("initial_state",), []),
+    (("initial_state",), "abc"), (("plant",), "abc"), (("plant",), None),
+    (("controller", "masses", "link1"), "abc"),
+    # Refused without naming the field, or accepted (allow_unsafe_gains "abc" read as true).
+    (("robot", "urdf"), None), (("robot", "urdf"), True), (("robot", "urdf"), 1),
+    (("robot", "urdf"), float("nan")), (("robot", "urdf"), "robots/none.urdf"),
+    (("robot", "output_frame"), "nowhere"), (("controller", "masses", "link1"), -1.0),
+    (("controller", "dt"), 1e166), (("controller", "guards", "integral_leak"), 1e9),
+    (("controller", "allow_unsafe_gains"), "abc"), (("controller", "dt"), True),
+]
+
+
+@pytest.mark.parametrize("keys, value", FOUND,
+                         ids=[f"{'.'.join(k)}={v!r}" for k, v in FOUND])
+def test_found_bad_values_give_a_scenario_error(keys: tuple, value: object) -> None:
+    """The error names the file, the key path and the value."""
+    path = _mutated(keys, value)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: ") and names_key_path(msg, keys), msg
+    assert repr(value) in msg, msg
+
+
+def _without(joint: str, edit: str) -> str:
+    """Write the paper arm with one joint's <limit>, or one of its attributes, removed."""
+    root = ET.fromstring(URDF_TEXT)
+    elem = next(j for j in root.iter("joint") if j.get("name") == joint)
+    limit = elem.find("limit")
+    if edit == "limit":
+        elem.remove(limit)
+    elif edit.startswith("type="):
+        elem.set("type", edit.removeprefix("type="))
+        elem.remove(limit)
+    else:
+        del limit.attrib[edit]
+    return write("limits.urdf", ET.tostring(root, encoding="unicode"))
+
+
+@pytest.mark.parametrize("edit, message", [
+    ("limit", "revolute joint without <limit"), ("effort", "<limit> without effort"),
+    ("velocity", "<limit> without velocity"),
+    ("type=prismatic", "prismatic joint without <limit"),
+    ("type=continuous", "continuous joint without <limit"),
+])
+def test_joint_without_effort_limit_is_refused(edit: str, message: str) -> None:
+    """Found by the fuzzer (issue 12): a joint without ``<limit effort>`` loaded unbounded.
+
+    Its torque limit was inf. URDF requires ``<limit>`` on revolute and prismatic joints and
+    effort and velocity in every ``<limit>``; this package needs a bound on every moving joint.
+    """
+    path = _without("elbow_x", edit)
+    with pytest.raises(URDFError, match=re.escape(f"{path}: joint 'elbow_x': {message}")):
+        load_robot(path)

@@ -94,7 +94,8 @@ duration: 1.0
 
 @pytest.mark.parametrize("change, field", [
     ("duration: -1", "duration"),
-    ("controller: {dt: 0.01, kp: 60, kd: 5, ki: 10}", "controller gains"),
+    ("controller: {dt: 0.01, kp: 60, kd: 5, ki: 10}",
+     "controller.kp, controller.kd, controller.ki: Kd - Ki is not positive definite"),
     ("controller: {dt: 0, kp: 60, kd: 15, ki: 10}", "controller.dt"),
     ("initial_state: {arm_deg: [0, 0, 60]}", "initial_state.arm_deg"),
     ("initial_state: {arm: [0, 0, 0, 0, 0, 0, 0], arm_deg: [0, 0, 0, 0, 0, 0, 0]}",

@@ -1,7 +1,7 @@
 """
 Scenario files (``config/scenarios/*.yaml``): initial state, trajectory, gains, masses, times.
 
-Every field is validated on load; errors name the file and the field.
+Every field is validated on load; errors name the file, the field (its key path) and the value.
 """
 
 from __future__ import annotations
@@ -15,8 +15,15 @@ import yaml
 from . import control_defaults as D
 from .control import WorkspaceController, as_gain, check_gains
 from .control_defaults import Guards, guards_from
-from .errors import GainError, ScenarioError, SpacemanipError
-from .robot import MASS_VARIANTS, RobotModel, config_path, load_robot
+from .errors import ScenarioError, URDFError
+from .robot import (
+    DEFAULT_OUTPUT_FRAME,
+    DEFAULT_URDF,
+    MASS_VARIANTS,
+    RobotModel,
+    config_path,
+    load_robot,
+)
 from .terms import DYNAMICS
 from .trajectory import Hold, Trajectory, Trapezoid
 
@@ -93,13 +100,31 @@ class Scenario:
 
 
 def _get(d: dict, key: str, path: str, where: str, default: object = KeyError) -> object:
-    if not isinstance(d, dict):
-        raise ScenarioError(path, where, "must be a mapping")
     if key not in d:
         if default is KeyError:
             raise ScenarioError(path, f"{where}.{key}".lstrip("."), "missing")
         return default
     return d[key]
+
+
+def _section(doc: dict, key: str, path: str, required: bool = True) -> dict:
+    """Return the top-level mapping ``key`` ({} when optional and absent)."""
+    val = _get(doc, key, path, "", KeyError if required else {})
+    if not isinstance(val, dict):
+        raise ScenarioError(path, key, f"expected a mapping, got {val!r}")
+    return val
+
+
+def _text(val: object, path: str, name: str, what: str, empty_ok: bool = False) -> str:
+    if not isinstance(val, str) or not (val or empty_ok):
+        raise ScenarioError(path, name, f"expected {what}, got {val!r}")
+    return val
+
+
+def _flag(val: object, path: str, name: str) -> bool:
+    if not isinstance(val, bool):
+        raise ScenarioError(path, name, f"expected true or false, got {val!r}")
+    return val
 
 
 def _vec(val: object, n: int, path: str, name: str) -> np.ndarray:
@@ -124,6 +149,8 @@ def _angles(d: dict, key: str, n: int, path: str, where: str) -> np.ndarray:
 
 def _positive(val: object, path: str, name: str, allow_zero: bool = False) -> float:
     try:
+        if isinstance(val, bool):  # YAML's yes/no/on/off: not a number here
+            raise TypeError(val)
         x = float(val)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(path, name, f"expected a number, got {val!r}") from exc
@@ -133,7 +160,7 @@ def _positive(val: object, path: str, name: str, allow_zero: bool = False) -> fl
 
 
 def _masses(val: object, path: str, name: str) -> str | dict | None:
-    if val is None or isinstance(val, dict):
+    if val is None or isinstance(val, dict):  # a mapping's links and kg: checked by load_robot
         return val
     if isinstance(val, str) and val in MASS_VARIANTS:
         return val
@@ -145,7 +172,9 @@ def load_scenario(name_or_path: str) -> Scenario:
     """
     Load a scenario by name (``config/scenarios/<name>.yaml``) or path.
 
-    :raises ScenarioError: For a missing or invalid field, naming file and field.
+    :raises ScenarioError: For a missing or invalid field, naming the file, the field's key path
+        and the value; also when the URDF, output frame or a mass table cannot give the plant's
+        and the controller's models (the URDF's error, naming the link or joint, follows).
     """
     path = name_or_path
     if not os.path.isfile(path):
@@ -158,30 +187,37 @@ def load_scenario(name_or_path: str) -> Scenario:
     except yaml.YAMLError as exc:
         raise ScenarioError(path, "yaml", str(exc)) from exc
     if not isinstance(doc, dict):
-        raise ScenarioError(path, "(top level)", "must be a mapping")
+        raise ScenarioError(path, "(top level)", f"expected a mapping, got {doc!r:.80}")
 
-    robot_d = _get(doc, "robot", path, "", {})
-    urdf = str(_get(robot_d, "urdf", path, "robot", "robots/paper_arm.urdf"))
+    robot_d = _section(doc, "robot", path, required=False)
+    urdf = _text(_get(robot_d, "urdf", path, "robot", DEFAULT_URDF), path, "robot.urdf",
+                 "a URDF path (a string)")
     urdf_path = urdf if os.path.isabs(urdf) else config_path(urdf)
-    output_frame = str(_get(robot_d, "output_frame", path, "robot", "ee_output"))
-    plant_d = _get(doc, "plant", path, "", {})
-    ctrl_d = _get(doc, "controller", path, "")
-    init_d = _get(doc, "initial_state", path, "")
-    traj_d = _get(doc, "trajectory", path, "")
+    if not os.path.isfile(urdf_path):
+        raise ScenarioError(path, "robot.urdf", f"no such file {urdf_path!r} (from {urdf!r})")
+    output_frame = _text(_get(robot_d, "output_frame", path, "robot", DEFAULT_OUTPUT_FRAME),
+                         path, "robot.output_frame", "a link name (a string)")
+    plant_d = _section(doc, "plant", path, required=False)
+    ctrl_d = _section(doc, "controller", path)
+    init_d = _section(doc, "initial_state", path)
+    traj_d = _section(doc, "trajectory", path)
 
     mom = _get(ctrl_d, "momentum", path, "controller", "estimate")
     momentum = None if mom == "estimate" else _vec(mom, 6, path, "controller.momentum")
+    raw = {k: _get(ctrl_d, k, path, "controller") for k in ("kp", "kd", "ki")}
+    kp, kd, ki = (_gain(val, path, f"controller.{k}") for k, val in raw.items())
+    allow_unsafe = _flag(ctrl_d.get("allow_unsafe_gains", False), path,
+                         "controller.allow_unsafe_gains")
+    gains = ", ".join(f"controller.{k}" for k in raw)
+    given = "given " + ", ".join(f"{k}={val!r}" for k, val in raw.items())
     try:
-        kp, kd, ki = (as_gain(_get(ctrl_d, k, path, "controller"), f"controller.{k}")
-                      for k in ("kp", "kd", "ki"))
-    except SpacemanipError as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(path, "controller gains", str(exc)) from exc
-    problems = check_gains(kp, kd, ki)
-    if problems and not ctrl_d.get("allow_unsafe_gains", False):
-        raise ScenarioError(path, "controller gains", "; ".join(problems)
-                            + " (set controller.allow_unsafe_gains: true to override)")
+        problems = check_gains(kp, kd, ki)
+    except np.linalg.LinAlgError as exc:  # e.g. 1e308 and 5e-324 overflow the eigenvalues
+        raise ScenarioError(path, gains, f"Theorem 1's conditions cannot be evaluated ({exc}), "
+                            f"{given}") from exc
+    if problems and not allow_unsafe:
+        raise ScenarioError(path, gains, "; ".join(problems) + f", {given} (set "
+                            "controller.allow_unsafe_gains: true to override)")
 
     translation = _vec(init_d.get("base_translation", [0.0] * 3), 3, path,
                        "initial_state.base_translation")
@@ -190,8 +226,9 @@ def load_scenario(name_or_path: str) -> Scenario:
     rotation = _angles(init_d, "base_rotation", 3, path, "initial_state")
     rotation_rate = _angles(init_d, "base_rotation_rate", 3, path, "initial_state")
     scen = Scenario(
-        name=str(doc.get("name", os.path.splitext(os.path.basename(path))[0])),
-        description=str(doc.get("description", "")),
+        name=_text(doc.get("name", os.path.splitext(os.path.basename(path))[0]), path, "name",
+                   "a name (a string)"),
+        description=_text(doc.get("description", ""), path, "description", "a string", True),
         source_path=os.path.abspath(path), urdf_path=urdf_path, output_frame=output_frame,
         plant_masses=_masses(plant_d.get("masses"), path, "plant.masses"),
         controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
@@ -201,7 +238,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         kp=kp, kd=kd, ki=ki,
         w_t=_positive(ctrl_d.get("w_t", D.W_T), path, "controller.w_t"),
         lambda0=_positive(ctrl_d.get("lambda0", D.LAMBDA0), path, "controller.lambda0", True),
-        feedforward=str(ctrl_d.get("feedforward", D.FEEDFORWARD)),
+        feedforward=_feedforward(ctrl_d.get("feedforward", D.FEEDFORWARD), path),
         momentum=momentum,
         dynamics=_dynamics(ctrl_d.get("dynamics", D.DYNAMICS), path, "controller.dynamics"),
         safety=_safety(ctrl_d.get("safety", D.SAFETY), path),
@@ -209,17 +246,53 @@ def load_scenario(name_or_path: str) -> Scenario:
         phi0=np.concatenate([translation, rotation, np.zeros(0)]),
         dphi0=np.concatenate([translation_rate, rotation_rate]),
         trajectory={}, duration=_positive(_get(doc, "duration", path, ""), path, "duration"),
-        allow_unsafe_gains=bool(ctrl_d.get("allow_unsafe_gains", False)))
-    robot = scen.controller_robot()
+        allow_unsafe_gains=allow_unsafe)
+    if scen.safety == "on" and not scen.dt * scen.guards.integral_leak <= 1.0:
+        # The controller's own check (S2), here naming the scenario's fields.
+        raise ScenarioError(path, "controller.dt", f"{scen.dt!r} s with controller.guards."
+                            f"integral_leak = {scen.guards.integral_leak!r} 1/s: the frozen "
+                            "integral's decay per step integral_leak * dt must be <= 1")
+    robot = _load_robots(scen, path)
     arm = _angles(init_d, "arm", robot.n_arm, path, "initial_state")
     arm_rate = _angles(init_d, "arm_rate", robot.n_arm, path, "initial_state")
     scen.phi0 = np.concatenate([scen.phi0, arm])
     scen.dphi0 = np.concatenate([scen.dphi0, arm_rate])
     scen.trajectory = _trajectory_spec(traj_d, path)
-    if scen.feedforward not in ("corrected", "paper"):
-        raise ScenarioError(path, "controller.feedforward",
-                            f"must be 'corrected' or 'paper', got {scen.feedforward!r}")
     return scen
+
+
+def _gain(val: object, path: str, name: str) -> np.ndarray:
+    try:
+        return as_gain(val, name)
+    except (TypeError, ValueError) as exc:  # GainError is a ValueError
+        raise ScenarioError(path, name, f"expected a number, 6 numbers or a 6x6 matrix, got "
+                            f"{val!r}") from exc
+
+
+def _feedforward(val: object, path: str) -> str:
+    if val not in ("corrected", "paper"):
+        raise ScenarioError(path, "controller.feedforward",
+                            f"must be 'corrected' or 'paper', got {val!r}")
+    return str(val)
+
+
+def _load_robots(scen: Scenario, path: str) -> RobotModel:
+    """
+    Load the controller's and the plant's models now: both are needed to run.
+
+    A bad URDF, output frame or mass table is so refused on load, naming the scenario field.
+
+    :returns: The controller's model.
+    """
+    for name, masses in (("plant.masses", scen.plant_masses),
+                         ("controller.masses", scen.controller_masses)):
+        try:
+            scen._robot(masses)
+        except URDFError as exc:
+            field = (name if exc.what.startswith("masses") else "robot.output_frame"
+                     if exc.what.startswith("output frame") else "robot.urdf")
+            raise ScenarioError(path, field, str(exc)) from exc
+    return scen.controller_robot()
 
 
 def _dynamics(val: object, path: str, name: str) -> str:
@@ -238,10 +311,11 @@ def _safety(val: object, path: str) -> str:
 
 def _guards(val: object, path: str) -> Guards:
     if val is not None and not isinstance(val, dict):
-        raise ScenarioError(path, "controller.guards", "must be a mapping name -> value")
+        raise ScenarioError(path, "controller.guards",
+                            f"expected a mapping name -> value, got {val!r}")
     try:
         return guards_from(val)
-    except (GainError, TypeError) as exc:
+    except (TypeError, ValueError) as exc:  # GainError is a ValueError
         raise ScenarioError(path, "controller.guards", str(exc)) from exc
 
 
