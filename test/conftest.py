@@ -64,9 +64,11 @@ def random_state(robot, seed: int, spread: float = 0.6) -> tuple[np.ndarray, np.
 
 def fuzz_budget(full: int, fast: int) -> pytest.MarkDecorator:
     """
-    Parametrize a fuzz test by its hypothesis example budget, passed as ``examples``: ``fast``
-    examples in the fast subset (``-m "not slow"``), the ``full`` count marked ``slow`` (the
-    default suite runs both). The property checked is the same, on fewer random cases.
+    Parametrize a fuzz test by its hypothesis example budget, passed as ``examples``.
+
+    ``fast`` examples run in the fast subset (``-m "not slow"``), the ``full`` count is marked
+    ``slow`` (the default suite runs both). The property checked is the same, on fewer random
+    cases.
     """
     return pytest.mark.parametrize("examples", [
         pytest.param(fast, id=f"{fast}_examples"),

@@ -335,8 +335,10 @@ FIGURES = ("histograms.png", "influence.png", "worst_traces.png")
 
 
 def test_results_files_replay_and_summary(tmp_path, monkeypatch):
-    """Tables, summary and replay of a written campaign; the figures' inputs (the worst runs,
-    re-run) without rendering them: matplotlib draws them in test_campaign_figures_are_written.
+    """Tables, summary and replay of a written campaign; the figures' inputs, not drawn.
+
+    The figures get the worst runs, re-run; matplotlib draws them in
+    test_campaign_figures_are_written (slow).
     """
     drawn = []
     monkeypatch.setattr(campaign.report, "write_figures",

@@ -34,9 +34,10 @@ def _free_port() -> int:
 
 
 def test_local_cluster_gives_the_local_table():
-    """Tasks and results go over TCP through a Dask scheduler to two workers. The workers run
-    in this process (no spawn re-importing the package and numba's kernels per worker);
-    workers in processes of their own: test_a_worker_killed_mid_campaign_loses_no_result.
+    """Tasks and results go over TCP through a Dask scheduler to two workers.
+
+    The workers run in this process (no spawn re-importing the package and numba's kernels per
+    worker); workers in processes of their own: test_a_worker_killed_mid_campaign_loses_no_result.
     """
     kw = {"runs": 4, "seed": 5, "duration": SHORT, "chunk_size": 1, "figures": False}
     local = campaign.run_campaign("trapezoid", "sensors_actuators", workers=1, **kw)
