@@ -5,7 +5,10 @@ What is uncertain and how it is distributed is a validated :class:`DispersionSpe
 draws give its plant, initial state and sensor models.
 
 The controller keeps the scenario's nominal model: only the plant (masses, inertias, centres of
-mass), the initial state and the sensor/actuator models between them are dispersed.
+mass), the initial state and the sensor/actuator models between them are dispersed. The mass
+properties are drawn about one of the scenario's two models (``nominal_plant``): its plant
+(``"plant"``, e.g. Table 3 for 10.2.1: a dispersion about the truth) or its controller
+(``"controller"``, e.g. Table 2: every plant within the factors of the estimate).
 
 Run ``i`` of a campaign with seed ``S`` draws from ``numpy.random.SeedSequence(S,
 spawn_key=(i,))`` — what ``SeedSequence(S).spawn(N)[i]`` gives, without depending on ``N`` — in
@@ -23,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .closed_loop import ClosedLoopResult, run_closed_loop
+from .control import WorkspaceController
 from .kinematics import forward_kinematics
 from .measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 from .plant import Plant
@@ -31,6 +35,8 @@ from .scenario import Scenario
 from .trajectory import Reference, Trajectory
 
 LINK_FIELDS = ("mass_scale", "inertia_scale", "com_offset")
+#: The scenario models a file's link dispersions can be about (key ``nominal_plant``).
+NOMINAL_PLANTS = ("plant", "controller")
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
@@ -68,6 +74,7 @@ class DispersionSpec:
     converge: dict  # field -> threshold
     arm_joint_names: tuple[str, ...]
     base_order: tuple[str, ...]
+    nominal_plant: str = "plant"  # one of NOMINAL_PLANTS: the model the link factors multiply
 
     def draw(self, seed: int, index: int) -> Draw:
         """Return the draw of run ``index`` of a campaign with ``seed`` (depends on both only)."""
@@ -189,6 +196,22 @@ def dispersed_urdf(nominal: RobotModel, draw: Draw) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def nominal_plant_robot(scenario: Scenario, nominal_plant: str = "plant") -> RobotModel:
+    """
+    Return the model a draw's mass properties are applied to.
+
+    :param nominal_plant: ``"plant"``: the scenario's plant model (its true masses);
+        ``"controller"``: the controller's model (its estimate).
+    :raises ValueError: For another name.
+    """
+    if nominal_plant == "plant":
+        return scenario.plant_robot()
+    if nominal_plant == "controller":
+        return scenario.controller_robot()
+    raise ValueError(f"nominal_plant must be one of {', '.join(NOMINAL_PLANTS)}, got "
+                     f"{nominal_plant!r}")
+
+
 def dispersed_robot(nominal: RobotModel, draw: Draw) -> RobotModel:
     """Return the plant model of a draw (``nominal`` itself when the draw leaves it unchanged)."""
     if not draw.changes_plant:
@@ -224,12 +247,14 @@ class SampledTrajectory:
 
 
 def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
-             trajectories: dict | None = None) -> tuple[ClosedLoopResult, RobotModel]:
+             trajectories: dict | None = None, nominal_plant: str = "plant",
+             controller: WorkspaceController | None = None,
+             ) -> tuple[ClosedLoopResult, RobotModel]:
     """
     Run a scenario offline with a draw (as :func:`run_scenario`).
 
-    The run has the dispersed plant and initial state, the draw's sensor and actuator models
-    and the scenario's nominal controller.
+    The run has the dispersed plant (on the scenario's plant route) and initial state, the
+    draw's sensor and actuator models and the scenario's nominal controller.
 
     The trajectory starts at the output pose of the draw's true initial state (the controller's
     kinematics), as the trajectory node does with the initial-state parameters.
@@ -237,11 +262,14 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
     :param n_steps: Control periods to run (None: the scenario's).
     :param trajectories: A cache ``{start pose bytes: SampledTrajectory}`` shared by the runs
         of one scenario (None: sample afresh).
+    :param nominal_plant: The model the draw's mass properties multiply
+        (:func:`nominal_plant_robot`).
+    :param controller: The controller to run (None: a fresh ``scenario.make_controller()``).
     :returns: The closed-loop arrays and the plant model they ran on.
     """
-    robot = dispersed_robot(scenario.plant_robot(), draw)
+    robot = dispersed_robot(nominal_plant_robot(scenario, nominal_plant), draw)
     phi0, dphi0 = initial_state(scenario, draw)
-    plant = Plant(robot, phi0, dphi0, scenario.substep)
+    plant = Plant(robot, phi0, dphi0, scenario.substep, dynamics=scenario.plant_dynamics)
     g_start = forward_kinematics(scenario.controller_robot(), phi0)
     if trajectories is None:
         traj = scenario.make_trajectory(g_start)
@@ -251,7 +279,8 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
             trajectories[key] = SampledTrajectory(scenario.make_trajectory(g_start))
         traj = trajectories[key]
     sensor = SensorActuator(draw.sensor, robot) if draw.sensor.active else None
-    result = run_closed_loop(plant, scenario.make_controller(), traj, scenario.dt,
+    ctrl = scenario.make_controller() if controller is None else controller
+    result = run_closed_loop(plant, ctrl, traj, scenario.dt,
                              scenario.n_steps if n_steps is None else n_steps, scenario.name,
                              sensor)
     return result, robot

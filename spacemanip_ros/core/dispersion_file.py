@@ -7,6 +7,7 @@ and the value, and comes before any run.
 File layout (every key optional except that distributions need their parameters)::
 
     name: ...                         description: ...
+    nominal_plant: plant | controller # the model the link factors multiply (default: plant)
     success: {final_position_error: m, final_rotation_error: rad, max_torque: Nm,
               max_joint_speed: rad/s}           # all must hold, and the run must not stop early
     converge: {position_error: m, rotation_error: rad}   # thresholds of the time to converge
@@ -19,6 +20,12 @@ with each ``D`` one of ``{dist: uniform, low: a, high: b}``, ``{dist: normal, me
 s}`` (mean defaults to the nominal value: 1 for scales, 0 otherwise) or ``{dist: fixed, value:
 v}``. Vectors (``com_offset``, rates, joint offsets, ``torque_scale``/``torque_bias``) draw
 each component independently from ``D``.
+
+``nominal_plant`` says which of the scenario's two models the link dispersions are about:
+``plant`` (its plant masses, e.g. Table 3: the truth dispersed) or ``controller`` (the
+controller's estimate, e.g. Table 2: every plant within the factors of what the controller
+believes, which is what "the controller is robust to +-20 %" means). The controller always keeps
+its own model.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import os
 import numpy as np
 import yaml
 
-from .dispersion import LINK_FIELDS, DispersionSpec, Dist
+from .dispersion import LINK_FIELDS, NOMINAL_PLANTS, DispersionSpec, Dist
 from .errors import SpacemanipError
 from .measurement import SIGMA_FIELDS
 from .robot import RobotModel, config_path
@@ -38,8 +45,8 @@ SENSOR_FIELDS = (*SIGMA_FIELDS, "delay_steps", "torque_scale", "torque_bias")
 SUCCESS_FIELDS = ("final_position_error", "final_rotation_error", "max_torque",
                   "max_joint_speed")
 CONVERGE_FIELDS = ("position_error", "rotation_error")
-TOP_FIELDS = ("name", "description", "success", "converge", "links", "initial_state",
-              "sensors")
+TOP_FIELDS = ("name", "description", "nominal_plant", "success", "converge", "links",
+              "initial_state", "sensors")
 #: Thresholds of the time to converge when the file gives none [m, rad].
 DEFAULT_CONVERGE = {"position_error": 1e-3, "rotation_error": 1e-3}
 _SCALES = ("mass_scale", "inertia_scale", "torque_scale")
@@ -145,6 +152,16 @@ def _bounds(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict:
     return out
 
 
+def _nominal_plant(path: str, val: object) -> str:
+    if val is None:
+        return "plant"
+    if val not in NOMINAL_PLANTS:
+        raise DispersionError(path, "nominal_plant", val, "expected one of "
+                              f"{', '.join(NOMINAL_PLANTS)} (the scenario model the link "
+                              "factors multiply)")
+    return str(val)
+
+
 def resolve_path(name_or_path: str) -> str:
     """Return the file of a dispersion name (``config/campaigns/<name>.yaml``) or path."""
     if os.path.isfile(name_or_path):
@@ -159,6 +176,9 @@ def resolve_path(name_or_path: str) -> str:
 def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
     """
     Load and validate a dispersion file against the plant's ``robot``.
+
+    The link names are checked against ``robot``; the scenario's plant and controller models
+    come from one URDF, so they have the same links.
 
     :raises DispersionError: For an unknown key or link, a bad distribution or bound, naming the
         file, the key and the value (before any run).
@@ -195,5 +215,6 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
         description=str(doc.get("description", "")), links=links, initial=initial,
         sensors=sensors, success=_bounds(path, "success", doc.get("success"), SUCCESS_FIELDS),
         converge=converge, arm_joint_names=tuple(robot.arm_joint_names),
-        base_order=tuple(robot.base_order))
+        base_order=tuple(robot.base_order),
+        nominal_plant=_nominal_plant(path, doc.get("nominal_plant")))
 

@@ -2,7 +2,8 @@
 Monte-Carlo dispersion campaigns on the offline closed loop, locally or on Dask distributed.
 
 ``campaign SCENARIO --dispersions FILE --runs N --seed S --output DIR [--workers K |
---scheduler tcp://HOST:PORT] [--duration S]`` (or ``python -m spacemanip_ros.tools.campaign``)
+--scheduler tcp://HOST:PORT] [--duration S] [--safety on|off]`` (or ``python -m
+spacemanip_ros.tools.campaign``)
 runs N dispersed closed loops and writes ``results.parquet``, ``results.csv``, ``summary.md``,
 ``histograms.png``, ``influence.png``, ``worst_traces.png`` and ``campaign.json`` into DIR.
 ``campaign --replay-run I --output DIR [--ros]`` re-runs run I of that campaign (same draw)
@@ -34,7 +35,14 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from spacemanip_ros.core.closed_loop import ClosedLoopResult
-from spacemanip_ros.core.dispersion import DispersionSpec, dispersed_urdf, initial_state, run_draw
+from spacemanip_ros.core.control_defaults import SAFETY_CHOICES
+from spacemanip_ros.core.dispersion import (
+    DispersionSpec,
+    dispersed_urdf,
+    initial_state,
+    nominal_plant_robot,
+    run_draw,
+)
 from spacemanip_ros.core.dispersion_file import load_dispersions, resolve_path
 from spacemanip_ros.core.errors import SpacemanipError
 from spacemanip_ros.core.measurement import SensorActuatorModel
@@ -49,12 +57,18 @@ MAX_POOL_RESTARTS = 3
 
 @dataclass(frozen=True)
 class CampaignTask:
-    """What a worker needs to compute runs: files by absolute path, seed, optional duration."""
+    """
+    What a worker needs to compute runs.
+
+    Files by absolute path, the seed, and optional overrides of the scenario's duration and
+    controller law (``safety``).
+    """
 
     scenario: str
     dispersions: str
     seed: int
     duration: float | None = None
+    safety: str | None = None
 
 
 _LOADED: dict = {}
@@ -62,11 +76,13 @@ _LOADED: dict = {}
 
 def _loaded(task: CampaignTask) -> tuple[Scenario, DispersionSpec, dict]:
     """Scenario, dispersions and sampled trajectories of a task, loaded once per process."""
-    key = (task.scenario, task.dispersions, task.duration)
+    key = (task.scenario, task.dispersions, task.duration, task.safety)
     if key not in _LOADED:
         scen = load_scenario(task.scenario)
         if task.duration:
             scen.duration = float(task.duration)
+        if task.safety:
+            scen.safety = task.safety
         _LOADED[key] = (scen, load_dispersions(task.dispersions, scen.plant_robot()), {})
     return _LOADED[key]
 
@@ -86,7 +102,8 @@ def run_one(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult | No
     scen, spec, trajectories = _loaded(task)
     draw = spec.draw(task.seed, index)
     try:
-        result, robot = run_draw(scen, draw, trajectories=trajectories)
+        result, robot = run_draw(scen, draw, trajectories=trajectories,
+                                 nominal_plant=spec.nominal_plant)
     except SpacemanipError as exc:
         return report.error_row(draw, str(exc)), None
     return report.run_metrics(result, robot, spec, draw, scen.n_steps), result
@@ -106,7 +123,7 @@ def _local(task: CampaignTask, chunks: list[list[int]], workers: int) -> Iterato
         return
     # Fork after a warm-up so every worker inherits the loaded model and compiled kernels.
     scen, spec = load_task(task)
-    run_draw(scen, spec.draw(task.seed, 0), n_steps=1)
+    run_draw(scen, spec.draw(task.seed, 0), n_steps=1, nominal_plant=spec.nominal_plant)
     pending, restarts = list(chunks), 0
     while pending:  # a worker that died breaks the pool: the chunks not returned run again
         done: set[int] = set()
@@ -184,12 +201,19 @@ class CampaignResult:
         return report_rows(self.columns)
 
 
-def make_task(scenario: str, dispersions: str, seed: int,
-              duration: float | None = None) -> CampaignTask:
-    """Validate scenario and dispersions (before any run) and return the task."""
+def make_task(scenario: str, dispersions: str, seed: int, duration: float | None = None,
+              safety: str | None = None) -> CampaignTask:
+    """
+    Validate scenario, dispersions and options (before any run) and return the task.
+
+    :raises SpacemanipError: For a bad file, or a ``safety`` other than None, "on", "off".
+    """
+    if safety is not None and safety not in SAFETY_CHOICES:
+        raise SpacemanipError(f"safety must be one of {', '.join(SAFETY_CHOICES)} (or None: "
+                              f"the scenario's), got {safety!r}")
     scen_path = scenario if os.path.isfile(scenario) else load_scenario(scenario).source_path
     task = CampaignTask(os.path.abspath(scen_path), os.path.abspath(resolve_path(dispersions)),
-                        int(seed), duration)
+                        int(seed), duration, safety)
     load_task(task)
     return task
 
@@ -198,7 +222,7 @@ def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
                  output: str | None = None, workers: int | None = None,
                  scheduler: object = None, duration: float | None = None,
                  chunk_size: int | None = None, progress: ProgressFn | None = None,
-                 figures: bool = True) -> CampaignResult:
+                 figures: bool = True, safety: str | None = None) -> CampaignResult:
     """
     Run a dispersion campaign; write its results when ``output`` is given.
 
@@ -212,11 +236,13 @@ def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
     :param duration: Simulated seconds per run (None: the scenario's).
     :param chunk_size: Runs per task (None: about 8 tasks per worker, at most 25 runs).
     :param progress: Called with (done, total) as chunks complete (default: a terminal bar).
+    :param safety: The controller law, ``"on"`` (safe) or ``"off"`` (the paper's); None: the
+        scenario's.
     :raises SpacemanipError: For an invalid scenario or dispersion file, before any run.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
-    task = make_task(scenario, dispersions, seed, duration)
+    task = make_task(scenario, dispersions, seed, duration, safety)
     workers = workers or os.cpu_count() or 1
     size = chunk_size or max(1, min(25, -(-runs // (8 * workers))))
     chunks = [list(range(a, min(runs, a + size))) for a in range(0, runs, size)]
@@ -237,7 +263,8 @@ def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
     cols = report.columns(list(by_run.values()))
     scen, spec = load_task(task)
     meta = {**asdict(task), "scenario_name": scen.name, "dispersions_name": spec.name,
-            "runs": runs, "engine": engine, "wall_s": wall, "success": spec.success}
+            "runs": runs, "engine": engine, "wall_s": wall, "success": spec.success,
+            "law": scen.safety, "nominal_plant": spec.nominal_plant}
     if output:
         write_campaign(cols, meta, task, output, figures)
     return CampaignResult(cols, meta, output)
@@ -274,7 +301,7 @@ def task_of(output: str) -> CampaignTask:
     with open(os.path.join(output, "campaign.json"), encoding="utf-8") as f:
         meta = json.load(f)
     return CampaignTask(meta["scenario"], meta["dispersions"], int(meta["seed"]),
-                        meta.get("duration"))
+                        meta.get("duration"), meta.get("safety"))
 
 
 def replay_offline(task: CampaignTask, index: int) -> tuple[dict, ClosedLoopResult]:
@@ -286,14 +313,14 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
     """
     Return the node parameters that make the three nodes run the draw of run ``index``.
 
-    They set the dispersed plant URDF (written to ``out_dir``), the initial state and the sensor
-    model.
+    They set the dispersed plant URDF (written to ``out_dir``), the initial state, the sensor
+    model and the task's controller law.
     """
     scen, spec = load_task(task)
     draw = spec.draw(task.seed, index)
     urdf = os.path.join(out_dir, "plant.urdf")
     with open(urdf, "w", encoding="utf-8") as f:
-        f.write(dispersed_urdf(scen.plant_robot(), draw))
+        f.write(dispersed_urdf(nominal_plant_robot(scen, spec.nominal_plant), draw))
     phi0, dphi0 = initial_state(scen, draw)
     state = {"base": phi0[:6].tolist(), "arm": phi0[6:].tolist(),
              "base_rate": dphi0[:6].tolist(), "arm_rate": dphi0[6:].tolist()}
@@ -303,7 +330,10 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
               for k, v in asdict(draw.sensor).items() if v != nominal[k]}}
     if task.duration:
         sim["duration"] = float(task.duration)
-    return {"simulator": sim, "trajectory": {k: list(v) for k, v in state.items()}}
+    out = {"simulator": sim, "trajectory": {k: list(v) for k, v in state.items()}}
+    if task.safety:
+        out["controller"] = {"safety": task.safety}
+    return out
 
 
 def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
@@ -356,6 +386,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument("--workers", "-j", type=int, default=None, help="local worker processes")
     ap.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds per run")
+    ap.add_argument("--safety", choices=SAFETY_CHOICES, default=None,
+                    help="controller law: on (safe, the default law) or off (the paper's); "
+                         "default: the scenario's")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--replay-run", type=int, default=None, metavar="I",
                     help="re-run run I of the campaign in --output")
@@ -399,7 +432,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         res = run_campaign(args.scenario, args.dispersions, args.runs, args.seed, args.output,
                            args.workers, args.scheduler, args.duration,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures, safety=args.safety)
     except SpacemanipError as exc:
         print(f"campaign: {exc}", file=sys.stderr)
         return 2
