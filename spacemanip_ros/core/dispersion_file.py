@@ -12,7 +12,8 @@ File layout (every key optional except that distributions need their parameters)
               max_joint_speed: rad/s}           # all must hold, and the run must not stop early
     converge: {position_error: m, rotation_error: rad}   # thresholds of the time to converge
     links:                            # '*' = every link carrying mass; a link name overrides it
-      '*': {mass_scale: D, inertia_scale: D, com_offset: D}   # com_offset per link axis [m]
+      '*': {mass_scale: D, inertia_scale: D, com_offset: D}   # com_offset per link axis [m],
+                                                              # not on the base (refused there)
     initial_state: {base_linear_rate: D, base_angular_rate: D, joint_offset: D}
     sensors: {joint_position_sigma: D, ..., delay_steps: D, torque_scale: D, torque_bias: D}
 
@@ -193,13 +194,20 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
     links_doc = _mapping(path, "links", doc.get("links"), ("*", *robot.body_names))
     links: dict = {}
     wildcard = _mapping(path, "links.*", links_doc.get("*"), LINK_FIELDS)
+    base_links = {n for n in robot.body_names if robot.links[n].body == 0}
     for link in robot.body_names:
         own = _mapping(path, f"links.{link}", links_doc.get(link), LINK_FIELDS)
+        if link in base_links and "com_offset" in own:
+            raise DispersionError(path, f"links.{link}.com_offset", own["com_offset"],
+                                  "the base's centre of mass is the origin of the base "
+                                  "coordinates (eq. 130), so an offset would move the measured "
+                                  "base pose, not only the mass (disperse the other links' "
+                                  "centres of mass, or sensors.base_position_sigma)")
         fields = {}
         for name in LINK_FIELDS:
             if name in own:
                 fields[name] = _dist(path, f"links.{link}.{name}", own[name], name)
-            elif name in wildcard:
+            elif name in wildcard and not (name == "com_offset" and link in base_links):
                 fields[name] = _dist(path, f"links.*.{name}", wildcard[name], name)
         if fields:
             links[link] = fields
