@@ -26,7 +26,8 @@ corrected and printed feedforward and the nominal plant, and the 0.5x / 1.5x tim
 10.2.2 and return).
 
 Run: ``.venv/bin/python benchmarks/campaign_nullspace.py [--runs 200] [--seed 1]
-[--workers 2] [--variants safe,kq=2,...]``.
+[--workers 2] [--dispersions table3_masses] [--variants safe kq=2 kq=2,kc=1 ...]
+[--no-costs]``.
 """
 
 from __future__ import annotations
@@ -57,7 +58,6 @@ from spacemanip_ros.core.robot import RobotModel
 from spacemanip_ros.core.scenario import Scenario
 from spacemanip_ros.tools import campaign_report
 
-DISPERSIONS = "table3_masses"
 DEFAULT_VARIANTS = ("paper", "safe", "kq=2", "kq=5", "kq=10", "kq=2,kc=1", "kq=4,kc=4",
                     "oracle", "oracle-paper")
 
@@ -108,13 +108,13 @@ def make_controller(scen: Scenario, variant: str,
 _CACHE: dict = {}
 
 
-def campaign_rows(job: tuple[str, int, list[int]]) -> list[dict]:
-    """Worker: the table rows of draws ``indices`` of ``table3_masses`` with a variant."""
-    variant, seed, indices = job
-    if "scen" not in _CACHE:
+def campaign_rows(job: tuple[str, str, int, list[int]]) -> list[dict]:
+    """Worker: the table rows of draws ``indices`` of a dispersion file with a variant."""
+    variant, dispersions, seed, indices = job
+    if _CACHE.get("file") != dispersions:
         scen = sm.load_scenario("trapezoid")
-        _CACHE.update(scen=scen, spec=load_dispersions(DISPERSIONS, scen.plant_robot()),
-                      traj={})
+        _CACHE.update(file=dispersions, scen=scen, traj={},
+                      spec=load_dispersions(dispersions, scen.plant_robot()))
     scen, spec = _CACHE["scen"], _CACHE["spec"]
     rows = []
     for i in indices:
@@ -131,10 +131,11 @@ def campaign_rows(job: tuple[str, int, list[int]]) -> list[dict]:
     return rows
 
 
-def run_campaign(variant: str, runs: int, seed: int, workers: int) -> list[dict]:
+def run_campaign(variant: str, dispersions: str, runs: int, seed: int,
+                 workers: int) -> list[dict]:
     """Return the rows of the variant's campaign, by run index."""
     chunks = [list(range(a, min(runs, a + 10))) for a in range(0, runs, 10)]
-    jobs = [(variant, seed, c) for c in chunks]
+    jobs = [(variant, dispersions, seed, c) for c in chunks]
     if workers == 1:
         out = [campaign_rows(j) for j in jobs]
     else:
@@ -247,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--dispersions", default="table3_masses")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS),
                     help="variant names (module docstring), e.g. safe kq=2 kq=2,kc=1")
@@ -254,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     variants = args.variants
     print(machine())
-    print(f"campaign: trapezoid with {DISPERSIONS}, {args.runs} runs, seed {args.seed}, "
+    print(f"campaign: trapezoid with {args.dispersions}, {args.runs} runs, seed {args.seed}, "
           f"{args.workers} worker(s)")
     header = ("| variant | success | Wilson 95 % | stopped | final err p50 / p95 [m] | "
               "max tau p95 [Nm] | self-motion at 0.3 s, median [rad/s] |")
@@ -265,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
                   "|---|---|---|---|---|"]
     for v in variants:
         t0 = time.monotonic()
-        s = summary(run_campaign(v, args.runs, args.seed, args.workers))
+        s = summary(run_campaign(v, args.dispersions, args.runs, args.seed, args.workers))
         lines.append(f"| {v} | {s['k']}/{s['n']} = {100 * s['k'] / s['n']:.1f} % | "
                      f"{100 * s['lo']:.1f} – {100 * s['hi']:.1f} % | {s['stopped']} | "
                      f"{s['p50']:.3g} / {s['p95']:.3g} | {s['tau95']:.1f} | {s['v30']:.3f} |")

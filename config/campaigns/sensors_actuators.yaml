@@ -36,8 +36,11 @@ sensors:
   # a gain error of sigma 3 % per joint.
   torque_scale: {dist: normal, mean: 1.0, sigma: 0.03}
   # Residual friction/cogging not compensated and current-sensor offset: sigma 0.2 Nm per joint
-  # (0.1 % of the 200 Nm shoulder/elbow rating, 0.2 % of the wrists'). On 10.2.1 any offset
-  # (0.02 Nm already) drives the 7-DOF arm's uncontrolled self-motion (the law has no
-  # null-space term) until a wrist joint trips its speed limit: set it to fixed 0 to study
-  # the sensors alone.
+  # (0.1 % of the 200 Nm shoulder/elbow rating, 0.2 % of the wrists'). On 10.2.1 an offset on
+  # one wrist joint of 2 mNm already leaves 0.2-0.7 m at 3.45 s (mostly self-motion), and
+  # 0.2 Nm trips a wrist speed limit within 0.1 s: the wrists' reduced inertias are only
+  # 2.4e-4 - 1.3e-3 kg m^2, and the safe law's null-space terms are accelerations through the
+  # model, so their restoring torque there is tiny (a stronger S3 damping or a posture term
+  # leaves 0/100, benchmarks/campaign_nullspace.py). Set it to fixed 0 to study the sensors
+  # alone.
   torque_bias: {dist: normal, mean: 0.0, sigma: 0.2}
