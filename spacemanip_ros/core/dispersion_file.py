@@ -7,11 +7,13 @@ and the value, and comes before any run.
 File layout (every key optional except that distributions need their parameters)::
 
     name: ...                         description: ...
+    nominal_plant: plant | controller # the model the link factors multiply (default: plant)
     success: {final_position_error: m, final_rotation_error: rad, max_torque: Nm,
               max_joint_speed: rad/s}           # all must hold, and the run must not stop early
     converge: {position_error: m, rotation_error: rad}   # thresholds of the time to converge
     links:                            # '*' = every link carrying mass; a link name overrides it
-      '*': {mass_scale: D, inertia_scale: D, com_offset: D}   # com_offset per link axis [m]
+      '*': {mass_scale: D, inertia_scale: D, com_offset: D}   # com_offset per link axis [m],
+                                                              # not on the base (refused there)
     initial_state: {base_linear_rate: D, base_angular_rate: D, joint_offset: D}
     sensors: {joint_position_sigma: D, ..., delay_steps: D, torque_scale: D, torque_bias: D}
 
@@ -19,6 +21,12 @@ with each ``D`` one of ``{dist: uniform, low: a, high: b}``, ``{dist: normal, me
 s}`` (mean defaults to the nominal value: 1 for scales, 0 otherwise) or ``{dist: fixed, value:
 v}``. Vectors (``com_offset``, rates, joint offsets, ``torque_scale``/``torque_bias``) draw
 each component independently from ``D``.
+
+``nominal_plant`` says which of the scenario's two models the link dispersions are about:
+``plant`` (its plant masses, e.g. Table 3: the truth dispersed) or ``controller`` (the
+controller's estimate, e.g. Table 2: every plant within the factors of what the controller
+believes, which is what "the controller is robust to +-20 %" means). The controller always keeps
+its own model.
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ import os
 import numpy as np
 import yaml
 
-from .dispersion import LINK_FIELDS, DispersionSpec, Dist
+from .dispersion import LINK_FIELDS, NOMINAL_PLANTS, DispersionSpec, Dist
 from .errors import SpacemanipError
 from .measurement import SIGMA_FIELDS
 from .robot import RobotModel, config_path
@@ -38,8 +46,8 @@ SENSOR_FIELDS = (*SIGMA_FIELDS, "delay_steps", "torque_scale", "torque_bias")
 SUCCESS_FIELDS = ("final_position_error", "final_rotation_error", "max_torque",
                   "max_joint_speed")
 CONVERGE_FIELDS = ("position_error", "rotation_error")
-TOP_FIELDS = ("name", "description", "success", "converge", "links", "initial_state",
-              "sensors")
+TOP_FIELDS = ("name", "description", "nominal_plant", "success", "converge", "links",
+              "initial_state", "sensors")
 #: Thresholds of the time to converge when the file gives none [m, rad].
 DEFAULT_CONVERGE = {"position_error": 1e-3, "rotation_error": 1e-3}
 _SCALES = ("mass_scale", "inertia_scale", "torque_scale")
@@ -145,6 +153,16 @@ def _bounds(path: str, key: str, val: object, allowed: tuple[str, ...]) -> dict:
     return out
 
 
+def _nominal_plant(path: str, val: object) -> str:
+    if val is None:
+        return "plant"
+    if val not in NOMINAL_PLANTS:
+        raise DispersionError(path, "nominal_plant", val, "expected one of "
+                              f"{', '.join(NOMINAL_PLANTS)} (the scenario model the link "
+                              "factors multiply)")
+    return str(val)
+
+
 def resolve_path(name_or_path: str) -> str:
     """Return the file of a dispersion name (``config/campaigns/<name>.yaml``) or path."""
     if os.path.isfile(name_or_path):
@@ -160,6 +178,9 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
     """
     Load and validate a dispersion file against the plant's ``robot``.
 
+    The link names are checked against ``robot``; the scenario's plant and controller models
+    come from one URDF, so they have the same links.
+
     :raises DispersionError: For an unknown key or link, a bad distribution or bound, naming the
         file, the key and the value (before any run).
     """
@@ -173,13 +194,20 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
     links_doc = _mapping(path, "links", doc.get("links"), ("*", *robot.body_names))
     links: dict = {}
     wildcard = _mapping(path, "links.*", links_doc.get("*"), LINK_FIELDS)
+    base_links = {n for n in robot.body_names if robot.links[n].body == 0}
     for link in robot.body_names:
         own = _mapping(path, f"links.{link}", links_doc.get(link), LINK_FIELDS)
+        if link in base_links and "com_offset" in own:
+            raise DispersionError(path, f"links.{link}.com_offset", own["com_offset"],
+                                  "the base's centre of mass is the origin of the base "
+                                  "coordinates (eq. 130), so an offset would move the measured "
+                                  "base pose, not only the mass (disperse the other links' "
+                                  "centres of mass, or sensors.base_position_sigma)")
         fields = {}
         for name in LINK_FIELDS:
             if name in own:
                 fields[name] = _dist(path, f"links.{link}.{name}", own[name], name)
-            elif name in wildcard:
+            elif name in wildcard and not (name == "com_offset" and link in base_links):
                 fields[name] = _dist(path, f"links.*.{name}", wildcard[name], name)
         if fields:
             links[link] = fields
@@ -195,5 +223,6 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
         description=str(doc.get("description", "")), links=links, initial=initial,
         sensors=sensors, success=_bounds(path, "success", doc.get("success"), SUCCESS_FIELDS),
         converge=converge, arm_joint_names=tuple(robot.arm_joint_names),
-        base_order=tuple(robot.base_order))
+        base_order=tuple(robot.base_order),
+        nominal_plant=_nominal_plant(path, doc.get("nominal_plant")))
 
