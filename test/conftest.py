@@ -107,7 +107,8 @@ def compiled_kernels() -> None:
 #: Retries of a failed DDS process test (pytest-rerunfailures; each retry is reported as RERUN).
 #: Separate processes on two shared cores meet discovery and scheduling delays that no bound
 #: in the test removes entirely; a failure that repeats DDS_RERUNS + 1 times still fails.
-DDS_RERUNS = 2
+#: ``SPACEMANIP_DDS_RERUNS`` overrides it (0 to see every flake).
+DDS_RERUNS = int(os.environ.get("SPACEMANIP_DDS_RERUNS", "2"))
 
 
 def pytest_collection_modifyitems(items) -> None:
@@ -117,4 +118,5 @@ def pytest_collection_modifyitems(items) -> None:
             continue
         if "compiled_kernels" not in getattr(item, "fixturenames", ["compiled_kernels"]):
             item.fixturenames.append("compiled_kernels")  # resolved by name at setup
-        item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
+        if DDS_RERUNS:
+            item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
