@@ -68,6 +68,15 @@ def dds_env(domain_id: int) -> dict:
     return env
 
 
+#: The signals the tests send to stop a node (a launch's Ctrl-C, a service manager's stop).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _default_stop_signals() -> None:  # pragma: no cover - runs in the child before exec
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
+
+
 class Proc:
     """
     The one child-process helper of the tests: a process on a localhost DDS domain.
@@ -84,10 +93,15 @@ class Proc:
         self.log_path = log_path
         self._log = (open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - closed in stop()
                      if log_path else None)
+        # A test process started ignoring SIGINT (a background job of a script, nohup) would
+        # pass that on, and a node rightly keeps an inherited SIG_IGN: its children start with
+        # the default dispositions, so the stop signals the tests send reach them.
+        inherited_ign = any(signal.getsignal(s) is signal.SIG_IGN for s in STOP_SIGNALS)
         self.popen = subprocess.Popen(args, cwd=ROOT, env=dds_env(domain_id),
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       stderr=self._log or subprocess.STDOUT, text=True,
-                                      start_new_session=True)
+                                      start_new_session=True,
+                                      preexec_fn=_default_stop_signals if inherited_ign else None)
         self.output: list[str] = []
         self.lines: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -210,6 +224,18 @@ class Probe(Proc):
         """Return a position in the events seen so far, for :meth:`wait_for`'s ``since``."""
         return len(self.seen)
 
+    def summary(self) -> str:
+        """What the probe heard so far: per topic the count and the first and last stamps."""
+        heard: dict[str, list] = {}
+        for ev in self.seen:
+            key = ev.get("topic") or f"event {ev.get('event')}"
+            count, first, last = heard.get(key, (0, None, None))
+            stamp = ev.get("stamp")
+            heard[key] = [count + 1, first if first is not None else stamp,
+                          stamp if stamp is not None else last]
+        return "; ".join(f"{k}: {n} (stamps {a} .. {b})" for k, (n, a, b) in heard.items()) \
+            or "nothing"
+
     def wait_for(self, pred, timeout: float, what: str, since: int | None = None) -> dict:
         """
         Return the first event satisfying ``pred`` within ``timeout``; fail naming ``what``.
@@ -224,7 +250,8 @@ class Probe(Proc):
         while True:
             left = end - time.monotonic()
             if left <= 0:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}; "
+                                     f"heard: {self.summary()}")
             ev = self.next(min(left, 0.5))
             if ev is not None and pred(ev):
                 return ev
