@@ -4,15 +4,17 @@ Acceptance (3) and (5) over real DDS, in lockstep on a hold scenario.
 The hold scenario is the 10.2.1 set-up with its spinning base, holding the initial output pose.
 The cases are as follows.
 
-(3) a goal published on ``/ee/goal`` by a separate plain rclpy process (the probe) is reached
-    within 1 mm and 1 mrad;
+(3) a goal published on ``/ee/goal`` by a separate plain rclpy process (the probe) mid-run is
+    reached within 1 mm and 1 mrad, :data:`SETTLE` simulated seconds after the end of the move;
 (5) killing the controller mid-run: the simulator keeps stepping with zero torque after its
     own timeout (reported), and a restarted controller takes over.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import re
 import signal
 
 import numpy as np
@@ -24,6 +26,9 @@ import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
 
 pytestmark = pytest.mark.dds
+
+#: Simulated seconds after the end of a goal move at which the output must be at the goal.
+SETTLE = 2.5
 
 
 def hold_scenario(folder: str, duration: float, spin: bool) -> str:
@@ -53,7 +58,10 @@ def _pose(ev: dict) -> np.ndarray:
 
 def test_goal_reached(request: pytest.FixtureRequest) -> None:
     d = log_dir("goal")
-    scen_path = hold_scenario(d, 5.0, spin=False)
+    # Longer than the test needs (it stops the run): in lockstep the run goes as fast as the
+    # machine, so the simulated time at which the goal arrives depends on the load; the check
+    # is timed from the goal's acceptance instead of at a fixed end of the run.
+    scen_path = hold_scenario(d, 600.0, spin=False)
     scen = sm.load_scenario(scen_path)
     g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
     g_goal = np.eye(4)
@@ -64,27 +72,35 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
     procs.append(node("controller", 103, d, scenario=scen_path))
-    procs.append(node("trajectory", 103, d, scenario=scen_path))
-    sim = node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3,
-               command_timeout=120.0)
-    procs.append(sim)
+    traj = node("trajectory", 103, d, scenario=scen_path)
+    procs.append(traj)
+    # Before the run starts: the goal publisher is matched with the trajectory node and the
+    # probe hears the controller and the trajectory node (a lockstep run can outpace discovery).
     probe.send({"op": "wait_matched", "pubs": ["goal"]})
     probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
+    probe.send({"op": "wait_subscribed", "topics": ["/ee/pose", "/ee/desired_pose"]})
+    probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears the nodes")
+    procs.append(node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3,
+                      command_timeout=120.0))
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
                    120.0, "t = 0.2 s")
     probe.send({"op": "goal", "p": list(g_goal[:3, 3]), "q": list(quat_from_rot(g_goal[:3, :3]))})
-    last = scen.n_steps - 1
-    ev = probe.wait_for(lambda e: e.get("topic") == "/ee/pose"
-                        and e["stamp"] == last * 10_000_000, 300.0, "the last output pose")
+    assert traj.wait_log("goal accepted", 60.0), traj.log()
+    t_goal, t_move = map(float, re.search(r"goal accepted at t=(\S+) s: move of (\S+) s",
+                                          traj.log()).groups())
+    k, dt_ns = math.ceil(round((t_goal + t_move + SETTLE) / scen.dt, 6)), round(scen.dt * 1e9)
+    ev = probe.wait_for(lambda e: e.get("topic") == "/ee/pose" and e["stamp"] == k * dt_ns,
+                        300.0, f"the output pose {SETTLE} s after the end of the move", since=0)
     desired = probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 1.0,
                              "a desired pose", since=0)
+    assert desired["stamp"] == 0, "the probe heard the run from its start"
     assert np.linalg.norm(_pose(desired)[:3, 3] - g0[:3, 3]) < 1e-9, "starts holding g0"
     g = _pose(ev)
     pos_err = float(np.linalg.norm(g[:3, 3] - g_goal[:3, 3]))
     R_e = g_goal[:3, :3].T @ g[:3, :3]
     rot_err = float(np.arccos(np.clip((np.trace(R_e) - 1.0) / 2.0, -1.0, 1.0)))
-    print(f"goal error at t={last * 0.01:.2f} s: {pos_err * 1e3:.2e} mm, "
-          f"{rot_err * 1e3:.2e} mrad")
+    print(f"goal accepted at t={t_goal:.2f} s, move of {t_move:.3f} s; error at "
+          f"t={k * scen.dt:.2f} s: {pos_err * 1e3:.2e} mm, {rot_err * 1e3:.2e} mrad")
     assert pos_err < 1e-3 and rot_err < 1e-3
 
 
