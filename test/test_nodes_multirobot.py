@@ -80,6 +80,14 @@ def session():
             probe.send({"op": "goal", "p": list(g[:3, 3]), "q": list(quat_from_rot(g[:3, :3]))})
         for traj in trajs.values():
             assert traj.wait_log("goal accepted", 60.0), traj.log()
+        # The probes hear the controllers and trajectory nodes before the runs start (a
+        # lockstep run can end before discovery completes); each simulator then waits for
+        # its probe on its state and TF topics itself.
+        for ns, probe in probes.items():
+            probe.send({"op": "wait_subscribed", "topics": [f"{ns}/ee/pose"] + (
+                [f"{ns}/ee/desired_pose"] if ns == "/robot1" else [])})
+            probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0,
+                           f"{ns} probe hears its controller")
         for ns in probes:
             sims[ns] = node("simulator", DOMAIN, d, ns=ns, scenario=scen_path,
                             wait_for_subscribers=3, command_timeout=120.0,  # + the probe
@@ -98,9 +106,14 @@ def session():
         for ns, probe in probes.items():
             last[ns] = probe.wait_for(
                 lambda e, ns=ns: e.get("topic") == f"{ns}/ee/pose"
-                and e["stamp"] == (scen.n_steps - 1) * 10_000_000, 600.0, f"{ns} last pose")
+                and e["stamp"] == (scen.n_steps - 1) * 10_000_000, 600.0, f"{ns} last pose",
+                since=0)  # it may have come while the test waited for the graph
         for ns in probes:
             assert sims[ns].wait_log("finished: 400 steps", 60.0), sims[ns].log()
+        # Latched: delivered once the probe's subscription matched, in any order with the rest.
+        probes["/robot1"].wait_for(lambda e: e.get("topic") == "/tf_static" and any(
+            t["child"] == "robot1/ee_output" for t in e["transforms"]), 60.0,
+            "/tf_static of robot1", since=0)
         yield {"goals": goals, "last": last, "graph": graph, "probes": probes, "ctrls": ctrls,
                    "description": description, "scen": scen}
     finally:

@@ -103,7 +103,7 @@ PARAMS = [
     Param("resend_period", 0.25, "Lockstep: wall seconds before an unanswered state is "
           "published again", low=1e-3, high=3600.0),
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
-          "subscribe to joint_states, every subscription of joint_states and base/odom is "
+          "subscribe to joint_states, every subscription of joint_states, base/odom and /tf is "
           "matched and a command publisher is (0: start at once; the wait is logged)", low=0,
           high=1000, read_only=True),
     Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
@@ -308,10 +308,17 @@ class SimulatorNode(LifecycleNode):
         if want <= 0:
             return True
         nodes = set()
-        for pub in (self.pub_js, self.pub_odom):
+        # Every output of a step that a subscriber already asked for (a TF viewer, a test's
+        # probe): volatile topics, so what is published before the match is lost to it.
+        for pub in (self.pub_js, self.pub_odom, self.pub_tf):
+            if pub is None:
+                continue
             infos = self.get_subscriptions_info_by_topic(pub.topic_name)
-            if pub.get_subscription_count() < len(infos):
-                return False  # discovered but not matched yet
+            matched = pub.get_subscription_count()
+            if matched < len(infos):
+                self._log_wait(f"waiting for {len(infos) - matched} discovered subscriptions "
+                               f"of {pub.topic_name} to match")
+                return False
             if pub is self.pub_js:  # every consumer of the state reads joint_states
                 nodes.update(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         commands = self.sub_cmd.get_publisher_count()
