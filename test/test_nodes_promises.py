@@ -97,6 +97,32 @@ def test_sync_latest_and_fixed_momentum(rig_latest):
     assert np.abs(expected - _offline(scen, robot, msgs)).max() > 1e-3  # MU matters
 
 
+def test_late_odometry_is_not_a_reset(rig_latest):
+    """
+    Over a network the odometry of a state may arrive after a newer joint state was answered
+    (two writers): that is no simulator reset. A real one (the joint state back at t = 0) is,
+    and its log line, after the late odometry's on the same writer, shows there was one only.
+    """
+    probe, scen, robot = rig_latest
+    mark = probe.mark()
+    for k in (2, 3):
+        _send(probe, good_messages(scen, robot, k), ("ref", "odom", "js"))
+        command_for(probe, k * DT_NS, mark)
+    for k in (4, 5):  # answered with the odometry of t = 3
+        _send(probe, good_messages(scen, robot, k), ("ref", "js"))
+        command_for(probe, k * DT_NS, mark)
+    _send(probe, good_messages(scen, robot, 4), ("odom",))  # late: older than the answer
+    _send(probe, good_messages(scen, robot, 6), ("ref", "odom", "js"))
+    command_for(probe, 6 * DT_NS, mark)
+    _send(probe, good_messages(scen, robot, 0), ("ref", "odom", "js"))  # a simulator reset
+    command_for(probe, 0, mark)
+    probe.wait_for(lambda e: e.get("topic") == "/rosout" and "time jumped back" in e["msg"],
+                   20.0, "the reset's log line", mark)
+    resets = [e for e in probe.seen[mark:]
+              if e.get("topic") == "/rosout" and "time jumped back" in e["msg"]]
+    assert len(resets) == 1, resets
+
+
 def test_singular_base_pose_is_an_error_with_zero_torque(rig):
     probe, scen, robot = rig
     msgs = good_messages(scen, robot, 1)

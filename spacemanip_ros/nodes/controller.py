@@ -303,6 +303,7 @@ class ControllerNode(LifecycleNode):
         self.stale_wall = -1e9
         self.last_reason, self.last_reason_wall = "", -1e9
         self.answered: int | None = None
+        self.last_stamp: dict[str, int] = {}  # per input topic (see _check_time)
         self.cached: np.ndarray = np.zeros(self.robot.n_arm)
         self.steps = 0
 
@@ -328,21 +329,32 @@ class ControllerNode(LifecycleNode):
         if self.bad.pop(topic, None) is not None:
             self.get_logger().info(f"{topic}: good input again")
 
-    def _check_time(self, stamp: int) -> None:
-        if self.answered is not None and stamp < self.answered:
-            self.get_logger().info("time jumped back (simulator reset): controller reset")
-            self.ctrl.reset()
-            # Keep what already arrived for the new run (stamps up to this one: a reference
-            # for t = 0 may come before the state that reveals the reset); drop the old run's.
-            self.js, self.odom, self.ref = ({s: v for s, v in buf.items() if s <= stamp}
-                                            for buf in (self.js, self.odom, self.ref))
-            self.answered, self.theta_prev = None, None
+    def _check_time(self, topic: str, stamp: int) -> None:
+        """
+        Reset the controller when ``topic``'s stamps go back (a simulator reset or restart).
+
+        Compared with the same topic's previous stamp, not with the last answered state: the
+        joint state and the odometry come from two writers, and over a network (jitter, a
+        partition healing) an odometry may arrive after a newer joint state was answered.
+        """
+        last = self.last_stamp.get(topic)
+        self.last_stamp[topic] = stamp
+        if last is None or stamp >= last:
+            return
+        self.get_logger().info("time jumped back (simulator reset): controller reset")
+        self.ctrl.reset()
+        # Keep what already arrived for the new run (stamps up to this one: a reference for
+        # t = 0 may come before the state that reveals the reset); drop the old run's.
+        self.js, self.odom, self.ref = ({s: v for s, v in buf.items() if s <= stamp}
+                                        for buf in (self.js, self.odom, self.ref))
+        self.answered, self.theta_prev = None, None
+        self.last_stamp = {topic: stamp}  # the other topic's first stamp of the new run too
 
     def _on_js(self, msg: JointState) -> None:
         if not self.active:
             return
         stamp = time_to_ns(msg.header.stamp)
-        self._check_time(stamp)
+        self._check_time(self.js_topic, stamp)
         self.last_js_stamp, self.js_wall = stamp, time.monotonic()
         try:
             q, dq = parse_joint_state(msg, self.index, self.js_topic)
@@ -360,7 +372,7 @@ class ControllerNode(LifecycleNode):
         if not self.active:
             return
         stamp = time_to_ns(msg.header.stamp)
-        self._check_time(stamp)
+        self._check_time(self.odom_topic, stamp)
         try:
             g_s0, V_b = parse_odom(msg, self.odom_topic)
             theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
