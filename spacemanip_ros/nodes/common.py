@@ -19,6 +19,7 @@ from types import FrameType
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
@@ -32,6 +33,8 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+
+from spacemanip_ros.core.robot import config_path
 
 from .convert import diag_status, ns_to_time
 from .params import Param, ParamTable
@@ -133,6 +136,22 @@ class Outputs:
             self._node.destroy_publisher(pub.pub)
             self.pubs.remove(pub)
 
+    def flush(self, timeout: float) -> list[str]:
+        """
+        Wait, at most ``timeout`` s in all, until every matched reliable subscriber has
+        acknowledged what was published; return the topics that are not acknowledged yet.
+
+        A node that ends right after its last publications (the simulator at the end of its
+        run) destroys its writers with them still in flight: a recorder would lose them.
+        """
+        end = time.monotonic() + timeout
+        late = []
+        for pub in self.pubs:
+            left = Duration(nanoseconds=max(0, round((end - time.monotonic()) * 1e9)))
+            if not pub.pub.wait_for_all_acked(left):
+                late.append(pub.topic_name)
+        return late
+
     def counts(self) -> str:
         """``topic=count`` of every publisher, for the final log line."""
         totals = dict(self._retired)
@@ -232,6 +251,20 @@ LLVMLITE_BINDING = os.path.join("llvmlite", "binding", "")
 
 #: Seconds a stop request waits for a running callback before interrupting it.
 STOP_GRACE = 2.0
+#: Seconds a node at its end waits for its subscribers to acknowledge its last messages
+#: (a subscriber killed without unmatching holds it that long).
+ACK_TIMEOUT = 2.0
+#: Environment variables naming a Fast DDS XML profile (Fast DDS 2 and 3 spellings).
+DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def use_dds_profile() -> None:
+    """
+    Give this process the package's Fast DDS profile (``config/dds/fastdds.xml``: reliable
+    writers heartbeat every 0.1 s, not 3 s) unless the user named a profile; before rclpy.init.
+    """
+    if not any(os.environ.get(v) for v in DDS_PROFILE_VARIABLES):
+        os.environ[DDS_PROFILE_VARIABLES[0]] = config_path("dds", "fastdds.xml")
 
 
 def _in_ctypes_callback(frame: FrameType | None) -> bool:
@@ -366,6 +399,10 @@ def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
                 node.trigger_shutdown()
         outputs = getattr(node, "out", None)
         if ran and outputs is not None:
+            late = outputs.flush(ACK_TIMEOUT)
+            if late:
+                node.get_logger().warn(f"not acknowledged by every subscriber within "
+                                       f"{ACK_TIMEOUT} s: {', '.join(late)}")
             node.get_logger().info(f"published: {outputs.counts()}")
         node.destroy_node()
     rclpy.try_shutdown()
@@ -394,6 +431,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     status, ran = 0, False
     try:
         try:
+            use_dds_profile()
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             executor = make_executor()
             node = make_node()
