@@ -19,7 +19,8 @@ Modes:
   taken with zero torque and reported.
 * ``realtime``: a wall-clock timer at ``dt``; the latest command is held, zero torque once it is
   older than ``command_timeout`` (by arrival, or by the stamp of the state it answers);
-  ticks that start later than their deadline are counted.
+  ticks that start later than their deadline are counted. With ``wait_for_subscribers`` the
+  timer starts at the first command (the state at t = 0 is re-sent until then).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from .common import (
     ERROR,
     OK,
     QOS_LATCHED,
+    QOS_NEWEST,
     QOS_STREAM,
     WAIT_FOR_RECORDER,
     WARN,
@@ -104,7 +106,8 @@ PARAMS = [
           "published again", low=1e-3, high=3600.0),
     Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
           "subscribe to joint_states, every subscription of joint_states, base/odom and /tf is "
-          "matched and a command publisher is (0: start at once; the wait is logged)", low=0,
+          "matched and a command publisher is; realtime then also waits for the first command "
+          "(0: start at once; the wait is logged)", low=0,
           high=1000, read_only=True),
     Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
           "domain)", read_only=True),
@@ -167,6 +170,7 @@ class SimulatorNode(LifecycleNode):
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []
+        self.rt_timer = None  # the realtime clock, once started
 
     # ---- lifecycle ------------------------------------------------------------------------
 
@@ -206,8 +210,12 @@ class SimulatorNode(LifecycleNode):
         self.pub_description = self.create_publisher(String, "robot_description", QOS_LATCHED)
         self.pub_description.publish(String(data=self.urdf))
         self._make_tf()
-        self.sub_cmd = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
-                                                self._on_command, QOS_STREAM)
+        # Realtime holds the newest command (best effort, QOS_NEWEST: a reliable reader would
+        # hold every later command behind a lost one until the controller's writer repairs
+        # it, seconds after a partition heals); lockstep needs the answer to each state.
+        self.sub_cmd = self.create_subscription(
+            Float64MultiArray, COMMAND_TOPIC, self._on_command,
+            QOS_NEWEST if p["mode"] == "realtime" else QOS_STREAM)
         self.cmd_topic = self.sub_cmd.topic_name
         self.sub_desired = self.create_subscription(PoseStamped, "ee/desired_pose",
                                                     self._on_desired, QOS_STREAM)
@@ -276,6 +284,7 @@ class SimulatorNode(LifecycleNode):
         for tmr in self._timers:
             self.destroy_timer(tmr)
         self._timers = []
+        self.rt_timer = None
 
     # ---- loop -----------------------------------------------------------------------------
 
@@ -351,9 +360,14 @@ class SimulatorNode(LifecycleNode):
             self.get_logger().info("subscribers matched: stepping")
             self.diag.values.pop("waiting_for", None)
             self.diag.set(OK, "running")
-            self._start_realtime()
+            # Realtime in a closed loop (wait_for_subscribers) starts its clock at the first
+            # answer (the state is re-sent till then, see _publish_state): a controller may
+            # publish nothing for a while (its outputs wait for the recorder), and the run
+            # would start uncontrolled. Alone: at once.
+            if self.params["wait_for_subscribers"] <= 0:
+                self._start_realtime()
             self._publish_state()
-        elif self.params["mode"] == "lockstep" and self.awaiting:
+        elif self.awaiting:
             # Before the first command ever (controller still starting) only re-send: the
             # timeout guards a controller lost mid-run, it must not change a run's first steps.
             if (self.cmd_wall > -math.inf
@@ -384,7 +398,9 @@ class SimulatorNode(LifecycleNode):
     def _start_realtime(self) -> None:
         if self.params["mode"] == "realtime":
             self.last_tick = math.inf
-            self._timers.append(self.create_timer(self.dt, self._realtime_tick, clock=STEADY))
+            self.run_wall = time.monotonic()
+            self.rt_timer = self.create_timer(self.dt, self._realtime_tick, clock=STEADY)
+            self._timers.append(self.rt_timer)
 
     def _realtime_tick(self) -> None:
         """
@@ -439,6 +455,9 @@ class SimulatorNode(LifecycleNode):
                 and (stamp is None or stamp == self.k * self.dt_ns)):
             self.latencies.append(self.cmd_wall - self.state_wall)
             self._advance(tau)
+        elif self.awaiting and self.params["mode"] == "realtime":  # the first answer
+            self.awaiting = False
+            self._start_realtime()
 
     def _advance(self, tau: np.ndarray) -> None:
         """Step the plant by dt holding ``tau``; publish the next state or finish."""
@@ -505,7 +524,8 @@ class SimulatorNode(LifecycleNode):
         self.diag.stamp_ns = stamp_ns
         if not resend:
             self.state_wall = now
-            self.awaiting = self.params["mode"] == "lockstep"
+            # Realtime: only the states before the clock started (the first one) await.
+            self.awaiting = self.params["mode"] == "lockstep" or self.rt_timer is None
             period = self.params["marker_period"]
             if period > 0.0 and stamp_ns >= self.next_marker_ns:
                 self.next_marker_ns = stamp_ns + s_to_ns(period)

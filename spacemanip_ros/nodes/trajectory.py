@@ -29,7 +29,16 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import ERROR, OK, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing, run_node
+from .common import (
+    ERROR,
+    OK,
+    QOS_NEWEST,
+    QOS_STREAM,
+    WAIT_FOR_RECORDER,
+    WARN,
+    plumbing,
+    run_node,
+)
 from .convert import (
     InputError,
     check_frame,
@@ -92,12 +101,16 @@ class TrajectoryNode(Node):
         tf_type = tf_message_type() if self.params["publish_tf"] else None
         self.tf_type = tf_type
         self.pub_tf = self.create_publisher(tf_type, "/tf", QOS_TF) if tf_type else None
+        # The newest time only (QOS_NEWEST): a reliable reader holds every later state behind
+        # a lost one until the writer repairs it, seconds after a partition heals, while the
+        # controller goes on with a stale reference; in lockstep the simulator re-sends a state
+        # whose answer it did not get.
         if self.params["time_source"] == "clock":
             src = self.create_subscription(Clock, "/clock", lambda m: self._on_time(m.clock),
-                                           QOS_STREAM)
+                                           QOS_NEWEST)
         else:
             src = self.create_subscription(JointState, "joint_states",
-                                           lambda m: self._on_time(m.header.stamp), QOS_STREAM)
+                                           lambda m: self._on_time(m.header.stamp), QOS_NEWEST)
         self.goal_sub = self.create_subscription(PoseStamped, "ee/goal", self._on_goal,
                                                  QOS_STREAM)
         self.create_timer(1.0, self.diag.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
