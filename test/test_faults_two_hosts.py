@@ -27,6 +27,7 @@ import yaml
 from test_nodes_goal_and_restart import hold_scenario
 from test_nodes_support import ROOT, dds_env, log_dir
 
+import spacemanip_ros as sm
 from spacemanip_ros.bag.reader import read_bag
 
 pytestmark = [
@@ -102,13 +103,14 @@ def test_two_hosts_clean_realtime() -> None:
           f"{sum(counts.values())} messages recorded")
 
 
-def partition_realtime(domain: int, scenario: str, duration: float) -> tuple[str, str, int]:
+def partition_realtime(domain: int, scenario: str, duration: float,
+                       at: float = 2.0) -> tuple[str, str, int]:
     """
-    Run in realtime with the link down for 1 s, 2 s after the start.
+    Run in realtime with the link down for 1 s, ``at`` s after the start.
 
     :returns: ``(stdout, dir, timeouts)``.
     """
-    proc, out = two_hosts(domain, "--partition", "2:1", scenario, "--mode", "realtime",
+    proc, out = two_hosts(domain, "--partition", f"{at}:1", scenario, "--mode", "realtime",
                           "--duration", str(duration), "-p", "simulator:command_timeout=0.3",
                           "-p", "controller:input_timeout=0.3")
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -140,14 +142,28 @@ def test_two_hosts_partition_realtime_recovers() -> None:
           f"(command timeouts), simulator and controller back to OK by themselves")
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "the trapezoid's arm moves on while the torque is zero for the 1 s cut; whether the "
-    "controller brings it back within the run depends on where the cut falls"))
 def test_two_hosts_partition_realtime_during_motion() -> None:
-    stdout, out, timeouts = partition_realtime(113, "trapezoid", 6.0)
-    print(f"two hosts, 1 s partition in realtime during the trapezoid: {timeouts} zero-torque "
-          f"steps; final tracking error {final_tracking_error(out) * 1e3:.3f} mm")
+    """
+    The cut falls in the trapezoid's motion (1 s after the start); with the base at rest the
+    controller brings the arm back to the held end pose within the run.
+
+    With the scenario's spinning base no controller could: held past its 3.45 s, the arm ends
+    out of reach by 6 s even without a cut (the offline loop shows it).
+    """
+    scen = hold_scenario(log_dir("two_hosts_motion"), 6.0, spin=False, hold=False)
+    stdout, out, timeouts = partition_realtime(113, scen, 6.0, at=1.0)
     assert "finished: 600 steps" in stdout, stdout
+    js = read_bag(os.path.join(out, "bag"), ["/joint_states"],
+                  keep_messages=False)["/joint_states"]
+    driven = np.abs(js["effort"]).max(axis=1) > 0.0
+    cut = js.stamp[np.argmax(driven):][~driven[np.argmax(driven):]]  # zero torque once driven
+    motion_end = sm.load_scenario(scen).make_trajectory(np.eye(4)).duration
+    assert cut.size and cut.max() < motion_end, ("zero torque outside the motion", cut)
+    error = final_tracking_error(out)
+    print(f"two hosts, 1 s partition in realtime during the trapezoid (at rest): {timeouts} "
+          f"zero-torque steps at t = {cut.min():.2f} .. {cut.max():.2f} s (motion ends at "
+          f"{motion_end:.2f} s); final tracking error {error * 1e3:.3g} mm")
+    assert error < 1e-3
 
 
 def test_two_hosts_partition_lockstep_finishes() -> None:

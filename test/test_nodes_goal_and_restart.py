@@ -31,19 +31,23 @@ pytestmark = pytest.mark.dds
 SETTLE = 2.5
 
 
-def hold_scenario(folder: str, duration: float, spin: bool) -> str:
+def hold_scenario(folder: str, duration: float, spin: bool, hold: bool = True) -> str:
     """
-    Write the 10.2.1 set-up holding its initial output pose; ``spin=False`` starts at rest.
+    Write the 10.2.1 set-up holding its initial output pose; ``spin=False`` starts at rest,
+    ``hold=False`` keeps the trapezoid (then holds its end pose).
 
     With the base spinning (mu != 0) no inertial pose can be held for ever: the arm winds up
-    within seconds, so the goal test starts at rest.
+    within seconds (even the trapezoid ends out of reach by 6 s), so the goal test starts at
+    rest.
     """
     with open(os.path.join(ROOT, "config", "scenarios", "trapezoid.yaml"), encoding="utf-8") as f:
         doc = yaml.safe_load(f)
-    doc.update(name="hold", duration=duration, trajectory={"type": "hold"})
+    doc.update(name="hold" if hold else "trapezoid_at_rest", duration=duration)
+    if hold:
+        doc["trajectory"] = {"type": "hold"}
     if not spin:
         doc["initial_state"]["base_rotation_rate"] = [0.0, 0.0, 0.0]
-    path = os.path.join(folder, "hold.yaml")
+    path = os.path.join(folder, f"{doc['name']}.yaml")
     with open(path, "w", encoding="utf-8") as f:
         yaml.safe_dump(doc, f)
     return path
