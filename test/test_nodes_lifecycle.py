@@ -127,10 +127,12 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
                 if proc.popen.poll() is None:
                     os.killpg(proc.popen.pid, sig)
             for proc in procs.values():
-                # TimeoutExpired: stop() below kills it; its exit code then fails the test.
+                # TimeoutExpired: stop() below aborts it (SIGABRT: faulthandler, which the
+                # EventsExecutor enables, prints where each thread hangs), then kills it; its
+                # exit code fails the test.
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     proc.popen.wait(20.0)
-            codes = {name: proc.stop(signal.SIGKILL) for name, proc in procs.items()}
+            codes = {name: proc.stop(signal.SIGABRT) for name, proc in procs.items()}
         for name, proc in procs.items():
             log = read_log(proc)
             assert codes[name] == 0, f"cycle {cycle} ({sig.name}): {name} exit {codes[name]}" \
