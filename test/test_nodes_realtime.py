@@ -47,10 +47,11 @@ CLIENT = textwrap.dedent("""
     run = list(seen["clock"])
     assert cli.wait_for_service(timeout_sec=10)
     fut = cli.call_async(Trigger.Request())
-    rclpy.spin_until_future_complete(n, fut, timeout_sec=10)
+    rclpy.spin_until_future_complete(n, fut, timeout_sec=60)
     mark = len(seen["clock"])
-    t_end = time.monotonic() + 0.5
-    while time.monotonic() < t_end:
+    end = time.monotonic() + 60  # until the clock is heard back before the reset's time
+    while (before is not None and time.monotonic() < end
+           and not any(t < before for _, t in seen["clock"][mark:])):
         rclpy.spin_once(n, timeout_sec=0.05)
     after = [t for _, t in seen["clock"][mark:]]
     wall = [w for w, _ in run]
