@@ -29,16 +29,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 import spacemanip_ros as sm
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import (
-    ERROR,
-    OK,
-    QOS_NEWEST,
-    QOS_STREAM,
-    WAIT_FOR_RECORDER,
-    WARN,
-    plumbing,
-    run_node,
-)
+from .common import ERROR, OK, QOS_NEWEST, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing, run_node
 from .convert import (
     InputError,
     check_frame,
