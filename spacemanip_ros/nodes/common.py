@@ -45,11 +45,12 @@ from .params import Param, ParamTable
 QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-#: Inputs of a consumer that answers only the newest sample (the controller with
-#: ``sync: latest``): a reader queue of five, so a slow step skips stale states instead of
-#: working through a backlog whose latency grows without bound (at most 5 states old;
-#: compatible with QOS_STREAM). A queue of one starved the reader over UDP between two hosts
-#: (15 of 600 states answered, tools/two_hosts.py), five answered 505 of 600 there.
+#: Inputs of a consumer that uses only the newest sample (the controller with ``sync:
+#: latest``, the realtime simulator's commands, the trajectory node's time source): depth 1,
+#: so a slow step skips stale samples instead of working through a backlog whose latency
+#: grows without bound, and best effort, so a lost sample does not hold the later ones back
+#: until the writer repairs it (a reliable reader of depth 1 starved over UDP between two
+#: hosts, tools/two_hosts.py). Compatible with QOS_STREAM writers.
 QOS_NEWEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
