@@ -357,7 +357,9 @@ class SimulatorNode(LifecycleNode):
                 return
             self._started = True
             self.run_wall = now
-            self.get_logger().info("subscribers matched: stepping")
+            first = self.params["mode"] == "realtime" and self.params["wait_for_subscribers"] > 0
+            self.get_logger().info("subscribers matched: " + (
+                "the clock starts at the first command" if first else "stepping"))
             self.diag.values.pop("waiting_for", None)
             self.diag.set(OK, "running")
             # Realtime in a closed loop (wait_for_subscribers) starts its clock at the first
@@ -457,6 +459,7 @@ class SimulatorNode(LifecycleNode):
             self._advance(tau)
         elif self.awaiting and self.params["mode"] == "realtime":  # the first answer
             self.awaiting = False
+            self.get_logger().info("first command: stepping")
             self._start_realtime()
 
     def _advance(self, tau: np.ndarray) -> None:

@@ -13,7 +13,8 @@ Run a scenario on two emulated hosts: two network namespaces joined by a veth pa
   would otherwise carry the data between the namespaces (it goes through /dev/shm, which
   network namespaces do not separate) and the link would not be in the data path at all.
 - ``--partition AT:LEN`` takes the link down ``AT`` wall seconds after the simulator starts
-  stepping, for ``LEN`` seconds, then up again.
+  stepping (logs ``...: stepping``; in realtime once the first command started its clock),
+  for ``LEN`` seconds, then up again.
 
 Needs root (``ip netns``); everything else is :func:`.run_scenario.run`.
 """
@@ -143,9 +144,10 @@ def partition_after_start(link: Link, at: float, length: float, log: list[str]):
     def during(out: str) -> None:
         path = os.path.join(out, "simulator.log")
         end = time.monotonic() + 300.0
-        while time.monotonic() < end:  # wait until the simulator steps
-            if (os.path.isfile(path)
-                    and "matched: stepping" in Path(path).read_text(encoding="utf-8")):
+        while time.monotonic() < end:  # wait until the simulator steps (realtime: its clock runs)
+            if os.path.isfile(path) and any(
+                    line.endswith(": stepping")
+                    for line in Path(path).read_text(encoding="utf-8").splitlines()):
                 break
             time.sleep(0.1)
         time.sleep(at)
