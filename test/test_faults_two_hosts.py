@@ -144,11 +144,12 @@ def test_two_hosts_partition_realtime_recovers() -> None:
 
 def test_two_hosts_partition_realtime_during_motion() -> None:
     """
-    The cut falls in the trapezoid's motion (1 s after the start); with the base at rest the
-    controller brings the arm back to the held end pose within the run.
+    Cut the link during the trapezoid's motion: the controller brings the arm back.
 
-    With the scenario's spinning base no controller could: held past its 3.45 s, the arm ends
-    out of reach by 6 s even without a cut (the offline loop shows it).
+    The cut falls 1 s after the start; with the base at rest the controller brings the arm
+    back to the held end pose within the run. With the scenario's spinning base no controller
+    could: held past its 3.45 s, the arm ends out of reach by 6 s even without a cut (the
+    offline loop shows it).
     """
     scen = hold_scenario(log_dir("two_hosts_motion"), 6.0, spin=False, hold=False)
     stdout, out, timeouts = partition_realtime(113, scen, 6.0, at=1.0)

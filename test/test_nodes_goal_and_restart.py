@@ -33,10 +33,10 @@ SETTLE = 2.5
 
 def hold_scenario(folder: str, duration: float, spin: bool, hold: bool = True) -> str:
     """
-    Write the 10.2.1 set-up holding its initial output pose; ``spin=False`` starts at rest,
-    ``hold=False`` keeps the trapezoid (then holds its end pose).
+    Write the 10.2.1 set-up holding its initial output pose.
 
-    With the base spinning (mu != 0) no inertial pose can be held for ever: the arm winds up
+    ``spin=False`` starts at rest, ``hold=False`` keeps the trapezoid (then holds its end
+    pose). With the base spinning (mu != 0) no inertial pose can be held for ever: the arm winds up
     within seconds (even the trapezoid ends out of reach by 6 s), so the goal test starts at
     rest.
     """

@@ -99,6 +99,8 @@ def test_sync_latest_and_fixed_momentum(rig_latest):
 
 def test_late_odometry_is_not_a_reset(rig_latest):
     """
+    Take a late odometry for what it is, not for a simulator reset.
+
     Over a network the odometry of a state may arrive after a newer joint state was answered
     (two writers): that is no simulator reset. A real one (the joint state back at t = 0) is,
     and its log line, after the late odometry's on the same writer, shows there was one only.

@@ -225,7 +225,7 @@ class Probe(Proc):
         return len(self.seen)
 
     def summary(self) -> str:
-        """What the probe heard so far: per topic the count and the first and last stamps."""
+        """Return what the probe heard so far: per topic the count, the first and last stamps."""
         heard: dict[str, list] = {}
         for ev in self.seen:
             key = ev.get("topic") or f"event {ev.get('event')}"

@@ -139,11 +139,11 @@ class Outputs:
 
     def flush(self, timeout: float) -> list[str]:
         """
-        Wait, at most ``timeout`` s in all, until every matched reliable subscriber has
-        acknowledged what was published; return the topics that are not acknowledged yet.
+        Wait (at most ``timeout`` s) until every reliable subscriber acknowledged all.
 
-        A node that ends right after its last publications (the simulator at the end of its
-        run) destroys its writers with them still in flight: a recorder would lose them.
+        Return the topics not acknowledged yet by every matched reliable subscriber. A node
+        that ends right after its last publications (the simulator at the end of its run)
+        destroys its writers with them still in flight: a recorder would lose them.
         """
         end = time.monotonic() + timeout
         late = []
@@ -261,8 +261,10 @@ DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROF
 
 def use_dds_profile() -> None:
     """
-    Give this process the package's Fast DDS profile (``config/dds/fastdds.xml``: reliable
-    writers heartbeat every 0.1 s, not 3 s) unless the user named a profile; before rclpy.init.
+    Give this process the package's Fast DDS profile unless the user named one.
+
+    ``config/dds/fastdds.xml``: reliable writers heartbeat every 0.1 s, not every 3 s. Call it
+    before rclpy.init.
     """
     if not any(os.environ.get(v) for v in DDS_PROFILE_VARIABLES):
         os.environ[DDS_PROFILE_VARIABLES[0]] = config_path("dds", "fastdds.xml")
