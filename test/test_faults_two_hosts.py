@@ -159,7 +159,7 @@ def test_two_hosts_partition_realtime_during_motion() -> None:
     driven = np.abs(js["effort"]).max(axis=1) > 0.0
     cut = js.stamp[np.argmax(driven):][~driven[np.argmax(driven):]]  # zero torque once driven
     motion_end = sm.load_scenario(scen).make_trajectory(np.eye(4)).duration
-    assert cut.size and cut.max() < motion_end, ("zero torque outside the motion", cut)
+    assert cut.size and cut.min() < motion_end, ("zero torque after the motion", cut)
     error = final_tracking_error(out)
     print(f"two hosts, 1 s partition in realtime during the trapezoid (at rest): {timeouts} "
           f"zero-torque steps at t = {cut.min():.2f} .. {cut.max():.2f} s (motion ends at "

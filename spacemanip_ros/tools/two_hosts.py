@@ -12,7 +12,7 @@ Run a scenario on two emulated hosts: two network namespaces joined by a veth pa
   leaves them) and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: Fast DDS's shared-memory transport
   would otherwise carry the data between the namespaces (it goes through /dev/shm, which
   network namespaces do not separate) and the link would not be in the data path at all.
-- ``--partition AT:LEN`` takes the link down ``AT`` wall seconds after the simulator starts
+- ``--partition AT:LEN`` cuts the link ``AT`` wall seconds after the simulator starts
   stepping (logs ``...: stepping``; in realtime once the first command started its clock),
   for ``LEN`` seconds, then up again.
 
@@ -120,13 +120,21 @@ class Link:
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
 
     def set_up(self, up: bool) -> None:
-        """Take the link down (a partition) or up again."""
-        _ip("-n", self.ns["a"], "link", "set", self.dev["a"], "up" if up else "down")
-        if up:  # the multicast route went with the link
-            subprocess.run(["ip", "-n", self.ns["a"], "route", "replace", "224.0.0.0/4",
-                            "dev", self.dev["a"]], capture_output=True, check=False)
-            subprocess.run(["ip", "-n", self.ns["b"], "route", "replace", "224.0.0.0/4",
-                            "dev", self.dev["b"]], capture_output=True, check=False)
+        """
+        Cut the link (a partition) or restore it, at once, in both directions.
+
+        Each host gets blackhole routes to the other host and to the multicast groups; the
+        interfaces stay up. Taking an interface down and up again is not exact: the kernel
+        reports the carrier back up to a second late, so a 1 s cut lasted 1 to 2 s.
+        """
+        for host, other in (("a", "b"), ("b", "a")):
+            ns, peer = self.ns[host], ADDRESSES[other].split("/")[0] + "/32"
+            if up:
+                _ip("-n", ns, "route", "del", "blackhole", peer)
+                _ip("-n", ns, "route", "replace", "224.0.0.0/4", "dev", self.dev[host])
+            else:
+                _ip("-n", ns, "route", "add", "blackhole", peer)
+                _ip("-n", ns, "route", "replace", "blackhole", "224.0.0.0/4")
 
     def placement(self, name: str) -> tuple[list[str], dict[str, str]]:
         """Return the command prefix and DDS environment of process ``name`` on its host."""
