@@ -59,8 +59,8 @@ def good_messages(scen: sm.Scenario, robot, k: int) -> dict:
     }
 
 
-def command_for(probe: Probe, stamp: int, since: int) -> list:
-    ev = probe.wait_for(lambda e: e.get("topic") == CMD and e.get("stamp") == stamp, 20.0,
+def command_for(probe: Probe, stamp: int, since: int, timeout: float = 20.0) -> list:
+    ev = probe.wait_for(lambda e: e.get("topic") == CMD and e.get("stamp") == stamp, timeout,
                         f"the command for stamp {stamp}", since)
     assert all(math.isfinite(v) for v in ev["data"]), "a command must never carry NaN/Inf"
     return ev["data"]

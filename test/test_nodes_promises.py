@@ -60,6 +60,23 @@ def _send(probe: Probe, msgs: dict, keys=("js", "odom", "ref")) -> None:
         probe.send(msgs[key])
 
 
+def _ask(probe: Probe, msgs: dict, keys: tuple, stamp: int, since: int) -> list:
+    """
+    Send ``msgs`` again every second until the command for ``stamp`` comes (20 s at most).
+
+    With ``sync: latest`` the controller reads best effort: a message it had not matched yet
+    is lost to it, as a real simulator's would be, which streams states or re-sends them.
+    """
+    end = time.monotonic() + 20.0
+    while True:
+        _send(probe, msgs, keys)
+        try:
+            return command_for(probe, stamp, since, timeout=1.0)
+        except AssertionError:
+            if time.monotonic() > end:
+                raise
+
+
 def _offline(scen: sm.Scenario, robot, msgs: dict, **overrides) -> np.ndarray:
     """Return the command a fresh offline controller computes from the same messages."""
     ctrl = scen.make_controller(**overrides)
@@ -90,8 +107,7 @@ def test_sync_latest_and_fixed_momentum(rig_latest):
     msgs = good_messages(scen, robot, 0)
     msgs["ref"]["stamp"] = 123  # never equal to a state stamp: exact sync would not answer
     mark = probe.mark()
-    _send(probe, msgs, ("ref", "odom", "js"))
-    tau = np.array(command_for(probe, 0, mark))
+    tau = np.array(_ask(probe, msgs, ("ref", "odom", "js"), 0, mark))
     expected = _offline(scen, robot, msgs, momentum=MU)
     assert np.abs(tau - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
     assert np.abs(expected - _offline(scen, robot, msgs)).max() > 1e-3  # MU matters
@@ -108,16 +124,13 @@ def test_late_odometry_is_not_a_reset(rig_latest):
     probe, scen, robot = rig_latest
     mark = probe.mark()
     for k in (2, 3):
-        _send(probe, good_messages(scen, robot, k), ("ref", "odom", "js"))
-        command_for(probe, k * DT_NS, mark)
+        _ask(probe, good_messages(scen, robot, k), ("ref", "odom", "js"), k * DT_NS, mark)
     for k in (4, 5):  # answered with the odometry of t = 3
-        _send(probe, good_messages(scen, robot, k), ("ref", "js"))
-        command_for(probe, k * DT_NS, mark)
+        _ask(probe, good_messages(scen, robot, k), ("ref", "js"), k * DT_NS, mark)
     _send(probe, good_messages(scen, robot, 4), ("odom",))  # late: older than the answer
-    _send(probe, good_messages(scen, robot, 6), ("ref", "odom", "js"))
-    command_for(probe, 6 * DT_NS, mark)
-    _send(probe, good_messages(scen, robot, 0), ("ref", "odom", "js"))  # a simulator reset
-    command_for(probe, 0, mark)
+    _ask(probe, good_messages(scen, robot, 6), ("ref", "odom", "js"), 6 * DT_NS, mark)
+    # A simulator reset:
+    _ask(probe, good_messages(scen, robot, 0), ("ref", "odom", "js"), 0, mark)
     probe.wait_for(lambda e: e.get("topic") == "/rosout" and "time jumped back" in e["msg"],
                    20.0, "the reset's log line", mark)
     resets = [e for e in probe.seen[mark:]
