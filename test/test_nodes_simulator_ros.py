@@ -7,7 +7,8 @@ Issue 10 items 1, 2, 4, 8 and ``limit_action`` over real DDS, as follows.
 - the simulator ignores ``use_sim_time:=true`` with one log line and still runs; alone in
   lockstep it reports that it waits for a command;
 - realtime: deadline misses are not counted for ticks on time, and "waiting for a command"
-  clears once commands flow;
+  clears once commands flow; in a closed loop (``wait_for_subscribers``) the clock starts at
+  the first command, so the first step is controlled even when the controller publishes late;
 - ``limit_action``: an unbounded run without scenario brakes (zero torque, ERROR, keeps
   running) when a joint exceeds its velocity limit; ``limit_action:=stop`` ends the run.
 """
@@ -95,6 +96,41 @@ def test_realtime_diagnostics_tell_the_truth() -> None:
         if steps / (w2 - w1) < 80.0:  # ticks really were late: nothing to tell apart
             pytest.skip(f"machine too loaded for real time ({steps / (w2 - w1):.0f} Hz)")
         assert missed < steps / 2, (missed, steps)  # main counted every tick
+    finally:
+        for p in reversed(procs):
+            p.stop()
+
+
+def test_realtime_clock_starts_at_the_first_command() -> None:
+    """
+    Re-send the state at t = 0 until the controller answers it, then step in real time.
+
+    The controller publishes nothing until a node named ``probe`` subscribes to each of its
+    outputs (``wait_for_recorder``); that probe starts only once the simulator waits.
+    """
+    d = log_dir("rt_first")
+    listener = Probe(116, d, ["/joint_states"])  # named probe, but not on the outputs
+    procs = [listener]
+    try:
+        listener.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+        hold = hold_scenario(d, 1000.0, spin=False)
+        procs.append(node("controller", 116, d, scenario=hold, sync="latest",
+                          wait_for_recorder="probe"))
+        procs.append(node("trajectory", 116, d, scenario=hold))
+        sim = node("simulator", 116, d, scenario=hold, mode="realtime", wait_for_subscribers=2,
+                   resend_period=0.1)
+        procs.append(sim)
+        assert sim.wait_log("the clock starts at the first command", 120.0), sim.log()
+        for _ in range(2):  # re-sent, still at t = 0
+            listener.wait_for(lambda e: e.get("topic") == "/joint_states", 60.0, "a state")
+        assert {e["stamp"] for e in listener.seen if "stamp" in e} == {0}
+        procs.append(Probe(116, d, ["/effort_controller/commands", "/ee/pose",
+                                    "/controller/telemetry", "/diagnostics"]))
+        first = listener.wait_for(lambda e: e.get("topic") == "/joint_states"
+                                  and e["stamp"] > 0, 120.0, "a step")
+        assert sim.wait_log("first command: stepping", 10.0), sim.log()
+        assert first["stamp"] == 10_000_000, first  # the first step, and it was controlled:
+        assert max(map(abs, first["effort"])) > 0.0, first
     finally:
         for p in reversed(procs):
             p.stop()
