@@ -96,8 +96,10 @@ def session():
         for ns, probe in probes.items():
             probe.wait_for(lambda e, ns=ns: e.get("topic") == f"{ns}/joint_states"
                            and e["stamp"] >= 200_000_000, 300.0, f"{ns} at t = 0.2 s")
-        probes["/robot1"].send({"op": "graph"})
-        graph = probes["/robot1"].wait_for(lambda e: e.get("event") == "graph", 30.0, "graph")
+        # The graph as robot1's probe sees it once every robot topic of both is discovered.
+        probes["/robot1"].send({"op": "graph", "expect": [
+            f"{ns}/{rel}" for ns in probes for rel in ROBOT_TOPICS]})
+        graph = probes["/robot1"].wait_for(lambda e: e.get("event") == "graph", 60.0, "graph")
         late = Probe(DOMAIN, d, ["/robot1/robot_description"])  # long after its publication
         procs.append(late)
         description = late.wait_for(lambda e: e.get("topic") == "/robot1/robot_description",

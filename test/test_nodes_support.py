@@ -433,8 +433,13 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
                 "event": "get_param", "name": c["name"], "value": plain(f.result().values[0])}))
             pending[id(fut)] = (fut, cli)
             return
-        elif op == "graph":  # ros2 topic list -t
-            emit({"event": "graph", "topics": [[n, t] for n, t in nd.get_topic_names_and_types()]})
+        elif op == "graph":  # ros2 topic list -t, once the "expect"ed names are discovered
+            topics = nd.get_topic_names_and_types()
+            until = c.setdefault("until", time.monotonic() + c.get("timeout", 30.0))
+            if not set(c.get("expect", ())) <= {n for n, _ in topics} and time.monotonic() < until:
+                cmds.put(c)  # discovery of another process's endpoints takes a while
+                return
+            emit({"event": "graph", "topics": [[n, t] for n, t in topics]})
             return
         elif op == "goal":
             m = PoseStamped()
