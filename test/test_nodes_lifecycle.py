@@ -142,6 +142,26 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
 
 
 @pytest.mark.dds
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig) -> None:
+    # Configure has succeeded: the stop waits for the (short) activation, then the node shuts
+    # down from active: its last zero torque is published and counted (main ended at once
+    # without either: cycle 4 of the ten cycles, once, under load).
+    args = [PY, os.path.join(os.path.dirname(__file__), "controller_stopped_in_activate.py"),
+            sig.name, "--ros-args", "-p", "scenario:=trapezoid"]
+    ctrl = Proc(args, 134, os.path.join(log_dir("lifecycle_activate"), "controller.log"))
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        ctrl.popen.wait(120.0)  # it ends by itself: the signal came from within
+    code = ctrl.stop(signal.SIGABRT)  # still running: aborted (faulthandler), fails below
+    log = read_log(ctrl)
+    assert code == 0, log
+    assert_clean("controller", log)
+    assert "configured:" in log, log
+    assert "/effort_controller/commands=1" in log.split("published:")[-1].split(), \
+        f"no ordered shutdown from active (one zero torque):\n{log}"
+
+
+@pytest.mark.dds
 @pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="needs numba")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_while_compiling_during_configure(sig, tmp_path, monkeypatch) -> None:

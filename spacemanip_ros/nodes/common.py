@@ -287,9 +287,10 @@ class StopSignals:
     with "publisher's context is invalid" and every later log line with "Failed to publish log
     message to rosout".
 
-    While ``phase`` is ``"starting"`` (init, node construction, autostart: a first run may
+    While ``phase`` is ``"starting"`` (init, node construction, configure: a first run may
     compile kernels for seconds) a signal raises :class:`KeyboardInterrupt` at once. While
-    ``"spinning"`` it sets :attr:`requested` so the loop ends between callbacks; a callback
+    ``"running"`` (from a successful configure on: activation, then the spin loop) it sets
+    :attr:`requested` so the node stops between callbacks and shuts down in order; a callback
     still running after :data:`STOP_GRACE` seconds is interrupted. While ``"closing"`` (the
     clean shutdown) further signals are ignored, and after it (:meth:`exiting`) too, so a late
     signal cannot change the exit status. A signal the process was started with ignored
@@ -307,7 +308,7 @@ class StopSignals:
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self.phase == "closing":
             return
-        if self.phase == "spinning" and not self._force:
+        if self.phase == "running" and not self._force:
             if not self.requested:  # a repeated signal changes nothing
                 self.requested = True
                 self._later(STOP_GRACE, signum, force=True)
@@ -318,6 +319,11 @@ class StopSignals:
             return
         self.phase = "closing"
         raise KeyboardInterrupt
+
+    def defer(self) -> None:
+        """From now on a signal stops the node between callbacks (phase ``"running"``)."""
+        if self.phase == "starting":
+            self.phase = "running"
 
     def exiting(self) -> None:
         """Ignore both signals from now on: the process is exiting.
@@ -369,13 +375,16 @@ def _user_args(argv: Sequence[str]) -> list[str]:
     return user
 
 
-def autostart(node: Node) -> bool:
+def autostart(node: Node, stop: StopSignals) -> bool:
     """
     Configure and activate a lifecycle node whose ``autostart`` parameter is true.
 
     A node that is not a lifecycle node, or has autostart off, is left as it is. Returns False
     when a transition did not succeed: the node is then back in ``unconfigured`` (a failed
-    configure) or ``inactive``, and its callback has logged why.
+    configure) or ``inactive``, and its callback has logged why. A stop signal interrupts the
+    configure (it may compile kernels for seconds); from a successful configure on it is
+    deferred (:meth:`StopSignals.defer`): activation completes, and the node then shuts down
+    in order (an active controller's last zero torque, its ``published:`` line).
     """
     if not (isinstance(node, LifecycleNode) and node.has_parameter("autostart")
             and node.get_parameter("autostart").value):
@@ -387,6 +396,7 @@ def autostart(node: Node) -> bool:
             node.get_logger().error(f"{name} raised an exception (ended in error processing)")
         if result != TransitionCallbackReturn.SUCCESS:
             return False
+        stop.defer()
     return True
 
 
@@ -441,11 +451,12 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         except START_ERRORS as exc:
             rclpy.logging.get_logger(name).error(f"start-up failed: {exc}")
             return 1
-        if not autostart(node):
+        if not autostart(node, stop):
             return 1
         executor.add_node(node)
         done: Future | None = getattr(node, "done", None)
-        ran, stop.phase = True, "spinning"
+        ran = True
+        stop.defer()
         # spin_once in a loop: the EventsExecutor's spin() of rclpy 7.1 never fires timers.
         while not stop.requested and rclpy.ok() and not (done is not None and done.done()):
             executor.spin_once(timeout_sec=0.1)
