@@ -37,6 +37,8 @@ def test_run_scenario_records_a_lockstep_run() -> None:
             log = f.read()
         lines = [ln for ln in log.splitlines() if "published: " in ln]
         assert len(lines) == 1, (node, lines)
+        # Acknowledged before the node ended (its writers heartbeat every 0.1 s).
+        assert "not acknowledged" not in log, (node, log)
         for topic, n in re.findall(r"(\S+)=(\d+)", lines[0].split("published: ", 1)[1]):
             published[topic] = published.get(topic, 0) + int(n)
         if node == "controller":  # zero torques of stale input while the run was being stopped
