@@ -11,7 +11,8 @@ Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into
   topic gets a best-effort publisher (which a reliable reader cannot match), its subscription is
   recreated best-effort.
 - ``log_time`` = middleware receive time, ``publish_time`` = source time (as rosbag2 Jazzy). The
-  channel is registered at the first message, with the offered QoS of the publishers seen then.
+  channel is registered at the first message, with the offered QoS of the publishers seen then
+  (waiting up to :data:`OFFER_WAIT` for the graph to show one).
 - SIGINT/SIGTERM stop spinning, drain the messages already received by DDS, then close the bag
   (summary, footer, metadata.yaml). The open chunk is flushed every ``--flush-period`` seconds, so
   a SIGKILL loses at most that much (recover with ``bag_recover``).
@@ -47,6 +48,9 @@ from .writer import DEFAULT_CHUNK_SIZE, BagWriteError, BagWriter
 READY_LINE = "recorder ready"
 #: Exit code of a recording that the storage cut short.
 EXIT_WRITE_FAILED = 1
+#: Seconds a topic's first message waits for the graph to show the topic's publishers: DDS can
+#: deliver a publisher's first message before discovery has put the publisher in the graph.
+OFFER_WAIT = 1.0
 
 
 def subscription_qos(best_effort: bool = False) -> QoSProfile:
@@ -116,14 +120,21 @@ class Recorder(Node):
             return
         with self._storage():
             if not self._bag.has_topic(topic):
-                offers = [profile_from_rclpy(e.qos_profile)
-                          for e in self.get_publishers_info_by_topic(topic)]
-                self._bag.add_topic(topic, type_name, offers)
+                self._bag.add_topic(topic, type_name, self._offers(topic))
             log_time = int(info.get("received_timestamp") or 0) or time.time_ns()
             publish_time = int(info.get("source_timestamp") or 0) or log_time
             self._bag.write(topic, data, log_time, publish_time)
             self.received += 1
             self._unflushed += 1
+
+    def _offers(self, topic: str) -> list:
+        """Return the offered QoS of ``topic``'s publishers once the graph shows one."""
+        end = time.monotonic() + OFFER_WAIT
+        while True:
+            infos = self.get_publishers_info_by_topic(topic)
+            if infos or time.monotonic() >= end:
+                return [profile_from_rclpy(e.qos_profile) for e in infos]
+            time.sleep(0.01)
 
     @contextmanager
     def _storage(self) -> Iterator[None]:
