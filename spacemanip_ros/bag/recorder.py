@@ -48,8 +48,9 @@ from .writer import DEFAULT_CHUNK_SIZE, BagWriteError, BagWriter
 READY_LINE = "recorder ready"
 #: Exit code of a recording that the storage cut short.
 EXIT_WRITE_FAILED = 1
-#: Seconds a topic's first message waits for the graph to show the topic's publishers: DDS can
-#: deliver a publisher's first message before discovery has put the publisher in the graph.
+#: Seconds, over the whole recording, that first messages may wait for the graph to show their
+#: topic's publishers: DDS can deliver a publisher's first message before discovery has put the
+#: publisher in the graph. The wait blocks the recorder, hence one budget for all topics.
 OFFER_WAIT = 1.0
 
 
@@ -87,6 +88,7 @@ class Recorder(Node):
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         self._best_effort: set[str] = set()
+        self._offer_budget = OFFER_WAIT  # seconds left for first messages to wait (_offers)
         self.received = 0
         self.failure: BagWriteError | None = None
         self._unflushed = 0
@@ -129,10 +131,12 @@ class Recorder(Node):
 
     def _offers(self, topic: str) -> list:
         """Return the offered QoS of ``topic``'s publishers once the graph shows one."""
-        end = time.monotonic() + OFFER_WAIT
+        start = time.monotonic()
         while True:
             infos = self.get_publishers_info_by_topic(topic)
-            if infos or time.monotonic() >= end:
+            waited = time.monotonic() - start
+            if infos or waited >= self._offer_budget:
+                self._offer_budget = max(0.0, self._offer_budget - waited)
                 return [profile_from_rclpy(e.qos_profile) for e in infos]
             time.sleep(0.01)
 
