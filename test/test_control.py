@@ -93,7 +93,10 @@ def test_manipulability_damping_and_sr_inverse():
     ({"kp": 60, "kd": np.triu(np.ones((6, 6))) * 15, "ki": 10}, r"Kd is not symmetric"),
     ({"kp": 60, "kd": 15, "ki": np.zeros(6)}, r"Ki is not positive definite"),
     ({"kp": np.ones(5), "kd": 15, "ki": 10}, r"kp: expected a scalar, 6 values or a 6x6"),
+    ({"kp": np.inf, "kd": 15, "ki": 10}, r"kp: non-finite entries"),
+    ({"kp": 60, "kd": [15, 15, np.nan, 15, 15, 15], "ki": 10}, r"kd: non-finite entries"),
 ])
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # refused before any arithmetic on them
 def test_gains_violating_theorem_1_are_refused(robot, kw, pattern):
     with pytest.raises(sm.GainError, match=pattern):
         sm.WorkspaceController(robot, **kw)

@@ -120,6 +120,8 @@ def sr_inverse_apply(J: np.ndarray, lam: float, x: np.ndarray) -> np.ndarray:
 def as_gain(value: float | np.ndarray, name: str) -> np.ndarray:
     """Return a 6x6 gain from a scalar, a 6-vector (diagonal) or a 6x6 matrix."""
     arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):  # before eye(6) scaling: inf * 0 would warn, then be NaN
+        raise GainError(f"{name}: non-finite entries")
     if arr.ndim == 0:
         arr = float(arr) * np.eye(6)
     elif arr.shape == (6,):
@@ -127,8 +129,6 @@ def as_gain(value: float | np.ndarray, name: str) -> np.ndarray:
     elif arr.shape != (6, 6):
         raise GainError(f"{name}: expected a scalar, 6 values or a 6x6 matrix, got shape "
                         f"{arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise GainError(f"{name}: non-finite entries")
     return arr
 
 
