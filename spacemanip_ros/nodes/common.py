@@ -16,6 +16,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from types import FrameType
+from typing import ClassVar
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -297,7 +298,11 @@ class StopSignals:
     (``nohup``, a background job of a script) stays ignored.
     """
 
+    #: The instance whose handlers are installed (signal handlers are per process).
+    installed: ClassVar[StopSignals | None] = None
+
     def __init__(self) -> None:
+        StopSignals.installed = self
         self.phase = "starting"
         self.requested = False
         self._force = False  # set when STOP_GRACE passed with the loop still in a callback
@@ -375,16 +380,16 @@ def _user_args(argv: Sequence[str]) -> list[str]:
     return user
 
 
-def autostart(node: Node, stop: StopSignals) -> bool:
+def autostart(node: Node) -> bool:
     """
     Configure and activate a lifecycle node whose ``autostart`` parameter is true.
 
     A node that is not a lifecycle node, or has autostart off, is left as it is. Returns False
     when a transition did not succeed: the node is then back in ``unconfigured`` (a failed
     configure) or ``inactive``, and its callback has logged why. A stop signal interrupts the
-    configure (it may compile kernels for seconds); from a successful configure on it is
-    deferred (:meth:`StopSignals.defer`): activation completes, and the node then shuts down
-    in order (an active controller's last zero torque, its ``published:`` line).
+    configure (it may compile kernels for seconds); from a successful configure on
+    (:func:`configured`) it is deferred: activation completes, and the node then shuts down in
+    order (an active controller's last zero torque, its ``published:`` line).
     """
     if not (isinstance(node, LifecycleNode) and node.has_parameter("autostart")
             and node.get_parameter("autostart").value):
@@ -396,8 +401,22 @@ def autostart(node: Node, stop: StopSignals) -> bool:
             node.get_logger().error(f"{name} raised an exception (ended in error processing)")
         if result != TransitionCallbackReturn.SUCCESS:
             return False
-        stop.defer()
     return True
+
+
+def configured(node: Node, summary: str) -> TransitionCallbackReturn:
+    """
+    End a successful ``on_configure``: log ``configured: <summary>``, diagnostic OK; SUCCESS.
+
+    From here on a stop signal stops the node in order (:meth:`StopSignals.defer`), and that
+    begins before the line is logged: whoever reads the line and then signals gets an ordered
+    shutdown, never an interrupted transition.
+    """
+    if StopSignals.installed is not None:
+        StopSignals.installed.defer()
+    node.get_logger().info(f"configured: {summary}")
+    node.diag.set(OK, "configured")
+    return TransitionCallbackReturn.SUCCESS
 
 
 def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
@@ -451,7 +470,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         except START_ERRORS as exc:
             rclpy.logging.get_logger(name).error(f"start-up failed: {exc}")
             return 1
-        if not autostart(node, stop):
+        if not autostart(node):
             return 1
         executor.add_node(node)
         done: Future | None = getattr(node, "done", None)

@@ -60,6 +60,7 @@ from .common import (
     QOS_STREAM,
     WAIT_FOR_RECORDER,
     WARN,
+    configured,
     plumbing,
     run_node,
 )
@@ -253,11 +254,9 @@ class ControllerNode(LifecycleNode):
                                      qos),
         ]
         self.js_topic, self.odom_topic, self.ref_topic = (s.topic_name for s in self._subs)
-        self.get_logger().info(f"configured: {self.robot.n_arm}-joint arm, output "
-                               f"'{self.robot.output_frame}', sync={self.params['sync']}, "
-                               f"safety={self.ctrl.safety}")
-        self.diag.set(OK, "configured")
-        return TransitionCallbackReturn.SUCCESS
+        return configured(self, f"{self.robot.n_arm}-joint arm, output "
+                                f"'{self.robot.output_frame}', sync={self.params['sync']}, "
+                                f"safety={self.ctrl.safety}")
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Start computing."""

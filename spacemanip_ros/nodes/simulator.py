@@ -56,6 +56,7 @@ from .common import (
     QOS_STREAM,
     WAIT_FOR_RECORDER,
     WARN,
+    configured,
     plumbing,
     run_node,
 )
@@ -220,13 +221,11 @@ class SimulatorNode(LifecycleNode):
         self.sub_desired = self.create_subscription(PoseStamped, "ee/desired_pose",
                                                     self._on_desired, QOS_STREAM)
         self.srv_reset = self.create_service(Trigger, "~/reset", self._on_reset)
-        self.get_logger().info(
-            f"configured: {self.robot.n_arm}-joint arm, dt={self.dt} s, mode={p['mode']}, "
+        return configured(
+            self, f"{self.robot.n_arm}-joint arm, dt={self.dt} s, mode={p['mode']}, "
             f"steps={self.n_steps if self.n_steps is not None else 'unbounded'}, frames "
             f"'{self.world}' -> '{self.base_frame}', TF {'on' if self.pub_tf else 'off'}, "
             f"velocity limit: {'brake' if self.brake else 'stop'}")
-        self.diag.set(OK, "configured")
-        return TransitionCallbackReturn.SUCCESS
 
     def _make_tf(self) -> None:
         """Create /tf and /tf_static publishers (and publish the static part), if possible."""
