@@ -326,7 +326,10 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
         mtype, conv = handlers[key]
         qos = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability)
         if key in latched:
-            qos = QOS_LATCHED
+            # Depth 100 as tf2_ros::StaticListenerQoS: with depth 1 the latched messages of two
+            # publishers (two robots' /tf_static) arriving together leave only the last one.
+            qos = QoSProfile(depth=100, reliability=QOS_LATCHED.reliability,
+                             durability=QOS_LATCHED.durability)
         subs[topic] = nd.create_subscription(mtype, topic, lambda m, t=topic, c=conv: emit(
             dict(topic=t, **c(m))), qos)
     pubs["js"] = nd.create_publisher(JointState, ns + "/joint_states", QOS_STREAM)
