@@ -50,8 +50,9 @@ READY_LINE = "recorder ready"
 EXIT_WRITE_FAILED = 1
 #: Seconds, over the whole recording, that first messages may wait for the graph to show their
 #: topic's publishers: DDS can deliver a publisher's first message before discovery has put the
-#: publisher in the graph. The wait blocks the recorder, hence one budget for all topics.
-OFFER_WAIT = 1.0
+#: publisher in the graph (more than 1 s later, once, at load 3 on two cores). The wait blocks
+#: the recorder (DDS keeps what arrives meanwhile), hence one budget for all topics.
+OFFER_WAIT = 5.0
 
 
 def subscription_qos(best_effort: bool = False) -> QoSProfile:
@@ -137,6 +138,10 @@ class Recorder(Node):
             waited = time.monotonic() - start
             if infos or waited >= self._offer_budget:
                 self._offer_budget = max(0.0, self._offer_budget - waited)
+                if not infos:
+                    self.get_logger().warn(
+                        f"{topic}: no publisher in the graph {waited:.1f} s after its first "
+                        "message; recorded with no offered_qos_profiles")
                 return [profile_from_rclpy(e.qos_profile) for e in infos]
             time.sleep(0.01)
 
