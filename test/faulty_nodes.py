@@ -1,10 +1,14 @@
 """
-The controller node, signalled during its activation (a child process of the lifecycle tests).
+Node executables with one fault each (child processes of the lifecycle tests).
 
-``python controller_stopped_in_activate.py SIGNAL --ros-args ...`` runs the controller executable
-(:func:`spacemanip_ros.nodes.common.run_node`) with one change: its ``on_activate`` first sends
-SIGNAL to its own process and gives the handler time to run, then activates as usual. The
-signal thus always arrives between a successful configure and the end of the activation.
+``python faulty_nodes.py FAULT [SIGNAL] --ros-args ...`` runs a node through
+:func:`spacemanip_ros.nodes.common.run_node`, as its console script does, with one change:
+
+- ``signal-in-activate SIGNAL``: the controller; its ``on_activate`` first sends SIGNAL to its
+  own process and gives the handler time to run, then activates as usual. The signal always
+  arrives between a successful configure and the end of the activation.
+- ``hang-in-destroy``: the trajectory node; its ``destroy_node`` sleeps 60 s first, as the
+  middleware's node teardown did once.
 """
 
 from __future__ import annotations
@@ -16,11 +20,11 @@ import time
 
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 
+from spacemanip_ros.nodes import controller, trajectory
 from spacemanip_ros.nodes.common import run_node
-from spacemanip_ros.nodes.controller import PARAMS, ControllerNode
 
 
-class ControllerSignalledInActivate(ControllerNode):
+class ControllerSignalledInActivate(controller.ControllerNode):
     """The controller node; its activation begins with a stop signal to its own process."""
 
     signum = signal.SIGINT
@@ -32,6 +36,22 @@ class ControllerSignalledInActivate(ControllerNode):
         return super().on_activate(state)
 
 
+class TrajectoryHangingInDestroy(trajectory.TrajectoryNode):
+    """The trajectory node; destroying it takes 60 s."""
+
+    def destroy_node(self) -> None:
+        """Sleep 60 s, then destroy the node."""
+        time.sleep(60.0)
+        super().destroy_node()
+
+
 if __name__ == "__main__":  # pragma: no cover - runs in a child process
-    ControllerSignalledInActivate.signum = signal.Signals[sys.argv[1]]
-    raise SystemExit(run_node(ControllerSignalledInActivate, sys.argv[1:], PARAMS, "controller"))
+    fault = sys.argv[1]
+    if fault == "signal-in-activate":
+        ControllerSignalledInActivate.signum = signal.Signals[sys.argv[2]]
+        raise SystemExit(run_node(ControllerSignalledInActivate, sys.argv[2:],
+                                  controller.PARAMS, "controller"))
+    if fault == "hang-in-destroy":
+        raise SystemExit(run_node(TrajectoryHangingInDestroy, sys.argv[1:], trajectory.PARAMS,
+                                  "trajectory"))
+    raise SystemExit(f"faulty_nodes.py: unknown fault {fault!r}")

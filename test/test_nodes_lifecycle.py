@@ -147,9 +147,8 @@ def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig) -> 
     # Configure has succeeded: the stop waits for the (short) activation, then the node shuts
     # down from active: its last zero torque is published and counted (main ended at once
     # without either: cycle 4 of the ten cycles, once, under load).
-    args = [PY, os.path.join(os.path.dirname(__file__), "controller_stopped_in_activate.py"),
-            sig.name, "--ros-args", "-p", "scenario:=trapezoid"]
-    ctrl = Proc(args, 134, os.path.join(log_dir("lifecycle_activate"), "controller.log"))
+    ctrl = Proc(_faulty("signal-in-activate", sig.name), 137,
+                os.path.join(log_dir("lifecycle_activate"), "controller.log"))
     with contextlib.suppress(subprocess.TimeoutExpired):
         ctrl.popen.wait(120.0)  # it ends by itself: the signal came from within
     code = ctrl.stop(signal.SIGABRT)  # still running: aborted (faulthandler), fails below
@@ -159,6 +158,31 @@ def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig) -> 
     assert "configured:" in log, log
     assert "/effort_controller/commands=1" in log.split("published:")[-1].split(), \
         f"no ordered shutdown from active (one zero torque):\n{log}"
+
+
+@pytest.mark.dds
+def test_a_hung_middleware_teardown_is_cut_after_the_ordered_shutdown() -> None:
+    # destroy_node hangs for 60 s: the process still ends with status 0 well before, with its
+    # published: line and one WARN saying the teardown was cut (main: killed after 20 s).
+    traj = Proc(_faulty("hang-in-destroy"), 138,
+                os.path.join(log_dir("lifecycle_teardown"), "trajectory.log"))
+    assert traj.wait_log("ready:", 120.0), traj.log()
+    os.killpg(traj.popen.pid, signal.SIGINT)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        traj.popen.wait(30.0)  # TEARDOWN_TIMEOUT after the published: line
+    code = traj.stop(signal.SIGKILL)
+    log = read_log(traj)
+    assert code == 0, log
+    assert "published:" in log, log
+    cut = [line for line in log.splitlines() if "middleware teardown did not finish" in line]
+    assert len(cut) == 1 and cut[0].startswith("[WARN]") and "[trajectory]" in cut[0], log
+    assert_clean("trajectory", log)
+
+
+def _faulty(*args: str) -> list[str]:
+    """Return the command line of a node of ``test/faulty_nodes.py`` (trapezoid scenario)."""
+    return [PY, os.path.join(os.path.dirname(__file__), "faulty_nodes.py"), *args,
+            "--ros-args", "-p", "scenario:=trapezoid"]
 
 
 @pytest.mark.dds

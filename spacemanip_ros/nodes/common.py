@@ -14,7 +14,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import FrameType
 from typing import ClassVar
 
@@ -256,6 +256,9 @@ STOP_GRACE = 2.0
 #: Seconds a node at its end waits for its subscribers to acknowledge its last messages
 #: (a subscriber killed without unmatching holds it that long).
 ACK_TIMEOUT = 2.0
+#: Seconds the middleware may take to tear a node down after its ordered shutdown
+#: (:func:`teardown_deadline`).
+TEARDOWN_TIMEOUT = 3.0
 #: Environment variables naming a Fast DDS XML profile (Fast DDS 2 and 3 spellings).
 DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
@@ -419,7 +422,37 @@ def configured(node: Node, summary: str) -> TransitionCallbackReturn:
     return TransitionCallbackReturn.SUCCESS
 
 
-def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
+@contextlib.contextmanager
+def teardown_deadline(logger_name: str, status: int,
+                      timeout: float = TEARDOWN_TIMEOUT) -> Iterator[None]:
+    """
+    Bound the middleware teardown (destroy the node, shut the context down) to ``timeout`` s.
+
+    Past it, one WARN line goes to stderr and the process exits with ``status`` at once
+    (``os._exit``). Everything of the node's own is done by then: its last zero torque, its
+    last messages acknowledged, its ``published:`` line. Seen once, in the tests' start/stop
+    cycles at load 3 on two cores: ``Node.destroy_node`` had not returned after 20 s (in
+    rcl's node fini under Fast DDS; cause not found), and the test aborted the process.
+    """
+
+    def give_up() -> None:
+        sys.stderr.write(f"[WARN] [{time.time():.9f}] [{logger_name}]: middleware teardown "
+                         f"did not finish within {timeout} s: exiting without it\n")
+        sys.stderr.flush()
+        sys.stdout.flush()
+        os._exit(status)
+
+    timer = threading.Timer(timeout, give_up)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
+def _close(node: Node | None, executor: Executor | None, ran: bool, status: int,
+           name: str) -> None:
     """Shut a node down in order while the context is still valid, then the context."""
     if executor is not None:
         executor.shutdown()
@@ -436,8 +469,11 @@ def _close(node: Node | None, executor: Executor | None, ran: bool) -> None:
                 node.get_logger().warn(f"not acknowledged by every subscriber within "
                                        f"{ACK_TIMEOUT} s: {', '.join(late)}")
             node.get_logger().info(f"published: {outputs.counts()}")
-        node.destroy_node()
-    rclpy.try_shutdown()
+        name = node.get_logger().name
+    with teardown_deadline(name, status):
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
@@ -469,9 +505,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             node = make_node()
         except START_ERRORS as exc:
             rclpy.logging.get_logger(name).error(f"start-up failed: {exc}")
-            return 1
+            status = 1
+            return status
         if not autostart(node):
-            return 1
+            status = 1
+            return status
         executor.add_node(node)
         done: Future | None = getattr(node, "done", None)
         ran = True
@@ -486,6 +524,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         pass
     finally:
         stop.phase = "closing"
-        _close(node, executor, ran)
+        _close(node, executor, ran, status, name)
         stop.exiting()
     return status
