@@ -40,6 +40,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..nodes.common import teardown_deadline
 from .msgdef import message_class
 from .qos import profile_from_rclpy
 from .topics import CONTRACT_TOPICS, parse_topic_arg
@@ -263,9 +264,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             counts = " ".join(f"{t.name}={t.message_count}" for t in bag.topics)
             print(f"recorded {bag.message_count} messages on {len(bag.topics)} topics into "
                   f"{len(bag.files)} file(s) in {bag.bag_dir}: {state}; {counts}", flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return EXIT_WRITE_FAILED if failure is not None else 0
+        status = EXIT_WRITE_FAILED if failure is not None else 0
+        with teardown_deadline("recorder", status):
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+    return status
 
 
 if __name__ == "__main__":

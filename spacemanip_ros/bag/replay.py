@@ -30,6 +30,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from ..nodes.common import teardown_deadline
 from .errors import BagError
 from .metadata import TopicInfo
 from .msgdef import message_class
@@ -221,9 +222,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown_deadline("replay", 0):
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return 0
 
 
