@@ -9,6 +9,12 @@ Node executables with one fault each (child processes of the lifecycle tests).
   arrives between a successful configure and the end of the activation.
 - ``hang-in-destroy``: the trajectory node; its ``destroy_node`` sleeps 60 s first, as the
   middleware's node teardown did once.
+- ``behind-its-queue``: the recorder; after its first message it stalls until the graph shows
+  no publisher of its topics any more (they have all sent, been acknowledged and left), as a
+  recorder behind on its queue on a loaded machine.
+- ``graph-lag SECONDS``: the recorder (``spacemanip_ros.bag.recorder`` and its arguments); its
+  graph shows no publisher until SECONDS after its first message, as DDS discovery under load
+  can (the message arrives before the graph knows its publisher).
 """
 
 from __future__ import annotations
@@ -17,9 +23,11 @@ import os
 import signal
 import sys
 import time
+from typing import Any
 
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 
+from spacemanip_ros.bag import recorder
 from spacemanip_ros.nodes import controller, trajectory
 from spacemanip_ros.nodes.common import run_node
 
@@ -45,6 +53,44 @@ class TrajectoryHangingInDestroy(trajectory.TrajectoryNode):
         super().destroy_node()
 
 
+class RecorderWithLaggingGraph(recorder.Recorder):
+    """The recorder; its graph hides every publisher until ``lag`` s after its first message."""
+
+    lag = 0.0
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self._first_message: float | None = None
+        super().__init__(*args, **kwargs)
+
+    def _record(self, *args: Any) -> None:
+        if self._first_message is None:
+            self._first_message = time.monotonic()
+        super()._record(*args)
+
+    def get_publishers_info_by_topic(self, topic_name: str, no_mangle: bool = False) -> list:
+        """Return no publisher until ``lag`` s after the first message, then the graph's."""
+        if self._first_message is None or time.monotonic() - self._first_message < self.lag:
+            return []
+        return super().get_publishers_info_by_topic(topic_name, no_mangle)
+
+
+class RecorderBehindItsQueue(recorder.Recorder):
+    """The recorder; it takes its second message only once its topics' publishers have left."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self._stalled = False
+        super().__init__(*args, **kwargs)
+
+    def _record(self, *args: Any) -> None:
+        super()._record(*args)
+        if not self._stalled:
+            self._stalled = True
+            end = time.monotonic() + 20.0
+            while time.monotonic() < end and any(
+                    self.get_publishers_info_by_topic(t) for t in self._subs):
+                time.sleep(0.05)
+
+
 if __name__ == "__main__":  # pragma: no cover - runs in a child process
     fault = sys.argv[1]
     if fault == "signal-in-activate":
@@ -54,4 +100,11 @@ if __name__ == "__main__":  # pragma: no cover - runs in a child process
     if fault == "hang-in-destroy":
         raise SystemExit(run_node(TrajectoryHangingInDestroy, sys.argv[1:], trajectory.PARAMS,
                                   "trajectory"))
+    if fault == "behind-its-queue":
+        recorder.Recorder = RecorderBehindItsQueue  # main() builds the module's Recorder
+        raise SystemExit(recorder.main(sys.argv[2:]))
+    if fault == "graph-lag":
+        RecorderWithLaggingGraph.lag = float(sys.argv[2])
+        recorder.Recorder = RecorderWithLaggingGraph  # main() builds the module's Recorder
+        raise SystemExit(recorder.main(sys.argv[3:]))
     raise SystemExit(f"faulty_nodes.py: unknown fault {fault!r}")

@@ -35,10 +35,12 @@ def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
     return proc
 
 
-def publisher(domain_id: int, n: int, topics: list[str], period: float = 0.0) -> Proc:
-    """Start the publisher process (this file as a script)."""
+def publisher(domain_id: int, n: int, topics: list[str], period: float = 0.0,
+              linger: bool = False) -> Proc:
+    """Start the publisher process (this file as a script); ``linger``: stay until killed."""
     return Proc([PY, str(Path(__file__).resolve()), "publish", "--n", str(n), "--period",
-                 str(period), "--topics", *topics], domain_id)
+                 str(period), "--topics", *topics, *(["--linger"] if linger else [])],
+                domain_id)
 
 
 # ------------------------------------------------------------------------------------ tests
@@ -68,6 +70,63 @@ def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
         assert info.type_description_hash.startswith("RIHS01_"), info.name
         assert [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles] == [
             ("reliable", "volatile")], info.name
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize("lag, offered", [(0.5, [("reliable", "volatile")]), (1e9, [])],
+                         ids=["graph_half_a_second_late", "graph_never_shows_them"])
+def test_first_messages_wait_for_the_graph_to_show_their_publishers(
+        tmp_path: Path, lag: float, offered: list) -> None:
+    # The recorder's graph hides every publisher until `lag` s after its first message
+    # (test/faulty_nodes.py graph-lag). Within OFFER_WAIT the channels still get the offered
+    # QoS; past it they are registered without, each named in a WARN line. Nothing is lost.
+    n, topics = 20, ["/joint_states", "/ee/pose", "/controller/telemetry"]
+    bag_dir = tmp_path / "lag"
+    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), "graph-lag", str(lag),
+                "--output", str(bag_dir), "--topics", *topics], 156)
+    rec.wait_line("recorder ready")
+    pub = publisher(156, n, topics, linger=True)  # in the graph until the recording ends
+    try:
+        pub.wait_line(f"published {n}", timeout=40)
+        assert rec.stop(signal.SIGINT, timeout=30.0) == 0
+    finally:
+        pub.kill()
+        rec.kill()
+    rows = sup.three_routes(bag_dir)
+    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(topics, n)
+    for info in bag_topics(bag_dir):
+        assert [(p["reliability"], p["durability"])
+                for p in info.offered_qos_profiles] == offered, (info.name, rec.output)
+    warned = [line for line in rec.output if "no publisher in the graph" in line]
+    assert len(warned) == (0 if offered else len(topics)), rec.output
+    assert all(line.startswith("[WARN]") for line in warned), warned
+
+
+@pytest.mark.dds
+def test_a_publisher_gone_before_its_first_message_is_taken_keeps_its_qos(
+        tmp_path: Path) -> None:
+    # The recorder stalls after its first message until the publisher (done, acknowledged) has
+    # left the graph (test/faulty_nodes.py behind-its-queue): the other topics' first messages
+    # are taken with no publisher in the graph, and get the QoS seen with the first one.
+    n, topics = 20, ["/joint_states", "/ee/pose", "/controller/telemetry"]
+    bag_dir = tmp_path / "behind"
+    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), "behind-its-queue",
+                "--output", str(bag_dir), "--topics", *topics], 157)
+    rec.wait_line("recorder ready")
+    pub = publisher(157, n, topics)
+    try:
+        pub.wait_line(f"published {n}", timeout=40)
+        assert pub.popen.wait(20) == 0
+        assert rec.stop(signal.SIGINT, timeout=40.0) == 0
+    finally:
+        pub.kill()
+        rec.kill()
+    rows = sup.three_routes(bag_dir)
+    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(topics, n)
+    for info in bag_topics(bag_dir):
+        assert [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles] == [
+            ("reliable", "volatile")], (info.name, rec.output)
+    assert not [line for line in rec.output if "no publisher in the graph" in line], rec.output
 
 
 @pytest.mark.dds
@@ -145,6 +204,7 @@ def publish_main(argv: list[str]) -> int:
     parser.add_argument("--n", type=int, required=True)
     parser.add_argument("--period", type=float, default=0.0)
     parser.add_argument("--topics", nargs="+", required=True)
+    parser.add_argument("--linger", action="store_true", help="stay in the graph until killed")
     args = parser.parse_args(argv)
 
     rclpy.init()
@@ -173,6 +233,8 @@ def publish_main(argv: list[str]) -> int:
                 print("not acknowledged", flush=True)
                 return 1
         print(f"published {args.n}", flush=True)
+        while args.linger:
+            time.sleep(0.1)
         node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -11,8 +11,8 @@ Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into
   topic gets a best-effort publisher (which a reliable reader cannot match), its subscription is
   recreated best-effort.
 - ``log_time`` = middleware receive time, ``publish_time`` = source time (as rosbag2 Jazzy). The
-  channel is registered at the first message, with the offered QoS of the publishers seen then
-  (waiting up to :data:`OFFER_WAIT` for the graph to show one).
+  channel is registered at the first message, with the offered QoS of its publishers as the
+  graph shows them then or last did (waiting up to :data:`OFFER_WAIT` for the graph to show one).
 - SIGINT/SIGTERM stop spinning, drain the messages already received by DDS, then close the bag
   (summary, footer, metadata.yaml). The open chunk is flushed every ``--flush-period`` seconds, so
   a SIGKILL loses at most that much (recover with ``bag_recover``).
@@ -91,6 +91,7 @@ class Recorder(Node):
         self._types: dict[str, str] = {}
         self._best_effort: set[str] = set()
         self._offer_budget = OFFER_WAIT  # seconds left for first messages to wait (_offers)
+        self._offered: dict[str, list] = {}  # topic -> its publishers' QoS, as last seen
         self.received = 0
         self.failure: BagWriteError | None = None
         self._unflushed = 0
@@ -131,19 +132,33 @@ class Recorder(Node):
             self.received += 1
             self._unflushed += 1
 
+    def _remember_offers(self) -> None:
+        """Keep the offered QoS of every subscribed topic's publishers that the graph shows."""
+        for topic in self._subs:
+            infos = self.get_publishers_info_by_topic(topic)
+            if infos:
+                self._offered[topic] = [profile_from_rclpy(e.qos_profile) for e in infos]
+
     def _offers(self, topic: str) -> list:
-        """Return the offered QoS of ``topic``'s publishers once the graph shows one."""
+        """
+        Return the offered QoS of ``topic``'s publishers: as the graph shows them, or last did.
+
+        A first message can be taken after its publisher has left the graph (a short-lived
+        publisher, a recorder behind on its queue): the QoS last seen for it is used, from the
+        discovery poll or from another topic's first message. It can also arrive before
+        discovery shows the publisher: the recorder waits for the graph (:data:`OFFER_WAIT`).
+        """
         start = time.monotonic()
         while True:
-            infos = self.get_publishers_info_by_topic(topic)
+            self._remember_offers()
             waited = time.monotonic() - start
-            if infos or waited >= self._offer_budget:
+            if topic in self._offered or waited >= self._offer_budget:
                 self._offer_budget = max(0.0, self._offer_budget - waited)
-                if not infos:
+                if topic not in self._offered:
                     self.get_logger().warn(
                         f"{topic}: no publisher in the graph {waited:.1f} s after its first "
                         "message; recorded with no offered_qos_profiles")
-                return [profile_from_rclpy(e.qos_profile) for e in infos]
+                return self._offered.get(topic, [])
             time.sleep(0.01)
 
     @contextmanager
@@ -161,6 +176,7 @@ class Recorder(Node):
             if types and topic not in self._subs and (topic in self._wanted or self._record_all):
                 self.get_logger().info(f"subscribing to {topic} ({types[0]})")
                 self._subscribe(topic, types[0])
+        self._remember_offers()
         for topic in list(self._subs):
             if topic in self._best_effort:
                 continue
