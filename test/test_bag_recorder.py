@@ -72,33 +72,53 @@ def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
             ("reliable", "volatile")], info.name
 
 
+#: Topics and message count of the faulty-recorder tests.
+FAULTY_TOPICS, FAULTY_N = ["/joint_states", "/ee/pose", "/controller/telemetry"], 20
+
+
+def record_with_faulty_recorder(bag_dir: Path, domain_id: int, fault: list[str],
+                                linger: bool) -> list[str]:
+    """
+    Record FAULTY_N messages per FAULTY_TOPICS with a recorder of ``test/faulty_nodes.py``.
+
+    ``linger``: the publisher stays in the graph until the recording ends; otherwise it must
+    end by itself first. Returns the recorder's output lines.
+    """
+    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), *fault,
+                "--output", str(bag_dir), "--topics", *FAULTY_TOPICS], domain_id)
+    rec.wait_line("recorder ready")
+    pub = publisher(domain_id, FAULTY_N, FAULTY_TOPICS, linger=linger)
+    try:
+        pub.wait_line(f"published {FAULTY_N}", timeout=40)
+        assert linger or pub.popen.wait(20) == 0
+        assert rec.stop(signal.SIGINT, timeout=40.0) == 0
+    finally:
+        pub.kill()
+        rec.kill()
+    rows = sup.three_routes(bag_dir)  # nothing lost, whatever the QoS
+    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(FAULTY_TOPICS, FAULTY_N)
+    return rec.output
+
+
+def offered_by_topic(bag_dir: Path) -> dict[str, list[tuple[str, str]]]:
+    """Return each topic's recorded offered (reliability, durability) pairs."""
+    return {info.name: [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles]
+            for info in bag_topics(bag_dir)}
+
+
 @pytest.mark.dds
 @pytest.mark.parametrize("lag, offered", [(0.5, [("reliable", "volatile")]), (1e9, [])],
                          ids=["graph_half_a_second_late", "graph_never_shows_them"])
 def test_first_messages_wait_for_the_graph_to_show_their_publishers(
         tmp_path: Path, lag: float, offered: list) -> None:
     # The recorder's graph hides every publisher until `lag` s after its first message
-    # (test/faulty_nodes.py graph-lag). Within OFFER_WAIT the channels still get the offered
-    # QoS; past it they are registered without, each named in a WARN line. Nothing is lost.
-    n, topics = 20, ["/joint_states", "/ee/pose", "/controller/telemetry"]
-    bag_dir = tmp_path / "lag"
-    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), "graph-lag", str(lag),
-                "--output", str(bag_dir), "--topics", *topics], 156)
-    rec.wait_line("recorder ready")
-    pub = publisher(156, n, topics, linger=True)  # in the graph until the recording ends
-    try:
-        pub.wait_line(f"published {n}", timeout=40)
-        assert rec.stop(signal.SIGINT, timeout=30.0) == 0
-    finally:
-        pub.kill()
-        rec.kill()
-    rows = sup.three_routes(bag_dir)
-    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(topics, n)
-    for info in bag_topics(bag_dir):
-        assert [(p["reliability"], p["durability"])
-                for p in info.offered_qos_profiles] == offered, (info.name, rec.output)
-    warned = [line for line in rec.output if "no publisher in the graph" in line]
-    assert len(warned) == (0 if offered else len(topics)), rec.output
+    # (faulty_nodes.py graph-lag). Within OFFER_WAIT the channels still get the offered QoS;
+    # past it they are registered without, each named in a WARN line.
+    output = record_with_faulty_recorder(tmp_path / "lag", 156, ["graph-lag", str(lag)],
+                                         linger=True)
+    assert offered_by_topic(tmp_path / "lag") == dict.fromkeys(FAULTY_TOPICS, offered), output
+    warned = [line for line in output if "no publisher in the graph" in line]
+    assert len(warned) == (0 if offered else len(FAULTY_TOPICS)), output
     assert all(line.startswith("[WARN]") for line in warned), warned
 
 
@@ -106,27 +126,13 @@ def test_first_messages_wait_for_the_graph_to_show_their_publishers(
 def test_a_publisher_gone_before_its_first_message_is_taken_keeps_its_qos(
         tmp_path: Path) -> None:
     # The recorder stalls after its first message until the publisher (done, acknowledged) has
-    # left the graph (test/faulty_nodes.py behind-its-queue): the other topics' first messages
-    # are taken with no publisher in the graph, and get the QoS seen with the first one.
-    n, topics = 20, ["/joint_states", "/ee/pose", "/controller/telemetry"]
-    bag_dir = tmp_path / "behind"
-    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), "behind-its-queue",
-                "--output", str(bag_dir), "--topics", *topics], 157)
-    rec.wait_line("recorder ready")
-    pub = publisher(157, n, topics)
-    try:
-        pub.wait_line(f"published {n}", timeout=40)
-        assert pub.popen.wait(20) == 0
-        assert rec.stop(signal.SIGINT, timeout=40.0) == 0
-    finally:
-        pub.kill()
-        rec.kill()
-    rows = sup.three_routes(bag_dir)
-    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(topics, n)
-    for info in bag_topics(bag_dir):
-        assert [(p["reliability"], p["durability"]) for p in info.offered_qos_profiles] == [
-            ("reliable", "volatile")], (info.name, rec.output)
-    assert not [line for line in rec.output if "no publisher in the graph" in line], rec.output
+    # left the graph (faulty_nodes.py behind-its-queue): the other topics' first messages are
+    # taken with no publisher in the graph, and get the QoS seen with the first one.
+    output = record_with_faulty_recorder(tmp_path / "behind", 157, ["behind-its-queue"],
+                                         linger=False)
+    assert offered_by_topic(tmp_path / "behind") == dict.fromkeys(
+        FAULTY_TOPICS, [("reliable", "volatile")]), output
+    assert not [line for line in output if "no publisher in the graph" in line], output
 
 
 @pytest.mark.dds
