@@ -132,12 +132,17 @@ class Recorder(Node):
             self.received += 1
             self._unflushed += 1
 
-    def _remember_offers(self) -> None:
-        """Keep the offered QoS of every subscribed topic's publishers that the graph shows."""
-        for topic in self._subs:
-            infos = self.get_publishers_info_by_topic(topic)
+    def _remember_offers(self) -> dict[str, list]:
+        """
+        Keep the offered QoS of every subscribed topic's publishers that the graph shows.
+
+        :returns: Topic -> the graph's publisher infos now (possibly empty).
+        """
+        graph = {topic: self.get_publishers_info_by_topic(topic) for topic in self._subs}
+        for topic, infos in graph.items():
             if infos:
                 self._offered[topic] = [profile_from_rclpy(e.qos_profile) for e in infos]
+        return graph
 
     def _offers(self, topic: str) -> list:
         """
@@ -176,12 +181,10 @@ class Recorder(Node):
             if types and topic not in self._subs and (topic in self._wanted or self._record_all):
                 self.get_logger().info(f"subscribing to {topic} ({types[0]})")
                 self._subscribe(topic, types[0])
-        self._remember_offers()
-        for topic in list(self._subs):
+        for topic, infos in self._remember_offers().items():
             if topic in self._best_effort:
                 continue
-            if any(e.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-                   for e in self.get_publishers_info_by_topic(topic)):
+            if any(e.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for e in infos):
                 self.get_logger().warn(f"{topic}: best-effort publisher; recording best-effort")
                 self._subscribe(topic, self._types[topic], best_effort=True)
 
