@@ -288,12 +288,19 @@ def test_campaign_safety_option_runs_the_chosen_law(tmp_path, scenario):
                                 output=str(tmp_path / "off"), **kw)
     on = campaign.run_campaign("trapezoid", "table3_masses", **kw)
     assert off.meta["law"] == "off" and on.meta["law"] == "on"
-    scen = sm.load_scenario("trapezoid")
-    scen.safety, scen.duration = "off", 0.4
-    spec = load_dispersions("table3_masses", scen.plant_robot())
-    res, _ = run_draw(scen, spec.draw(1, 1), nominal_plant="controller")
-    assert off.rows[1]["max_torque"] == float(np.abs(res.tau).max())
-    assert off.rows[1]["max_torque"] != on.rows[1]["max_torque"]
+    runs = {}
+    for law, summary in (("off", off), ("on", on)):
+        scen = sm.load_scenario("trapezoid")
+        scen.safety, scen.duration = law, 0.4
+        spec = load_dispersions("table3_masses", scen.plant_robot())
+        runs[law], _ = run_draw(scen, spec.draw(1, 1), nominal_plant="controller")
+        # each row is the run of its own law (bit for bit: one build, one machine)
+        assert summary.rows[1]["max_torque"] == float(np.abs(runs[law].tau).max())
+        assert summary.rows[1]["max_position_error"] == float(
+            np.max(runs[law].telemetry["position_error"]))
+    # the laws differ where the mechanism guarantees it: the safe law's null-space damping acts
+    # from the second command on (the first, where no guard acts, may be the same float)
+    assert np.abs(runs["off"].tau[1:] - runs["on"].tau[1:]).max() > 1e-6
     text = (tmp_path / "off" / "summary.md").read_text(encoding="utf-8")
     assert "Controller law: safety off" in text and "scenario's controller model" in text
     assert campaign.task_of(str(tmp_path / "off")).safety == "off"  # replay keeps the law

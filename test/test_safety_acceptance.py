@@ -84,14 +84,20 @@ def test_time_scaled_paths_complete_without_saturation(scale, tau_bound, return_
 
 
 def test_safety_off_is_the_papers_law_as_before():
-    """safety="off" is the paper's law as before: 10.2.1 bit-for-bit, 10.2.2 stops at 1.87 s.
+    """safety="off" is the paper's law as before: 10.2.1 as recorded, 10.2.2 stops at 1.87 s.
 
     10.2.1 against the torques of the law before the guards existed (recorded at the commit
-    named in the file), and 10.2.2 stops at 1.87 s as it did.
+    named in the file, on another machine). Bit-identity holds only within one build on one
+    machine (compiled code may use other instructions, e.g. FMA, on another CPU: the last
+    digits differ), so the fixture is compared with a stated tolerance: 1e-9 Nm on torques
+    (peak 48.7 Nm) and 1e-12 m on the output pose, far below any change of the law (the safe
+    law differs from it by 0.1 Nm, below) and far above rounding (1e-16 Nm measured).
     """
     before = np.load(os.path.join(HERE, "data", "paper_law_10_2_1.npz"))
     r = _run("trapezoid", safety="off")
-    assert np.array_equal(r.tau, before["tau"]) and np.array_equal(r.ee_pose, before["ee_pose"])
+    assert r.tau.shape == before["tau"].shape and r.ee_pose.shape == before["ee_pose"].shape
+    np.testing.assert_allclose(r.tau, before["tau"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(r.ee_pose, before["ee_pose"], rtol=0, atol=1e-12)
     s = _run("singularity", safety="off")
     assert s.stopped and np.isclose(s.stopped_at, 1.87)
     on = _run("trapezoid")
