@@ -1,24 +1,22 @@
 """
-Null-space remedies for the ``table3_masses`` campaign (figures, not assertions).
+The robust law's terms on dispersion campaigns (figures, not assertions).
 
-Why the campaign fails (README "Campaigns"): the first commands' wrist accelerations are wrong
-by several times what is commanded, half of it along the self-motion of the redundant arm, which
-the paper's law never feeds back. This script measures, for variants of the controller's
-null-space term, the campaign's success rate and what the variant costs on the paper's
-scenarios:
+Why the safe law fails under model and actuator errors (docs/robustness.md): the self-motion of
+the redundant arm is not fed back by the paper's law, and every null-space term acts through the
+model, so it is weak on the light wrists; the posture task (R1) and the torque-error observer
+(R2) of the default law are the remedy. This script measures, for variants of the controller,
+the campaign's success rate and what the variant costs on the paper's scenarios:
 
-* ``paper``: ``safety="off"``; ``safe``: the default safe law (S3 joint damping k_q0 = 0.5/s);
-* ``kq=K``: the safe law with a stronger always-on joint damping k_q0 = K (S3; ``guards``);
-* ``kq=K,kc=C``: that, plus a posture term ``z += -k_c (q - q0)`` (joint centring toward the
-  initial configuration, k_c in 1/s^2) through the same damped null-space projector
-  ``1 - J◇ J*`` as S3 (exact null space while lambda = 0);
-* ``oracle`` / ``oracle-paper``: the safe / the paper's law given the draw's true plant model
-  (no model error): what the controller could reach with the right masses.
+* ``paper``: ``safety="off"``; ``safe``: the safe law (S1–S5, posture and observer off);
+  ``robust``: the default law (safe + R1 + R2 with their default gains);
+* ``key=value,...``: the default law with guard values changed, keys ``kq`` (joint_damping
+  k_q0, 1/s), ``kc`` (posture_gain, 1/s^2), ``dc`` (posture_damping, 1/s) and ``To``
+  (observer_time_constant, s; 0 = off), e.g. ``To=0`` (posture only) or ``kc=0,dc=0``
+  (observer only);
+* ``oracle`` / ``oracle-safe`` / ``oracle-paper``: the robust / safe / paper's law given the
+  draw's true plant model (no model error, the draw's sensors and actuators kept).
 
-The posture term is added here around the law (``law_with_posture``), not in ``core/``: the
-defaults of the control law are the lead's decision.
-
-Per variant: the campaign (``table3_masses``, N runs, seed S, success as the file defines it),
+Per variant: the campaign (a dispersion file, N runs, seed S, success as the file defines it),
 then 10.2.1 (final error, x undershoot, max |tau|), 10.2.2 (completes, max |tau|, max |dq|) and
 ``singularity_return`` (error to the start at 8 s, max |tau| after 3 s), and which bounds of
 ``test/test_safety_acceptance.py`` it breaks: its 11 runs (the three scenarios with the
@@ -26,8 +24,7 @@ corrected and printed feedforward and the nominal plant, and the 0.5x / 1.5x tim
 10.2.2 and return).
 
 Run: ``.venv/bin/python benchmarks/campaign_nullspace.py [--runs 200] [--seed 1]
-[--workers 2] [--dispersions table3_masses] [--variants safe kq=2 kq=2,kc=1 ...]
-[--no-costs]``.
+[--workers 2] [--dispersions table3_masses] [--variants safe robust To=0 ...] [--no-costs]``.
 """
 
 from __future__ import annotations
@@ -46,9 +43,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_dynamics import machine
 
 import spacemanip_ros as sm
-from spacemanip_ros.core import control_layout as L
+from spacemanip_ros.core import control_defaults as D
 from spacemanip_ros.core.closed_loop import ClosedLoopResult, run_closed_loop
-from spacemanip_ros.core.control import WorkspaceController, sr_inverse_apply
+from spacemanip_ros.core.control import WorkspaceController
 from spacemanip_ros.core.dispersion import dispersed_robot, nominal_plant_robot, run_draw
 from spacemanip_ros.core.dispersion_file import load_dispersions
 from spacemanip_ros.core.kinematics import forward_kinematics
@@ -58,38 +55,24 @@ from spacemanip_ros.core.robot import RobotModel
 from spacemanip_ros.core.scenario import Scenario
 from spacemanip_ros.tools import campaign_report
 
-DEFAULT_VARIANTS = ("paper", "safe", "kq=2", "kq=5", "kq=10", "kq=2,kc=1", "kq=4,kc=4",
-                    "oracle", "oracle-paper")
+DEFAULT_VARIANTS = ("paper", "safe", "robust", "To=0", "kc=0,dc=0", "oracle", "oracle-safe")
+#: Short keys of the variant names and the guard they set.
+KEYS = {"kq": "joint_damping", "kc": "posture_gain", "dc": "posture_damping",
+        "To": "observer_time_constant"}
 
 
 def parse_variant(name: str) -> dict:
-    """Return ``{"safety", "guards", "posture"}`` of a variant name (module docstring)."""
-    if name in ("paper", "oracle-paper"):
-        return {"safety": "off", "guards": {}, "posture": 0.0}
-    if name in ("safe", "oracle"):
-        return {"safety": "on", "guards": {}, "posture": 0.0}
-    parts = dict(p.split("=") for p in name.split(","))
-    return {"safety": "on", "guards": {"joint_damping": float(parts["kq"])},
-            "posture": float(parts.get("kc", 0.0))}
-
-
-def law_with_posture(ctrl: WorkspaceController, k_c: float, q0: np.ndarray) -> None:
-    """Add ``tau += M (1 - J◇ J*) (-k_c (q - q0))`` to ``ctrl``'s law (eq. S3's projector)."""
-    law, step = ctrl.law, ctrl.step
-    q_now: list = [q0]
-
-    def step_with_q(phi: np.ndarray, dphi: np.ndarray, ref: object) -> tuple:
-        q_now[0] = np.asarray(phi, dtype=float)[6:]
-        return step(phi, dphi, ref)
-
-    def posture_law(T: object, dq: np.ndarray, *args: object) -> None:
-        out = args[-1]
-        law(T, dq, *args)
-        z = -k_c * (q_now[0] - q0)
-        J = T.J_star
-        out[L.TAU:] += T.M @ (z - sr_inverse_apply(J, float(out[L.DAMPING]), J @ z))
-
-    ctrl.law, ctrl.step = posture_law, step_with_q
+    """Return ``{"safety", "guards"}`` of a variant name (module docstring)."""
+    base = name.removeprefix("oracle-") if name.startswith("oracle-") else (
+        "robust" if name == "oracle" else name)
+    if base == "paper":
+        return {"safety": "off", "guards": {}}
+    if base == "safe":
+        return {"safety": "on", "guards": dict(D.ROBUST_TERMS_OFF)}
+    if base == "robust":
+        return {"safety": "on", "guards": {}}
+    parts = dict(p.split("=") for p in base.split(","))
+    return {"safety": "on", "guards": {KEYS[k]: float(v) for k, v in parts.items()}}
 
 
 def make_controller(scen: Scenario, variant: str,
@@ -100,8 +83,6 @@ def make_controller(scen: Scenario, variant: str,
     ctrl = scen.make_controller(safety=v["safety"], guards=guards)
     if variant.startswith("oracle") and plant_robot is not None:
         ctrl.robot, ctrl.model = plant_robot, dynamics_model(plant_robot, ctrl.dynamics)
-    if v["posture"] > 0.0:
-        law_with_posture(ctrl, v["posture"], scen.phi0[6:].copy())
     return ctrl
 
 
@@ -251,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dispersions", default="table3_masses")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS),
-                    help="variant names (module docstring), e.g. safe kq=2 kq=2,kc=1")
+                    help="variant names (module docstring), e.g. safe robust To=0 kc=0,dc=0")
     ap.add_argument("--no-costs", action="store_true", help="skip 10.2.1/10.2.2/return")
     args = ap.parse_args(argv)
     variants = args.variants

@@ -220,16 +220,18 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     kp = np.diag(rng.uniform(30, 60, 6))
     kd, ki = np.diag(rng.uniform(15, 20, 6)), np.diag(rng.uniform(1, 10, 6))
     guards = Guards() if safe else None
+    z_posture = rng.normal(0.0, 0.5, 7) if safe else None  # the posture task's acceleration (R1)
     w = Scratch(7)
     for lambda0, w_t in ((200.0, 10 ** 0.5), (200.0, 50.0)):  # undamped, then damped
         a, b = np.empty(L.size(7)), np.empty(L.size(7))
         args = (ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp), w_t, lambda0,
                 literal)
         C.control_law(T, dphi[6:], J_arm, ref, F_i, kp, kd, ki, np.linalg.inv(kp), w_t,
-                      lambda0, literal, guards, a)
+                      lambda0, literal, guards, a, z_posture)
         if safe:
             safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
-                            *args, C._guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, b)
+                            z_posture, *args, C._guard_vector(guards), w.m6, w.v6, w.vn, w.m6n,
+                            b)
         else:
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], *args,
                                b)

@@ -64,33 +64,44 @@ def test_self_motion_speed_and_sigma_min(robot):
     assert C.self_motion(J, J.T @ np.ones(6))[1] < 1e-6
 
 
-def _step_pair(robot, phi, dphi, ref):
-    on = sm.WorkspaceController(robot, **GAINS)
+def _step_pair(robot, phi, dphi, ref, **on_kw):
+    on = sm.WorkspaceController(robot, **GAINS, **on_kw)
     off = sm.WorkspaceController(robot, **GAINS, safety="off")
     return on.step(phi, dphi, ref), off.step(phi, dphi, ref)
 
 
-def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_damping(robot):
-    """Lambda = 0, error below the clamp: the safe law is the paper's plus null-space damping.
+@pytest.mark.parametrize("posture", ["first measured", "given"])
+def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_terms(robot, posture):
+    """Lambda = 0, error below the clamp: the default law is the paper's plus null-space terms.
 
-    tau_on - tau_off = M N (-k_q0 dq), N = 1 - J^+ J; the output acceleration J* ddq is the
-    paper's.
+    tau_on - tau_off = M N z with N = 1 - J^+ J and z = -(k_q0 + d_c) dq - k_c (q - q_c) (eqs.
+    S3 and R1): the joint damping and the posture task. The posture q_c is the first measured q
+    by default (no stiffness term at the first step) or given; the output acceleration J* ddq is
+    the paper's. The observer (R2) has no previous period at a first step: it adds nothing.
     """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
     dphi = np.random.default_rng(2).normal(0.0, 0.2, 13)
     g = sm.forward_kinematics(robot, phi)
     ref = sm.Reference(g @ exp_se3_general(np.full(6, 0.005)), np.full(6, 0.02), np.zeros(6))
-    (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref)
+    q_c = phi[6:] + np.deg2rad(np.linspace(-20.0, 20.0, 7)) if posture == "given" else None
+    (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref, posture=q_c)
     assert i_on["damping"] == 0.0 and i_on["error_clamped"] == 0.0 and not i_on["saturated"]
     T = sm.WorkspaceController(robot, **GAINS).model.control_terms_measured(phi, dphi)[1]
     N = np.eye(7) - np.linalg.pinv(T.J_star) @ T.J_star
-    expected = T.M @ N @ (-Guards().joint_damping * dphi[6:])
-    assert np.abs(expected).max() > 1e-4  # the always-on term is not nothing
+    G = Guards()
+    z = -(G.joint_damping + G.posture_damping) * dphi[6:]
+    if q_c is not None:
+        z -= G.posture_gain * (phi[6:] - q_c)
+    expected = T.M @ N @ z
+    assert np.abs(expected).max() > 1e-4  # the always-on terms are not nothing
     assert np.allclose(tau_on - tau_off, expected, atol=1e-10)
     ddq = np.linalg.solve(T.M, tau_on - T.h)
     assert np.allclose(T.J_star @ ddq + T.out_bias, i_off["U"], atol=1e-9)
-    assert i_on["joint_damping"] == Guards().joint_damping and i_off["joint_damping"] == 0.0
+    assert i_on["joint_damping"] == G.joint_damping and i_off["joint_damping"] == 0.0
+    assert i_on["posture_error"] == (0.0 if q_c is None
+                                     else pytest.approx(np.linalg.norm(phi[6:] - q_c)))
+    assert i_on["disturbance_max"] == 0.0 and i_off["posture_error"] == 0.0
 
 
 def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
@@ -277,10 +288,12 @@ def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elb
     F_i, kp = rng.normal(size=6), 60.0 * np.eye(6)
     kd, ki = 15.0 * np.eye(6), 10.0 * np.eye(6)
     a, b, w = np.empty(L.size(7)), np.empty(L.size(7)), Scratch(7)
+    z_posture = rng.normal(0.0, 0.5, 7)  # the posture task's acceleration (R1)
     C.control_law(T, dphi[6:], J_arm, ref, F_i, kp, kd, ki, np.linalg.inv(kp), 10 ** 0.5,
-                  200.0, False, Guards(), a)
-    safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm, ref.pose,
-                    ref.twist, ref.accel, F_i, kp, kd, ki, np.linalg.inv(kp), 10 ** 0.5, 200.0,
-                    False, C._guard_vector(Guards()), w.m6, w.v6, w.vn, w.m6n, b)
+                  200.0, False, Guards(), a, z_posture)
+    safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
+                    z_posture, ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki,
+                    np.linalg.inv(kp), 10 ** 0.5, 200.0, False, C._guard_vector(Guards()),
+                    w.m6, w.v6, w.vn, w.m6n, b)
     assert np.all(np.isfinite(b))
     assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a).max()))

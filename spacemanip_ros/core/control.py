@@ -28,6 +28,7 @@ from .control_defaults import Guards, guards_from
 from .errors import GainError, SingularBaseError
 from .lie import Ad_inv, ad, inv_se3, vee3
 from .model import DynamicsModel, dynamics_model
+from .observer import TorqueObserver
 from .robot import RobotModel
 from .terms import DYNAMICS, ControlTerms
 from .trajectory import Reference
@@ -37,7 +38,7 @@ TELEMETRY_FIELDS = (
     "psi", "lyapunov", "manipulability", "damping", "position_error", "rotation_error",
     "ve_vx", "ve_vy", "ve_vz", "ve_wx", "ve_wy", "ve_wz", "torque_demand_max", "saturated_count",
     "sigma_min", "self_motion_speed", "error_clamped", "joint_damping", "integral_frozen",
-    "out_of_reach",
+    "out_of_reach", "posture_error", "disturbance_max",
 )
 #: Telemetry fields that are 1 while a guard of the safe law is active (0 otherwise).
 GUARD_FLAGS = ("error_clamped", "integral_frozen", "out_of_reach")
@@ -204,18 +205,34 @@ def self_motion(J: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(max(e[0], 0.0))), float(np.sqrt(max(float(dq @ dq) - row, 0.0)))
 
 
+def posture_acceleration(q: np.ndarray, dq: np.ndarray, q_c: np.ndarray, guards: Guards,
+                         out: np.ndarray) -> None:
+    """
+    Write the posture task's joint acceleration ``z_c = -k_c (q - q_c) - d_c dq`` (eq. R1).
+
+    The law adds it to the null-space acceleration of eq. (S3), so it acts through the damped
+    projector ``1 - J◇ J*`` only: along the self-motion while ``lambda = 0`` (the output is
+    untouched), and as a joint-space PD in the directions the damping gives up.
+    """
+    np.multiply(q - q_c, -guards.posture_gain, out=out)
+    out -= guards.posture_damping * dq
+
+
 def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
                 F_i: np.ndarray,
                 kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray, w_t: float,
-                lambda0: float, literal: bool, guards: Guards | None, out: np.ndarray) -> None:
+                lambda0: float, literal: bool, guards: Guards | None, out: np.ndarray,
+                z_posture: np.ndarray | None = None) -> None:
     """
     Evaluate the control law at one state into ``out`` (the numpy reference).
 
     ``out`` is laid out as :mod:`~spacemanip_ros.core.control_layout` names it. The paper's
     law (``guards=None``): eqs. (97)–(111) for U, (127)–(128) for the damping, (126) and (95)
     for the torque. The safe law (``guards`` given) adds the error clamp (S1) and the joint
-    damping and manipulability ascent through the damped null-space projector (S3–S4).
-    :mod:`~spacemanip_ros.core.control_numba` computes the same in one call.
+    damping and manipulability ascent through the damped null-space projector (S3–S4), and
+    the posture acceleration ``z_posture`` (eq. R1, :func:`posture_acceleration`; None: none)
+    through the same projector. :mod:`~spacemanip_ros.core.control_numba` computes the same in
+    one call.
     """
     g_e = pose_error(ref.pose, T.g_out)
     psi = error_function(g_e)
@@ -239,6 +256,8 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
         k_q = guards.joint_damping + (guards.joint_damping_max - guards.joint_damping) * ramp
     if guards is not None and not (lam == 0.0 and J.shape[0] == J.shape[1]):  # else N = 0
         z = -k_q * dq
+        if z_posture is not None:
+            z = z + z_posture
         if guards.manipulability_gain > 0.0:
             z = z + guards.manipulability_gain * ramp * manipulability_gradient(J_arm)
         ddq = ddq + z - sr_inverse_apply(J, lam, J @ z)
@@ -266,7 +285,7 @@ def _numba_law() -> Callable | None:
     def law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
             F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray,
             w_t: float, lambda0: float, literal: bool, guards: Guards | None,
-            out: np.ndarray) -> None:
+            out: np.ndarray, z_posture: np.ndarray | None = None) -> None:
         if guards is None:
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, ref.pose,
                                ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0,
@@ -274,8 +293,9 @@ def _numba_law() -> Callable | None:
             return
         n = dq.shape[0]
         w = scratch.get(n) or scratch.setdefault(n, Scratch(n))
-        safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm, ref.pose,
-                        ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
+        safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm,
+                        w.zeros if z_posture is None else z_posture, ref.pose, ref.twist,
+                        ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
                         _guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, out)
 
     return law
@@ -314,6 +334,9 @@ class WorkspaceController:
         paper's law exactly (eqs. 95–128 with the errata), for reproduction.
     :param guards: Guard gains (:class:`~spacemanip_ros.core.control_defaults.Guards` or a
         partial mapping of them); None: the defaults. Ignored with ``safety="off"``.
+    :param posture: The posture ``q_c`` (n_arm,) of the null-space posture task (eq. R1);
+        None: the first measured joints after construction or :meth:`reset`. Used with
+        ``safety="on"`` while ``guards.posture_gain`` or ``guards.posture_damping`` is > 0.
     :param integral_hold: Not in the paper: hold ``F_i`` while the SR-inverse damps
         (``lambda > 0``), so tracking errors the damping accepts on purpose do not wind up the
         integral (default False: the paper's law; ``safety="on"`` includes it).
@@ -326,7 +349,8 @@ class WorkspaceController:
                  lambda0: float = D.LAMBDA0, feedforward: str = D.FEEDFORWARD,
                  momentum: np.ndarray | None = None, dynamics: str = D.DYNAMICS,
                  safety: str = D.SAFETY, guards: Guards | dict | None = None,
-                 integral_hold: bool = False, allow_unsafe_gains: bool = False) -> None:
+                 integral_hold: bool = False, allow_unsafe_gains: bool = False,
+                 posture: np.ndarray | None = None) -> None:
         if robot.n_arm < 6:
             raise GainError(f"the arm has {robot.n_arm} DOF: full-pose control needs at least 6 "
                             "(Assumption 1)")
@@ -359,6 +383,16 @@ class WorkspaceController:
         self.law = (_numba_law() if self.dynamics == "numba" else None) or control_law
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
+        self.fixed_posture = None if posture is None else np.asarray(posture, dtype=float)
+        if self.fixed_posture is not None and (self.fixed_posture.shape != (robot.n_arm,)
+                                               or not np.all(np.isfinite(self.fixed_posture))):
+            raise GainError(f"posture must be {robot.n_arm} finite joint angles (one per arm "
+                            f"joint), got {np.asarray(posture).tolist()}")
+        g = self.guards
+        self.posture_on = g is not None and (g.posture_gain > 0.0 or g.posture_damping > 0.0)
+        self._z_posture = np.zeros(robot.n_arm)
+        self.observer = (TorqueObserver(robot.n_arm, self.dt, g.observer_time_constant)
+                         if g is not None and g.observer_time_constant > 0.0 else None)
         self.reset()
 
     def set_gains(self, kp: float | np.ndarray | None = None, kd: float | np.ndarray | None = None,
@@ -409,8 +443,15 @@ class WorkspaceController:
             self.tau_max = tau_max
 
     def reset(self) -> None:
-        """Clear the integral state ``F_i`` (eq. 109)."""
+        """
+        Clear the integral ``F_i`` (eq. 109) and the observer's estimate (R2).
+
+        The posture of the task (R1) becomes the next measured joints unless one was given.
+        """
         self.F_i = np.zeros(6)
+        self.posture = None if self.fixed_posture is None else self.fixed_posture.copy()
+        if self.observer is not None:
+            self.observer.reset()
 
     def step(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference) -> tuple[np.ndarray, dict]:
         """
@@ -449,15 +490,27 @@ class WorkspaceController:
         # The arm's body Jacobian feeds the manipulability ascent (S4) only.
         J_arm = (self.model.output_jacobian(phi)[:, 6:] if self.guards is not None
                  and self.guards.manipulability_gain > 0.0 else self._no_jacobian)
+        q, dq = phi[6:], dphi[6:]
+        z_posture, posture_error = None, 0.0
+        if self.posture_on:
+            if self.posture is None:
+                self.posture = q.copy()
+            z_posture = self._z_posture
+            posture_acceleration(q, dq, self.posture, self.guards, z_posture)
+            posture_error = float(np.linalg.norm(q - self.posture))
         try:
-            self.law(T, dphi[6:], J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
-                     self.w_t, self.lambda0, self.literal, self.guards, out)
+            self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
+                     self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
         except np.linalg.LinAlgError as exc:  # e.g. a huge finite velocity overflows a solve
             return self._safe(f"control law evaluation failed: {exc}")
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()
+        if self.observer is not None:  # eq. (R2): tau = tau_law - d_hat
+            tau_demand -= self.observer.update(dq, self.tau_max)
         tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)
+        if self.observer is not None:
+            self.observer.remember(dq, T.M, T.h, tau)
         over = np.abs(tau_demand) > self.tau_max
         damped, clamped = out[L.DAMPING] > 0.0, out[L.ERROR_CLAMPED] > 0.0
         # eq. (S2): the safe law integrates only where the paper's law runs unmodified.
@@ -476,15 +529,21 @@ class WorkspaceController:
         info["saturated_count"] = float(len(sat))
         info["integral_frozen"] = float(frozen)
         info["out_of_reach"] = float(damped and clamped)
-        info.update(saturated=sat, U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(),
+        info["posture_error"] = posture_error
+        disturbance = (np.zeros(self.robot.n_arm) if self.observer is None
+                       else self.observer.estimate.copy())
+        info["disturbance_max"] = float(np.abs(disturbance).max())
+        info.update(disturbance=disturbance, saturated=sat, U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(),
                     g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return tau, info
 
     def _safe(self, fault: str) -> tuple[np.ndarray, dict]:
         """Zero torque and NaN telemetry for a step that cannot be computed (``F_i`` kept)."""
         zeros = np.zeros(self.robot.n_arm)
+        if self.observer is not None:
+            self.observer.forget_previous()
         info = {f: float("nan") for f in TELEMETRY_FIELDS}
-        info.update(saturated=[], U=np.full(6, np.nan), V_e=np.full(6, np.nan),
+        info.update(disturbance=np.full(self.robot.n_arm, np.nan), saturated=[], U=np.full(6, np.nan), V_e=np.full(6, np.nan),
                     g_out=np.full((4, 4), np.nan), V_out=np.full(6, np.nan),
                     mu=np.full(6, np.nan), tau_demand=zeros, fault=fault)
         return zeros, info

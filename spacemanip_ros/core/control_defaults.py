@@ -27,7 +27,8 @@ SAFETY_CHOICES = ("on", "off")
 @dataclass(frozen=True)
 class Guards:
     """
-    Gains of the guards that ``safety="on"`` adds to the paper's law (README equations S1–S5).
+    Gains of what ``safety="on"`` adds to the paper's law: the guards (S1–S5) and the robustness
+    terms (R1–R2) of docs/robustness.md.
 
     :param joint_damping: ``k_q0`` [1/s], joint-speed damping always applied through the damped
         null-space projector (S3); with ``lambda = 0`` it acts on self-motion only.
@@ -38,6 +39,13 @@ class Guards:
     :param clamp_position: ``e_p`` [m], largest position error the law acts on (S1).
     :param clamp_rotation: ``e_r`` [rad], largest rotation error (sine of the angle) (S1).
     :param integral_leak: ``k_i`` [1/s], decay rate of the integral while it is frozen (S2).
+    :param posture_gain: ``k_c`` [1/s^2], stiffness of the null-space posture task toward the
+        posture ``q_c`` (R1); 0 turns the task off.
+    :param posture_damping: ``d_c`` [1/s], joint-speed damping the posture task adds to
+        ``k_q0`` (R1); the default makes ``k_q0 + d_c = 2 sqrt(k_c)``: the self-motion is
+        critically damped while ``lambda = 0``.
+    :param observer_time_constant: ``T_o`` [s], time constant of the joint torque-error
+        observer (R2); 0 turns the observer off.
     """
 
     joint_damping: float = 0.5
@@ -46,6 +54,9 @@ class Guards:
     clamp_position: float = 0.08
     clamp_rotation: float = 0.1
     integral_leak: float = 1.0
+    posture_gain: float = 1.0
+    posture_damping: float = 1.5
+    observer_time_constant: float = 0.04
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -63,6 +74,11 @@ class Guards:
     def as_dict(self) -> dict:
         """Return the guard parameters as a name -> value mapping."""
         return asdict(self)
+
+
+#: The robustness terms (R1–R2) off: ``safety="on"`` with these guard values is the safe law
+#: of S1–S5 alone.
+ROBUST_TERMS_OFF = {"posture_gain": 0.0, "posture_damping": 0.0, "observer_time_constant": 0.0}
 
 
 def guards_from(values: dict | None) -> Guards:

@@ -5,7 +5,8 @@ Same equations as :func:`~spacemanip_ros.core.control.control_law` with guards: 
 (97–99), psi (103), gradient (107), velocity error (104), V_L (111), feedforward (110), PID
 (105–110) with the error clamp (S1), manipulability (127), damping (128), the damped inverse
 (126) with joint damping and manipulability ascent through the damped null-space projector
-(S3–S4) and the feedback linearization (95). Every intermediate lives in caller-owned scratch
+(S3–S4), the posture task through the same projector (R1) and the feedback
+linearization (95). Every intermediate lives in caller-owned scratch
 (:class:`Scratch`) and every product is a scalar loop; ``J* J*^T`` and ``J_a J_a^T`` are
 decomposed by cyclic Jacobi rotations (``Q diag(e) Q^T``), which give ``w`` (``sqrt(prod e)``),
 ``sigma_min``, the damped inverse ``Q diag(1/(e + lambda)) Q^T`` and the self-motion speed in one
@@ -32,6 +33,7 @@ class Scratch:
         self.v6 = np.zeros((13, 6))
         self.vn = np.zeros((4, n))
         self.m6n = np.zeros((6, n))
+        self.zeros = np.zeros(n)  # z_posture when the posture task is off
 
 
 @_jit
@@ -154,13 +156,15 @@ def _manipulability_gradient(J_b, G, Qg, eg, P, out):  # pragma: no cover - comp
 
 
 @_jit
-def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_ref, dV_ref, F_i,
-                    kp, kd, ki, kp_inv, w_t, lambda0, literal, guards, m6, v6, vn, m6n,
-                    out):  # pragma: no cover - compiled
+def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, g_ref, V_ref,
+                    dV_ref, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, guards, m6, v6, vn,
+                    m6n, out):  # pragma: no cover - compiled
     """
     Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law.
 
-    ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``m6, v6, vn, m6n``: a :class:`Scratch`.
+    ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``z_posture`` (n,): the posture task's
+    acceleration (eq. R1; zeros: none), added to the null-space term; ``m6, v6, vn, m6n``: a
+    :class:`Scratch`.
     """
     n = J_star.shape[1]
     Re, A, Qa, Rt, G, Qg = m6[0], m6[1], m6[2], m6[3], m6[4], m6[5]
@@ -235,7 +239,7 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, g_ref, V_re
     _mat_vec(J_star.T, y, ddq)  # eq. (126): J^T (J J^T + lambda 1)^-1 x
     if not (lam == 0.0 and n == 6):  # eqs. (S3)-(S4); square and undamped: projector 0
         for i in range(n):
-            z[i] = -k_q * dq[i]
+            z[i] = -k_q * dq[i] + z_posture[i]
         if guards[2] > 0.0:
             _manipulability_gradient(J_arm, G, Qg, eg, m6n, gw)
             for i in range(n):

@@ -1,0 +1,85 @@
+"""
+Joint torque-error observer of the robust law (eq. R2; not in the paper).
+
+The controller's reduced arm dynamics (eqs. 83–84) are ``M(q) ddq + h = tau`` with
+``h = C dq + E``. The plant differs from them by a generalized torque error ``d``: model error
+(masses, inertias, the momentum they imply), actuator gain and offset:
+
+    M ddq + h = tau_sent + d                                                   (R2a)
+
+The observer is the first-order filter ``T_o dd/dt + d_hat = M ddq + h - tau_sent`` of that
+residual, discretized over one control period ``dt`` with the torque sent in it (zero-order
+hold) and the measured joint rates at its ends:
+
+    r_k     = M_{k-1} (dq_k - dq_{k-1}) / dt + h_{k-1} - tau_{k-1}                  (R2b)
+    d_hat_k = d_hat_{k-1} + alpha (r_k - d_hat_{k-1}),   alpha = dt / (T_o + dt)      (R2c)
+
+and clipped to the effort limits, so that the compensation ``tau = tau_law - d_hat`` can never
+ask more than a joint can give. It needs no acceleration sensor: ``r_k`` is the generalized-
+momentum change ``M (dq_k - dq_{k-1})`` of the period, which is what De Luca's momentum residual
+integrates too (the two agree to first order in ``dt``; this form needs no ``dM/dt``, which the
+reduced dynamics with ``E`` do not give in closed form). ``T_o`` trades noise for bandwidth:
+joint-rate noise ``sigma`` enters ``d_hat`` as about ``M sigma sqrt(2 alpha / (2 - alpha)) /
+dt``, and a measurement delay of ``m`` periods pairs ``r_k`` with a torque ``m`` periods too
+new, which the filter tolerates while ``T_o`` is longer than the delay (docs/robustness.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class TorqueObserver:
+    """
+    The observer of eqs. (R2b)–(R2c) for an ``n``-joint arm, one :meth:`update` per period.
+
+    :param n: Number of arm joints.
+    :param dt: Control period [s].
+    :param time_constant: ``T_o`` [s] (> 0).
+    """
+
+    def __init__(self, n: int, dt: float, time_constant: float) -> None:
+        if not time_constant > 0.0:
+            raise ValueError(f"observer time constant must be > 0, got {time_constant}")
+        self.alpha = dt / (time_constant + dt)
+        self.dt = float(dt)
+        self.estimate = np.zeros(n)
+        self._M, self._h = np.zeros((n, n)), np.zeros(n)
+        self._dq, self._tau = np.zeros(n), np.zeros(n)
+        self._sample = np.zeros(n)
+        self._have_previous = False
+
+    def reset(self) -> None:
+        """Forget the estimate and the previous period (a new run, or a controller reset)."""
+        self.estimate[:] = 0.0
+        self._have_previous = False
+
+    def forget_previous(self) -> None:
+        """Keep the estimate but pair no sample across a gap (a faulted or skipped step)."""
+        self._have_previous = False
+
+    def update(self, dq: np.ndarray, limits: np.ndarray) -> np.ndarray:
+        """
+        Advance the estimate with the rates ``dq`` measured now (eqs. R2b–R2c) and return it.
+
+        The estimate is clipped to the effort ``limits`` (n,). Without a remembered previous period (the first step, after a reset or a gap) the
+        estimate is kept as it is.
+        """
+        if self._have_previous:
+            s = self._sample
+            np.subtract(dq, self._dq, out=s)
+            s *= 1.0 / self.dt
+            s[:] = self._M @ s
+            s += self._h
+            s -= self._tau
+            s -= self.estimate
+            s *= self.alpha
+            self.estimate += s
+            np.clip(self.estimate, -limits, limits, out=self.estimate)
+        return self.estimate
+
+    def remember(self, dq: np.ndarray, M: np.ndarray, h: np.ndarray, tau_sent: np.ndarray
+                 ) -> None:
+        """Keep this period's rates, model terms and the torque sent, for the next update."""
+        self._dq[:], self._M[:], self._h[:], self._tau[:] = dq, M, h, tau_sent
+        self._have_previous = True

@@ -1,0 +1,137 @@
+"""
+The robust law's terms (docs/robustness.md): the torque-error observer (R2) and the posture task
+(R1) in closed loops; the formula of R1 against the projector is in ``test_safety.py``.
+
+Each test fails when its term's sign or gain is wrong: the observer must converge to the torque
+error the plant really has (not its negative, not a multiple), and the posture task must pull
+the self-motion back to its posture.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import spacemanip_ros as sm
+from spacemanip_ros.core.closed_loop import run_closed_loop
+from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF, Guards
+from spacemanip_ros.core.errors import GainError
+from spacemanip_ros.core.kinematics import forward_kinematics
+from spacemanip_ros.core.measurement import SensorActuator, SensorActuatorModel
+from spacemanip_ros.core.observer import TorqueObserver
+from spacemanip_ros.core.plant import Plant
+from spacemanip_ros.core.trajectory import Hold
+
+
+def test_observer_first_order_response_to_a_constant_torque_error():
+    """On M ddq = tau + d (h = 0) the estimate follows d_hat_k = d (1 - (1 - alpha)^k) (R2c).
+
+    Exactly the discrete first-order step response, with d's sign and size, then clipped to the
+    limits; a reset forgets it and a gap pairs no sample across it.
+    """
+    rng = np.random.default_rng(3)
+    n, dt, T_o = 4, 0.01, 0.03
+    A = rng.normal(size=(n, n))
+    M = A @ A.T + n * np.eye(n)
+    d = np.array([0.3, -0.02, 1.5, -4.0])
+    limits = np.array([10.0, 10.0, 10.0, 2.0])
+    obs = TorqueObserver(n, dt, T_o)
+    alpha = dt / (T_o + dt)
+    dq = np.zeros(n)
+    for k in range(60):
+        est = obs.update(dq, limits).copy()
+        want = np.clip(d * (1.0 - (1.0 - alpha) ** k), -limits, limits)
+        assert np.allclose(est, want, rtol=1e-9, atol=1e-12), k
+        tau = rng.normal(size=n)
+        obs.remember(dq, M, np.zeros(n), tau)
+        dq = dq + dt * np.linalg.solve(M, tau + d)  # the plant over one period (ZOH, h = 0)
+    assert est[3] == -2.0 and np.allclose(est[:3], d[:3], rtol=1e-6)  # clipped to the limit
+    obs.forget_previous()
+    assert np.array_equal(obs.update(dq + 100.0, limits), est)  # no sample across a gap
+    obs.reset()
+    assert not obs.update(dq, limits).any()
+    with pytest.raises(ValueError, match="time constant"):
+        TorqueObserver(n, dt, 0.0)
+
+
+def _hold_run(bias: np.ndarray, guards: dict, steps: int = 150, dq0: np.ndarray | None = None):
+    """Hold the start pose of 10.2.1 on the controller's own model (no model error), with an
+    actuator offset ``bias`` and, if given, joint rates ``dq0`` at zero momentum (None: the
+    scenario's state): only the terms under test act."""
+    scen = sm.load_scenario("trapezoid")
+    robot = scen.controller_robot()
+    dphi0 = scen.dphi0.copy()
+    ctrl = scen.make_controller(guards={**scen.guards.as_dict(), **guards})
+    if dq0 is not None:  # joint rates dq0 at zero momentum (eq. 68): the base does not drift
+        S, _ = ctrl.model.momentum_map(scen.phi0, np.zeros(6))
+        dphi0 = np.concatenate([-S @ dq0, dq0])
+    plant = Plant(robot, scen.phi0, dphi0, scen.substep)
+    sensor = SensorActuator(SensorActuatorModel(torque_bias=tuple(bias)), robot)
+    traj = Hold(forward_kinematics(robot, scen.phi0))
+    infos = []
+    step = ctrl.step
+
+    def recording_step(phi, dphi, ref):
+        tau, info = step(phi, dphi, ref)
+        infos.append(info)
+        return tau, info
+
+    ctrl.step = recording_step
+    return run_closed_loop(plant, ctrl, traj, scen.dt, steps, "hold", sensor), infos
+
+
+def test_observer_estimates_an_actuator_offset_and_cancels_it():
+    """A wrist offset of 2 mNm (and 0.2 Nm on the shoulder): the estimate converges to it.
+
+    The plant gets tau + b, so the torque error of eq. (R2a) is +b; after 1.5 s the estimate is
+    b to 2 %, the output holds to 0.1 mm, and without the observer the same offset drifts the
+    wrists (the comparison fails for a wrong sign, which doubles the error instead).
+    """
+    bias = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 2e-3, 0.0])
+    res, infos = _hold_run(bias, {}, dq0=np.zeros(7))
+    est = infos[-1]["disturbance"]
+    assert np.allclose(est, bias, rtol=0.02, atol=1e-3), est
+    assert abs(est[5] - bias[5]) < 0.05 * bias[5]
+    assert res.telemetry["position_error"][-1] < 1e-4
+    off, _ = _hold_run(bias, {"observer_time_constant": 0.0}, dq0=np.zeros(7))
+    q_drift = np.abs(res.phi[-1, 6:] - res.phi[0, 6:]).max()
+    q_drift_off = np.abs(off.phi[-1, 6:] - off.phi[0, 6:]).max()
+    assert q_drift < 0.1 * q_drift_off, (q_drift, q_drift_off)
+
+
+def test_posture_task_returns_the_self_motion_to_the_posture():
+    """A start velocity along the self-motion: the posture task brings q back to its posture.
+
+    The null direction of J* at the start (at rest otherwise), at 0.5 rad/s: with the posture
+    task (R1, k_c = 1/s^2, critically damped: displacement v0 t exp(-t), peak v0 / e at 1 s)
+    the joints return to q_c (below 5 % of the peak after 6 s); without it only the joint
+    damping k_q0 acts and the self-motion stays displaced by about v0 / k_q0.
+    """
+    scen = sm.load_scenario("trapezoid")
+    model = scen.make_controller().model
+    T = model.control_terms_measured(scen.phi0, np.zeros(13))[1]
+    null = np.linalg.svd(T.J_star)[2][-1]
+    no_obs = {"observer_time_constant": 0.0}
+    res, _ = _hold_run(np.zeros(7), no_obs, steps=600, dq0=0.5 * null)
+    err = res.telemetry["posture_error"]
+    assert 0.1 < err.max() < 0.3 and err[-1] < 0.05 * err.max(), (err.max(), err[-1])
+    off, _ = _hold_run(np.zeros(7), {**no_obs, "posture_gain": 0.0, "posture_damping": 0.0},
+                       steps=600, dq0=0.5 * null)
+    q0 = scen.phi0[6:]
+    assert np.linalg.norm(off.phi[-1, 6:] - q0) > 0.5 * err.max()
+
+
+def test_robust_terms_off_is_the_safe_law_and_gains_are_validated():
+    """With R1–R2 off the default law is the safe law exactly; bad gains and postures refused."""
+    scen = sm.load_scenario("trapezoid")
+    scen.duration = 0.5
+    robust = sm.run_scenario(scen)
+    safe = sm.run_scenario(scen, guards={**scen.guards.as_dict(), **ROBUST_TERMS_OFF})
+    assert not safe.telemetry["disturbance_max"].any()
+    assert not safe.telemetry["posture_error"].any()
+    assert np.abs(robust.tau - safe.tau)[1:].max() > 1e-3  # the terms do act
+    for bad in ({"posture_gain": -1.0}, {"observer_time_constant": float("nan")}):
+        with pytest.raises(GainError, match=next(iter(bad))):
+            Guards(**bad)
+    with pytest.raises(GainError, match="posture"):
+        scen.make_controller(posture=np.zeros(3))
