@@ -79,11 +79,30 @@ def body_jacobian_partial_eq46(robot: RobotModel, phi: np.ndarray, g0: np.ndarra
     return -Ad_inv(g0) @ Ad_range(i + 1, l - 1) @ ad(robot.xi[i]) @ Ad_range(j, i) @ robot.xi[j]
 
 
+def add_armature(robot: RobotModel, M: np.ndarray) -> np.ndarray:
+    """
+    Add the arm joints' armature to ``M`` in place and return it: ``M[6+i, 6+i] += a_i``.
+
+    ``M`` is ``bar M`` (n_dof, n_dof) of eqs. (34)–(39). A geared drive's rotor adds the
+    kinetic energy ``1/2 dq^T A dq``, ``A = diag(robot.joint_armature)`` (rotor inertia times
+    the gear ratio squared), as MuJoCo's ``armature``; the rotor's own gyroscopic coupling, of
+    order 1/N of this term, is neglected. ``A`` is constant and acts on the arm rates only, so
+    ``d bar M / d phi`` (eq. 43), ``bar C`` (eqs. 48–49) and the base rows ``[H_o H_om]`` of
+    ``bar M`` are unchanged: so are the momenta conjugate to the base coordinates and the total
+    spatial momentum (eqs. 64–65). Without armature ``M`` is left untouched (same bits).
+    """
+    if robot.joint_armature.any():
+        arm = np.arange(6, robot.n_dof)
+        M[arm, arm] += robot.joint_armature
+    return M
+
+
 class Dynamics:
     """
     The paper's dynamic terms at one configuration: stacked Jacobians and ``dM/dphi``.
 
-    * ``M`` (n, n): ``bar M = J^T D J``, eqs. (34)–(38), base included.
+    * ``M`` (n, n): ``bar M = J^T D J``, eqs. (34)–(38), base included, plus the armature
+      (:func:`add_armature`).
     * ``dM`` (n, n, n): ``dM[i] = d bar M / d phi_i``, eq. (43).
     * ``dJ_out`` (n, 6, n): partial derivatives of the output body Jacobian.
     """
@@ -100,6 +119,7 @@ class Dynamics:
             self.M += J.T @ DJ
             X = np.einsum("ar,iac->irc", DJ, jacobian_partials(J))  # J^T D dJ_i
             self.dM += X + np.transpose(X, (0, 2, 1))
+        add_armature(robot, self.M)
         self.dJ_out = jacobian_partials(self.kin.J_out)
 
     def M_dot(self, dphi: np.ndarray) -> np.ndarray:
@@ -136,13 +156,15 @@ def mass_matrix(robot: RobotModel, phi: np.ndarray, kin: Kinematics | None = Non
     Return the system inertia matrix ``bar M(phi) = J^T D J``, eqs. (34)–(39).
 
     Erratum: eq. (34) sums from k = 1; the base (k = 0) belongs in the sum, as (36)–(38) show.
+    The arm joints' armature is added to their diagonal (:func:`add_armature`).
 
     :param phi: Generalized coordinates ``[theta; q]``, shape (n_dof,).
     :param kin: Kinematics at ``phi`` if already computed.
     :returns: Symmetric positive-definite matrix, shape (n_dof, n_dof).
     """
     kin = kin if kin is not None else Kinematics(robot, phi)
-    return sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D, strict=True))
+    return add_armature(robot, sum(J.T @ D @ J for J, D in zip(kin.J_body, robot.body_D,
+                                                                  strict=True)))
 
 
 def mass_matrix_partials(robot: RobotModel, phi: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ written as one prefix sum so each term is a fixed number of batched numpy calls:
   Jacobian columns ``Ad_{E_1...E_{i-1}} xi_i`` of eqs. (20)–(22);
 * ``bar M``: the composite-rigid-body algorithm (Featherstone, *Rigid Body Dynamics
   Algorithms*, 2008, §6.2) in the world frame: ``bar M_ij = J_i^T I^c_j J_j`` for ``i <= j``,
-  ``I^c_j`` the world inertia of every body that moves with coordinate j (a suffix sum);
+  ``I^c_j`` the world inertia of every body that moves with coordinate j (a suffix sum), plus
+  the arm joints' armature on the diagonal (the momentum ``F`` rows carry none);
 * ``bar C dphi``: the recursive Newton–Euler algorithm (Featherstone §5.3) in the world frame
   with zero acceleration: velocities and velocity-product accelerations as prefix sums over the
   joints, body wrenches ``I a - ad_V^T I V``, joint forces as suffix sums over the bodies;
@@ -101,6 +102,9 @@ class NumpyData:
         # First body moving with coordinate i (bodies are sorted by l_k): I^c_i = suffix sum.
         self._first_body = np.searchsorted(self._body_l, np.arange(n), side="right")
         self._upper = np.triu(np.ones((n, n), dtype=bool))
+        # The armature on bar M's diagonal (zeros on the base rows), None without armature.
+        self._armature = (np.concatenate([np.zeros(6), robot.joint_armature])
+                          if robot.joint_armature.any() else None)
         self._out_l = int(robot.out_l)
         self._out_g0 = np.array(robot.out_g0)
         self._offsets = np.array([0.0, np.pi / 2.0])
@@ -193,10 +197,18 @@ class NumpyData:
         return np.einsum("ij,ij->i", J, self._f_comp[self._first_body])
 
     def mass(self, J: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """Return ``[J_i^T I^c_max(i,j) J_j]_ij`` (CRBA): ``bar M``, or its trailing block."""
+        """
+        Return ``[J_i^T I^c_max(i,j) J_j]_ij + A`` (CRBA): ``bar M``, or its trailing block.
+
+        ``A`` is the arm joints' armature on the diagonal
+        (:func:`~spacemanip_ros.core.dynamics.add_armature`).
+        """
         G = J @ F.T  # G_ij = J_i^T I^c_j J_j, valid for i <= j
         m = len(J)
-        return np.where(self._upper[-m:, -m:], G, G.T)
+        M = np.where(self._upper[-m:, -m:], G, G.T)
+        if self._armature is not None:
+            M[np.diag_indices(m)] += self._armature[-m:]
+        return M
 
     def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         """Return ``bar C dphi`` (RNEA), shape (n,)."""

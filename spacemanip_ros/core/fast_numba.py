@@ -171,8 +171,13 @@ def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out):  # pragma: no c
 
 
 @_jit
-def _mass(J, F, lo, out):  # pragma: no cover - compiled
-    """``out = [J_i^T I^c_max(i,j) J_j]`` for coordinates ``lo..n-1`` (CRBA)."""
+def _mass(J, F, armature, lo, out):  # pragma: no cover - compiled
+    """
+    ``out = [J_i^T I^c_max(i,j) J_j] + diag(armature)`` for coordinates ``lo..n-1`` (CRBA).
+
+    ``armature`` (n,) is zero on the base coordinates (``NumbaData.armature``); adding its
+    exact zeros leaves a robot without armature bit for bit as before.
+    """
     n = J.shape[0]
     for i in range(lo, n):
         for j in range(i, n):
@@ -181,6 +186,7 @@ def _mass(J, F, lo, out):  # pragma: no cover - compiled
                 acc += J[i, a] * F[j, a]
             out[i - lo, j - lo] = acc
             out[j - lo, i - lo] = acc
+        out[i - lo, i - lo] += armature[i]
 
 
 @_jit
@@ -200,7 +206,7 @@ def _output(P, out_l, out_g0):  # pragma: no cover - compiled
 
 @_jit
 def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P,
-             J, I_body, I_comp, F, VA, f_comp):  # pragma: no cover - compiled
+             J, I_body, I_comp, F, VA, f_comp, armature):  # pragma: no cover - compiled
     """
     Compute the level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``.
 
@@ -223,7 +229,7 @@ def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, f
     _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
     y0 = I0_inv @ f_comp[0]  # -J_0 ddtheta at ddq = 0
     M = np.empty((na, na))
-    _mass(J, F, 6, M)
+    _mass(J, F, armature, 6, M)
     M -= F[6:] @ Y
     h = b[6:] - F[6:] @ y0
     g, Ad_inv = _output(P, out_l, out_g0)
@@ -239,14 +245,14 @@ def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, f
 
 @_jit
 def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-             I_comp, F, VA, f_comp):  # pragma: no cover - compiled
+             I_comp, F, VA, f_comp, armature):  # pragma: no cover - compiled
     """``ddphi = bar M^-1 ([0; tau_m] - bar C dphi)``, eq. (51): CRBA + RNEA + one solve."""
     n = phi.shape[0]
     _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     rhs = np.empty(n)
     _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, rhs)
     M = np.empty((n, n))
-    _mass(J, F, 0, M)
+    _mass(J, F, armature, 0, M)
     rhs[:6] = -rhs[:6]
     rhs[6:] = tau_arm - rhs[6:]
     return np.linalg.solve(M, rhs)
@@ -254,8 +260,8 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
 
 @_jit
 def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, body_l, c0,
-                         mass, I_com, first_body, P, J, I_body, I_comp, F, VA,
-                         f_comp):  # pragma: no cover - compiled
+                         mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
+                         armature):  # pragma: no cover - compiled
     """
     Return :func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation.
 
@@ -265,7 +271,7 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
     dq = dphi[6:]
     tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
     return _forward(phi, dphi, tau, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-                    I_comp, F, VA, f_comp)
+                    I_comp, F, VA, f_comp, armature)
 
 
 #: The one RK4 step compiled around each forward dynamics (closures: compiled into the cached
@@ -278,7 +284,7 @@ _rk4_dissipative = numba.njit(cache=False, fastmath=False, nogil=True)(
 @_jit
 def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, dissipative,
                dissipation, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
-               VA, f_comp):  # pragma: no cover - compiled
+               VA, f_comp, armature):  # pragma: no cover - compiled
     """
     Take ``n_sub`` RK4 steps of eq. (51) (:func:`~spacemanip_ros.core.integrator.make_rk4_step`).
 
@@ -287,9 +293,10 @@ def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, dissipat
     With ``dissipative`` the forward dynamics is :func:`_forward_dissipative` with
     ``dissipation = (damping, friction, v_friction)``, else :func:`_forward`. Returns
     ``(phi, dphi, ok)``; ``ok`` is False where the base Euler angles reach their singularity
-    (nothing is projected then).
+    (nothing is projected then). The armature enters ``bar M`` of eq. (51) only: the
+    projection's base rows carry none (see ``_mass``).
     """
-    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp)
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature)
     n = phi.shape[0]
     for _ in range(n_sub):
         if dissipative:
@@ -328,7 +335,9 @@ class NumbaData:
                      np.ascontiguousarray(robot.body_D[:, 0, 0]),
                      np.ascontiguousarray(robot.body_D[:, 3:, 3:]), self.first_body, self.P,
                      self.J, self.I_body, self.I_comp, self.F)
-        self.dyn_args = self.args + (self.VA, self.f_comp)
+        #: The armature on ``bar M``'s diagonal, zeros on the base coordinates (``_mass``).
+        self.armature = np.concatenate([np.zeros(6), robot.joint_armature])
+        self.dyn_args = self.args + (self.VA, self.f_comp, self.armature)
         self.rnea_args = (body_l, self.first_body, self.I_body, self.VA, self.f_comp)
         self._warm_up()
 
@@ -351,7 +360,7 @@ class NumbaData:
     def mass(self, J: np.ndarray, F: np.ndarray) -> np.ndarray:
         """Return ``bar M`` from :meth:`crba`'s ``J`` and ``F``, shape (n, n)."""
         M = np.empty((self.n, self.n))
-        _mass(J, F, 0, M)
+        _mass(J, F, self.armature, 0, M)
         return M
 
     def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:

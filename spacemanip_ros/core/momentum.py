@@ -46,10 +46,20 @@ def spatial_momentum_of_bodies(robot: RobotModel, phi: np.ndarray,
 
 
 def kinetic_energy(robot: RobotModel, phi: np.ndarray, dphi: np.ndarray) -> float:
-    """Return ``K = 1/2 sum_k V_k^bT D_k V_k^b``, eqs. (29)–(33)."""
+    """
+    Return ``K = 1/2 sum_k V_k^bT D_k V_k^b``, eqs. (29)–(33), plus the rotors' ``1/2 dq^T A dq``.
+
+    ``A = diag(robot.joint_armature)`` (see :func:`~spacemanip_ros.core.dynamics.add_armature`),
+    so ``K = 1/2 dphi^T bar M dphi`` with the armature in ``bar M``, computed from the bodies'
+    twists here, not from ``bar M``.
+    """
     kin = Kinematics(robot, phi)
-    return 0.5 * float(sum((J @ dphi) @ D @ (J @ dphi)
-                           for J, D in zip(kin.J_body, robot.body_D, strict=True)))
+    K = 0.5 * float(sum((J @ dphi) @ D @ (J @ dphi)
+                        for J, D in zip(kin.J_body, robot.body_D, strict=True)))
+    if robot.joint_armature.any():
+        dq = np.asarray(dphi, dtype=float)[6:]
+        K += 0.5 * float(dq @ (robot.joint_armature * dq))
+    return K
 
 
 def center_of_mass(robot: RobotModel, phi: np.ndarray) -> np.ndarray:

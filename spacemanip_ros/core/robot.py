@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Real
 
@@ -107,6 +108,7 @@ class RobotModel:
     velocity_limits: np.ndarray  # (n_arm,) |dq| bounds from <limit velocity>
     joint_damping: np.ndarray  # (n_arm,) viscous damping from <dynamics damping>
     joint_friction: np.ndarray  # (n_arm,) Coulomb friction from <dynamics friction>
+    joint_armature: np.ndarray  # (n_arm,) rotor (reflected) inertia, load_robot(armature=...)
     links: dict = field(repr=False)  # name -> LinkInfo
     base_rot_index: int = 4  # coordinate whose ±pi/2 makes the Euler base singular
 
@@ -224,7 +226,11 @@ class _Tree:
 
 @dataclass
 class _Chain:
-    """Link poses at the zero configuration (base-link frame), coordinates and screws."""
+    """
+    Link poses at the zero configuration (base-link frame), coordinates and screws.
+
+    Also the arm joints' limits, ``<dynamics>`` and (set from ``load_robot``'s argument) armature.
+    """
 
     link_pose: dict[str, np.ndarray]
     link_l: dict[str, int]  # number of coordinates preceding each link
@@ -236,11 +242,13 @@ class _Chain:
     speed: list[float] = field(default_factory=list)
     damping: list[float] = field(default_factory=list)
     friction: list[float] = field(default_factory=list)
+    armature: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
                masses: dict | str | None = None, base_order: tuple[str, ...] | None = None,
-               urdf_xml: str | None = None) -> RobotModel:
+               urdf_xml: str | None = None,
+               armature: Mapping[str, float] | Sequence[float] | None = None) -> RobotModel:
     """
     Build the robot model from a URDF file (or string), paper §3 and §10.1.
 
@@ -257,6 +265,10 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
         None → the paper's ``(tz, ty, tx, rz, ry, rx)``.
     :param urdf_xml: URDF text (as a ``robot_description`` parameter carries it) instead of a
         file; ``urdf_path`` is then only used in error messages.
+    :param armature: Rotor (reflected) inertia of the arm joints, ``I_rotor N^2`` in kg m^2
+        (kg for a prismatic joint), as MuJoCo's ``armature``: ``{joint: value}`` (joints not
+        named get 0) or one value per arm joint in chain order; None → zeros. It is added to
+        the joints' diagonal of ``bar M`` (see :func:`~spacemanip_ros.core.dynamics.add_armature`).
     :raises URDFError: For any field that cannot be used, naming the file and link/joint.
     """
     if urdf_xml is None:
@@ -277,6 +289,7 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
         raise URDFError(path, "masses", f"unknown link(s) {sorted(unknown_masses)}")
     base_link = _base_link(tree)
     chain = _walk_chain(tree, base_link, order, path)
+    chain.armature = _armature(armature, chain.names, path)
     heads = _rigid_groups(tree, chain, path)
     if output_frame not in tree.links or output_frame not in chain.link_pose:
         raise URDFError(path, f"output frame '{output_frame}'", "unknown link "
@@ -285,7 +298,7 @@ def load_robot(urdf_path: str | None = None, output_frame: str | None = None,
                       path)
     for arr in (robot.xi, robot.body_l, robot.body_g0, robot.body_D, robot.out_g0,
                 robot.effort_limits, robot.velocity_limits, robot.joint_damping,
-                robot.joint_friction):
+                robot.joint_friction, robot.joint_armature):
         arr.setflags(write=False)
     return robot
 
@@ -302,6 +315,37 @@ def _mass_overrides(masses: dict | str | None, path: str) -> dict | None:
             raise URDFError(path, f"masses[{link!r}]", f"expected a positive, finite mass in "
                             f"kg, got {kg!r}")
     return masses
+
+
+def _armature(armature: Mapping[str, float] | Sequence[float] | None, names: list[str],
+              path: str) -> np.ndarray:
+    """
+    Return the arm joints' armature, shape (n_arm,), from a ``{joint: value}`` or a sequence.
+
+    :raises URDFError: For an unknown joint, a sequence of the wrong length, or a value that is
+        not a non-negative finite number (naming the joint and the value).
+    """
+    if armature is None:
+        return np.zeros(len(names))
+    if isinstance(armature, Mapping):
+        unknown = sorted(set(armature) - set(names))
+        if unknown:
+            raise URDFError(path, "armature", f"unknown joint(s) {unknown} (arm joints: "
+                            f"{names})")
+        values = [armature.get(name, 0.0) for name in names]
+    elif isinstance(armature, str | bytes) or not isinstance(armature, Sequence | np.ndarray):
+        raise URDFError(path, "armature", "expected {joint: kg m^2} or one value per arm "
+                        f"joint, got {armature!r}")
+    elif len(armature) != len(names):
+        raise URDFError(path, "armature", f"expected {len(names)} values (one per arm joint "
+                        f"{names}), got {len(armature)}")
+    else:
+        values = list(armature)
+    for name, val in zip(names, values, strict=True):
+        if isinstance(val, bool) or not isinstance(val, Real) or not 0.0 <= val < np.inf:
+            raise URDFError(path, f"armature[{name!r}]", "expected a non-negative, finite "
+                            f"inertia in kg m^2, got {val!r}")
+    return np.array(values, dtype=float)
 
 
 def _parse_tree(urdf_xml: str, path: str) -> _Tree:
@@ -513,6 +557,7 @@ def _assemble(tree: _Tree, chain: _Chain, heads: list[str], base_link: str,
         out_l=chain.link_l[output_frame], out_g0=shift @ chain.link_pose[output_frame],
         effort_limits=np.array(chain.effort), velocity_limits=np.array(chain.speed),
         joint_damping=np.array(chain.damping), joint_friction=np.array(chain.friction),
+        joint_armature=chain.armature,
         links=link_infos, base_rot_index=_second_rotation_index(order))
 
 
