@@ -11,6 +11,7 @@ import re
 
 import numpy as np
 import pytest
+from test_armature import ARMATURE
 
 from spacemanip_ros.core.errors import PlantDivergedError, SpacemanipError
 from spacemanip_ros.core.fast import FastModel
@@ -31,14 +32,14 @@ def robot():
     return load_robot(masses="table3")
 
 
-def robot_with_dynamics(damping, friction):
-    """Return the paper's plant with a ``<dynamics>`` element in each arm joint."""
+def robot_with_dynamics(damping, friction, armature=None):
+    """Return the paper's plant with a ``<dynamics>`` element in each arm joint (and armature)."""
     with open(config_path("robots/paper_arm.urdf"), encoding="utf-8") as f:
         xml = f.read()
     values = zip(damping, friction, strict=True)
     tag = '<dynamics damping="{}" friction="{}"/>'
     xml = re.sub(r"(<limit [^>]*/>)", lambda m: m.group(1) + tag.format(*next(values)), xml)
-    return load_robot(urdf_xml=xml, masses="table3")
+    return load_robot(urdf_xml=xml, masses="table3", armature=armature)
 
 
 def _initial(robot, seed=0):
@@ -105,16 +106,17 @@ def test_zero_dynamics_leave_the_plant_bit_identical(robot):
         assert a.phi.tobytes() == b.phi.tobytes() and a.dphi.tobytes() == b.dphi.tobytes()
 
 
+@pytest.mark.parametrize("armature", [None, ARMATURE], ids=["bare", "armature"])
 @pytest.mark.parametrize("dynamics", ["numba", "numpy", "paper"])
-def test_energy_lost_equals_dissipated_power(dynamics):
+def test_energy_lost_equals_dissipated_power(dynamics, armature):
     """
     Zero arm torque: the kinetic energy lost equals the power dissipated in the joints.
 
     ``dK/dt = -dq . (d dq + f tanh(dq / v_f))``. The kinetic energy lost over the run equals the
     integral of that power (Simpson's rule on 1 ms samples, error ~1e-12 relative); momentum
-    stays conserved (the dissipation is internal).
+    stays conserved (the dissipation is internal). With armature, ``K`` includes the rotors'.
     """
-    robot = robot_with_dynamics(DAMPING, FRICTION)
+    robot = robot_with_dynamics(DAMPING, FRICTION, armature)
     rng = np.random.default_rng(11)
     phi = rng.uniform(-0.6, 0.6, robot.n_dof)
     dphi = np.concatenate([0.05 * rng.normal(size=6), rng.uniform(0.5, 1.0, 7)
@@ -138,9 +140,10 @@ def test_energy_lost_equals_dissipated_power(dynamics):
     assert np.abs(mu - plant.mu).max() < 1e-11 * np.abs(plant.mu).max()
 
 
-def test_dissipative_routes_agree():
+@pytest.mark.parametrize("armature", [None, ARMATURE], ids=["bare", "armature"])
+def test_dissipative_routes_agree(armature):
     """The compiled dissipative step equals the Python loop and the paper's route."""
-    robot = robot_with_dynamics(DAMPING, FRICTION)
+    robot = robot_with_dynamics(DAMPING, FRICTION, armature)
     phi, dphi, tau = _initial(robot, 4)
     plants = [Plant(robot, phi, dphi, dynamics=d) for d in ("numba", "numpy", "paper")]
     for p in plants:

@@ -322,7 +322,7 @@ class FastModel:
             raise SingularBaseError(float(phi[self._rot]))
 
     def mass_matrix(self, phi: np.ndarray) -> np.ndarray:
-        """Return ``bar M(phi)`` (eqs. 34–39) by CRBA, shape (n, n)."""
+        """Return ``bar M(phi)`` (eqs. 34–39) by CRBA, plus the armature, shape (n, n)."""
         J, F, _ = self._data.crba(self._vec(phi, self.n, "phi"))
         return self._data.mass(J, F)
 

@@ -44,7 +44,7 @@ class DynamicsModel(Protocol):
     dynamics: str
 
     def mass_matrix(self, phi: np.ndarray) -> np.ndarray:
-        """Return ``bar M(phi)`` (eqs. 34–39), shape (n, n)."""
+        """Return ``bar M(phi)`` (eqs. 34–39) with the arm joints' armature, shape (n, n)."""
         ...
 
     def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:

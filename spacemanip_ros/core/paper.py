@@ -36,7 +36,7 @@ class PaperModel:
         self.robot = robot
 
     def mass_matrix(self, phi: np.ndarray) -> np.ndarray:
-        """Return ``bar M(phi) = J^T D J`` (eqs. 34–39), shape (n, n)."""
+        """Return ``bar M(phi) = J^T D J`` (eqs. 34–39) plus the armature, shape (n, n)."""
         return mass_matrix(self.robot, phi)
 
     def bias(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:

@@ -23,6 +23,11 @@ larger ``v_f`` or a smaller ``substep``. Joint dissipation is internal to the sy
 momentum, and so the projection, are unchanged. Without dissipation (the paper's robot) the
 integration is exactly that of the frictionless plant.
 
+Joint armature (rotor reflected inertia, :class:`RobotModel` ``joint_armature``) is part of the
+model's ``bar M`` (:func:`~spacemanip_ros.core.dynamics.add_armature`): its energy
+``1/2 dq^T A dq`` depends on the arm rates only, so the base rows of ``bar M``, the total
+momentum (eq. 65) and the projection are unchanged, and the conserved energy includes it.
+
 Divergence: a step that meets a singular matrix or the base Euler singularity, or ends in a
 non-finite state, leaves the state at its last valid value and sets :attr:`Plant.stopped`,
 which :meth:`Plant.out_of_range` reports; stepping a stopped plant raises
