@@ -135,3 +135,20 @@ def test_robust_terms_off_is_the_safe_law_and_gains_are_validated():
             Guards(**bad)
     with pytest.raises(GainError, match="posture"):
         scen.make_controller(posture=np.zeros(3))
+
+
+def test_scenario_plant_armature_reaches_the_plant_only(tmp_path):
+    """``plant.armature`` gives the plant's rotor inertia; the controller's model has none."""
+    src = sm.load_scenario("trapezoid").source_path
+    text = open(src, encoding="utf-8").read()
+    good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
+    for path, arm in ((good, "{wrist_y: 0.05, elbow_x: 0.1}"), (bad, "{elbo: 0.1}")):
+        path.write_text(text.replace("plant:\n", f"plant:\n  armature: {arm}\n", 1),
+                        encoding="utf-8")
+    scen = sm.load_scenario(str(good))
+    names = list(scen.plant_robot().arm_joint_names)
+    arm = scen.plant_robot().joint_armature
+    assert arm[names.index("wrist_y")] == 0.05 and arm[names.index("elbow_x")] == 0.1
+    assert arm.sum() == pytest.approx(0.15) and not scen.controller_robot().joint_armature.any()
+    with pytest.raises(sm.ScenarioError, match="plant.armature.*elbo"):
+        sm.load_scenario(str(bad))

@@ -57,17 +57,21 @@ class Scenario:
     allow_unsafe_gains: bool = False
     safety: str = D.SAFETY
     guards: Guards = field(default_factory=Guards)
+    #: The plant's rotor (reflected) inertia per joint ``{joint: kg m^2}`` (key
+    #: ``plant.armature``; None: none). The controller's model leaves it out, as a model does.
+    plant_armature: dict | None = None
     _robots: dict = field(default_factory=dict, repr=False)
 
-    def _robot(self, masses: str | dict | None) -> RobotModel:
-        key = repr(masses)
+    def _robot(self, masses: str | dict | None, armature: dict | None = None) -> RobotModel:
+        key = repr((masses, armature))
         if key not in self._robots:
-            self._robots[key] = load_robot(self.urdf_path, self.output_frame, masses)
+            self._robots[key] = load_robot(self.urdf_path, self.output_frame, masses,
+                                           armature=armature)
         return self._robots[key]
 
     def plant_robot(self) -> RobotModel:
-        """Return the plant's model (the 'true' masses)."""
-        return self._robot(self.plant_masses)
+        """Return the plant's model (the 'true' masses and the drives' rotor inertia)."""
+        return self._robot(self.plant_masses, self.plant_armature)
 
     def controller_robot(self) -> RobotModel:
         """Return the controller's model (the estimated masses)."""
@@ -231,6 +235,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         description=_text(doc.get("description", ""), path, "description", "a string", True),
         source_path=os.path.abspath(path), urdf_path=urdf_path, output_frame=output_frame,
         plant_masses=_masses(plant_d.get("masses"), path, "plant.masses"),
+        plant_armature=_armature(plant_d.get("armature"), path),
         controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
         substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
         plant_dynamics=_dynamics(plant_d.get("dynamics", D.DYNAMICS), path, "plant.dynamics"),
@@ -284,15 +289,26 @@ def _load_robots(scen: Scenario, path: str) -> RobotModel:
 
     :returns: The controller's model.
     """
-    for name, masses in (("plant.masses", scen.plant_masses),
-                         ("controller.masses", scen.controller_masses)):
+    for name, masses, armature in (("plant.masses", scen.plant_masses, scen.plant_armature),
+                                   ("controller.masses", scen.controller_masses, None)):
         try:
-            scen._robot(masses)
+            scen._robot(masses, armature)
         except URDFError as exc:
-            field = (name if exc.what.startswith("masses") else "robot.output_frame"
+            field = (name if exc.what.startswith("masses") else "plant.armature"
+                     if exc.what.startswith("armature") else "robot.output_frame"
                      if exc.what.startswith("output frame") else "robot.urdf")
             raise ScenarioError(path, field, str(exc)) from exc
     return scen.controller_robot()
+
+
+def _armature(val: object, path: str) -> dict | None:
+    """Return ``plant.armature`` as ``{joint: kg m^2}`` (values checked by ``load_robot``)."""
+    if val is None:
+        return None
+    if not isinstance(val, dict):
+        raise ScenarioError(path, "plant.armature", f"expected a mapping {{joint: kg m^2}}, got "
+                            f"{val!r}")
+    return dict(val)
 
 
 def _dynamics(val: object, path: str, name: str) -> str:
