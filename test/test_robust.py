@@ -1,6 +1,7 @@
 """
-The robust law's terms (docs/robustness.md): the torque-error observer (R2) and the posture task
-(R1) in closed loops; the formula of R1 against the projector is in ``test_safety.py``.
+The robust law's terms (docs/robustness.md) in closed loops: observer (R2) and posture task (R1).
+
+The formula of R1 against the projector is in ``test_safety.py``.
 
 Each test fails when its term's sign or gain is wrong: the observer must converge to the torque
 error the plant really has (not its negative, not a multiple), and the posture task must pull
@@ -55,9 +56,12 @@ def test_observer_first_order_response_to_a_constant_torque_error():
 
 
 def _hold_run(bias: np.ndarray, guards: dict, steps: int = 150, dq0: np.ndarray | None = None):
-    """Hold the start pose of 10.2.1 on the controller's own model (no model error), with an
-    actuator offset ``bias`` and, if given, joint rates ``dq0`` at zero momentum (None: the
-    scenario's state): only the terms under test act."""
+    """
+    Hold the start pose of 10.2.1 on the controller's own model (no model error).
+
+    With an actuator offset ``bias`` and, if given, joint rates ``dq0`` at zero momentum (None:
+    the scenario's state): only the terms under test act.
+    """
     scen = sm.load_scenario("trapezoid")
     robot = scen.controller_robot()
     dphi0 = scen.dphi0.copy()
@@ -140,7 +144,8 @@ def test_robust_terms_off_is_the_safe_law_and_gains_are_validated():
 def test_scenario_plant_armature_reaches_the_plant_only(tmp_path):
     """``plant.armature`` gives the plant's rotor inertia; the controller's model has none."""
     src = sm.load_scenario("trapezoid").source_path
-    text = open(src, encoding="utf-8").read()
+    with open(src, encoding="utf-8") as f:
+        text = f.read()
     good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
     for path, arm in ((good, "{wrist_y: 0.05, elbow_x: 0.1}"), (bad, "{elbo: 0.1}")):
         path.write_text(text.replace("plant:\n", f"plant:\n  armature: {arm}\n", 1),

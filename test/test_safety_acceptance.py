@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF
 from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
 
 pytestmark = pytest.mark.slow
@@ -100,9 +101,13 @@ def test_safety_off_is_the_papers_law_as_before():
     np.testing.assert_allclose(r.ee_pose, before["ee_pose"], rtol=0, atol=1e-12)
     s = _run("singularity", safety="off")
     assert s.stopped and np.isclose(s.stopped_at, 1.87)
+    scen = sm.load_scenario("trapezoid")
+    safe = _run("trapezoid", guards={**scen.guards.as_dict(), **ROBUST_TERMS_OFF})
+    # the always-on null-space damping changes 10.2.1 by little (README: quantified); the
+    # observer (R2) adds what the Table 3 plant needs beyond the Table 2 model: a few Nm
+    assert 0.0 < np.abs(safe.tau - r.tau).max() < 0.5
     on = _run("trapezoid")
-    # the always-on null-space damping changes 10.2.1 by little (README: quantified)
-    assert 0.0 < np.abs(on.tau - r.tau).max() < 0.5
+    assert 0.5 < np.abs(on.tau - r.tau).max() < 5.0
 
 
 def test_report_compares_both_laws(tmp_path):

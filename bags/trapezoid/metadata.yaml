@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 1915655096
+    nanoseconds: 4404428937
   starting_time:
-    nanoseconds_since_epoch: 1797301271069208567
-  message_count: 2805
+    nanoseconds_since_epoch: 1797895953237423785
+  message_count: 2838
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -27,38 +27,8 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 9
+    message_count: 15
   - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
@@ -80,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 345
+    message_count: 354
   - topic_metadata:
       name: /base/odom
       type: nav_msgs/msg/Odometry
@@ -102,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-    message_count: 345
+    message_count: 354
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
@@ -124,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 345
+    message_count: 354
   - topic_metadata:
       name: /robot/markers
       type: visualization_msgs/msg/MarkerArray
@@ -264,9 +234,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797301271069208567
+      nanoseconds_since_epoch: 1797895953237423785
     duration:
-      nanoseconds: 1915655096
-    message_count: 2805
+      nanoseconds: 4404428937
+    message_count: 2838
   custom_data: null
   ros_distro: jazzy

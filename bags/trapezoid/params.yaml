@@ -1,4 +1,4 @@
-simulator:
+/**/simulator:
   ros__parameters:
     scenario: trapezoid
     mode: lockstep
@@ -7,13 +7,13 @@ simulator:
     progress_period: 0.5
     wait_for_recorder: recorder
     exit_at_end: true
-controller:
+/**/controller:
   ros__parameters:
     scenario: trapezoid
     sync: exact
     input_timeout: 1.0
     wait_for_recorder: recorder
-trajectory:
+/**/trajectory:
   ros__parameters:
     scenario: trapezoid
     wait_for_recorder: recorder

@@ -45,6 +45,19 @@ GUARD_FLAGS = ("error_clamped", "integral_frozen", "out_of_reach")
 _VE_FIELDS = TELEMETRY_FIELDS[6:12]
 
 
+def law_terms(safety: str, guards: Guards | None) -> str:
+    """Return the terms of the law ``safety``/``guards`` selects, for people (summaries, logs)."""
+    if safety == "off" or guards is None:
+        return "the paper's law (eqs. 95-128)"
+    terms = ["the paper's law", "guards S1-S5"]
+    if guards.posture_gain > 0.0 or guards.posture_damping > 0.0:
+        terms.append(f"posture task R1 (k_c {guards.posture_gain:g}/s^2, d_c "
+                     f"{guards.posture_damping:g}/s)")
+    if guards.observer_time_constant > 0.0:
+        terms.append(f"torque observer R2 (T_o {guards.observer_time_constant:g} s)")
+    return " + ".join(terms)
+
+
 def active_guards(info: dict) -> list[str]:
     """Return the names of the guard flags set in a step's telemetry (empty: none active)."""
     return [f for f in GUARD_FLAGS if info.get(f, 0.0) > 0.0]
@@ -533,7 +546,8 @@ class WorkspaceController:
         disturbance = (np.zeros(self.robot.n_arm) if self.observer is None
                        else self.observer.estimate.copy())
         info["disturbance_max"] = float(np.abs(disturbance).max())
-        info.update(disturbance=disturbance, saturated=sat, U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(),
+        info.update(disturbance=disturbance, saturated=sat, U=out[L.U:L.U + 6].copy(),
+                    V_e=out[L.V_E:L.V_E + 6].copy(),
                     g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return tau, info
 
@@ -543,7 +557,8 @@ class WorkspaceController:
         if self.observer is not None:
             self.observer.forget_previous()
         info = {f: float("nan") for f in TELEMETRY_FIELDS}
-        info.update(disturbance=np.full(self.robot.n_arm, np.nan), saturated=[], U=np.full(6, np.nan), V_e=np.full(6, np.nan),
+        info.update(disturbance=np.full(self.robot.n_arm, np.nan), saturated=[],
+                    U=np.full(6, np.nan), V_e=np.full(6, np.nan),
                     g_out=np.full((4, 4), np.nan), V_out=np.full(6, np.nan),
                     mu=np.full(6, np.nan), tau_demand=zeros, fault=fault)
         return zeros, info

@@ -27,8 +27,9 @@ SAFETY_CHOICES = ("on", "off")
 @dataclass(frozen=True)
 class Guards:
     """
-    Gains of what ``safety="on"`` adds to the paper's law: the guards (S1–S5) and the robustness
-    terms (R1–R2) of docs/robustness.md.
+    Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R2.
+
+    The guards are README "Safety beyond the envelope"; the robustness terms docs/robustness.md.
 
     :param joint_damping: ``k_q0`` [1/s], joint-speed damping always applied through the damped
         null-space projector (S3); with ``lambda = 0`` it acts on self-motion only.

@@ -62,7 +62,8 @@ class TorqueObserver:
         """
         Advance the estimate with the rates ``dq`` measured now (eqs. R2b–R2c) and return it.
 
-        The estimate is clipped to the effort ``limits`` (n,). Without a remembered previous period (the first step, after a reset or a gap) the
+        The estimate is clipped to the effort ``limits`` (n,). Without a remembered previous
+        period (the first step, after a reset or a gap) the
         estimate is kept as it is.
         """
         if self._have_previous:

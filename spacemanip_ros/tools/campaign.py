@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from spacemanip_ros.core.closed_loop import ClosedLoopResult
+from spacemanip_ros.core.control import law_terms
 from spacemanip_ros.core.control_defaults import SAFETY_CHOICES
 from spacemanip_ros.core.dispersion import (
     DispersionSpec,
@@ -264,7 +265,8 @@ def run_campaign(scenario: str, dispersions: str, runs: int, seed: int = 0,
     scen, spec = load_task(task)
     meta = {**asdict(task), "scenario_name": scen.name, "dispersions_name": spec.name,
             "runs": runs, "engine": engine, "wall_s": wall, "success": spec.success,
-            "law": scen.safety, "nominal_plant": spec.nominal_plant}
+            "law": scen.safety, "law_terms": law_terms(scen.safety, scen.guards),
+            "nominal_plant": spec.nominal_plant}
     if output:
         write_campaign(cols, meta, task, output, figures)
     return CampaignResult(cols, meta, output)

@@ -180,7 +180,8 @@ def summary_markdown(cols: dict, meta: dict) -> str:
     lines = [f"# Campaign: {meta['scenario']} with {meta['dispersions']}", "",
              f"{n} runs, seed {meta['seed']}, engine {meta['engine']}, "
              f"{meta['wall_s']:.1f} s wall ({n / max(meta['wall_s'], 1e-9):.1f} runs/s).", "",
-             f"Controller law: safety {meta.get('law', '?')}; link dispersions about the "
+             f"Controller law: safety {meta.get('law', '?')}"
+             f" ({meta.get('law_terms', 'terms not recorded')}); link dispersions about the "
              f"scenario's {meta.get('nominal_plant', 'plant')} model.", "",
              f"**Success: {k} / {n} = {100.0 * k / max(n, 1):.1f} %** "
              f"(95 % Wilson interval {100 * lo:.1f} – {100 * hi:.1f} %).", "",
