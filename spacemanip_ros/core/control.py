@@ -218,16 +218,18 @@ def self_motion(J: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(max(e[0], 0.0))), float(np.sqrt(max(float(dq @ dq) - row, 0.0)))
 
 
-def posture_acceleration(q: np.ndarray, dq: np.ndarray, q_c: np.ndarray, guards: Guards,
+def posture_acceleration(q_error: np.ndarray, dq: np.ndarray, guards: Guards,
                          out: np.ndarray) -> None:
     """
     Write the posture task's joint acceleration ``z_c = -k_c (q - q_c) - d_c dq`` (eq. R1).
+
+    ``q_error`` is ``q - q_c``.
 
     The law adds it to the null-space acceleration of eq. (S3), so it acts through the damped
     projector ``1 - J◇ J*`` only: along the self-motion while ``lambda = 0`` (the output is
     untouched), and as a joint-space PD in the directions the damping gives up.
     """
-    np.multiply(q - q_c, -guards.posture_gain, out=out)
+    np.multiply(q_error, -guards.posture_gain, out=out)
     out -= guards.posture_damping * dq
 
 
@@ -508,9 +510,10 @@ class WorkspaceController:
         if self.posture_on:
             if self.posture is None:
                 self.posture = q.copy()
+            q_error = q - self.posture
             z_posture = self._z_posture
-            posture_acceleration(q, dq, self.posture, self.guards, z_posture)
-            posture_error = float(np.linalg.norm(q - self.posture))
+            posture_acceleration(q_error, dq, self.guards, z_posture)
+            posture_error = float(np.linalg.norm(q_error))
         try:
             self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
                      self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
