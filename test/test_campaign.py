@@ -197,7 +197,7 @@ def test_mass_inertia_and_com_dispersions_act_as_stated(scenario):
 # ---- dispersion files ------------------------------------------------------------------------
 
 def test_shipped_dispersion_files_load(scenario):
-    for name in ("table3_masses", "sensors_actuators"):
+    for name in ("table3_masses", "sensors_actuators", "realistic"):
         spec = load_dispersions(name, scenario.plant_robot())
         assert spec.success and spec.name == name
     spec = load_dispersions("table3_masses", scenario.plant_robot())

@@ -157,3 +157,18 @@ def test_scenario_plant_armature_reaches_the_plant_only(tmp_path):
     assert arm.sum() == pytest.approx(0.15) and not scen.controller_robot().joint_armature.any()
     with pytest.raises(sm.ScenarioError, match="plant.armature.*elbo"):
         sm.load_scenario(str(bad))
+
+
+def test_scenario_controller_armature_reaches_the_controller_model(tmp_path):
+    """``controller.armature`` is the model's estimate; trapezoid_geared has it on both sides."""
+    geared = sm.load_scenario("trapezoid_geared")
+    plant, model = geared.plant_robot(), geared.controller_robot()
+    np.testing.assert_array_equal(plant.joint_armature, model.joint_armature)
+    assert plant.joint_armature.min() == 0.02 and plant.joint_armature.max() == 0.14
+    with open(sm.load_scenario("trapezoid").source_path, encoding="utf-8") as f:
+        text = f.read()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("controller:\n", "controller:\n  armature: {wrst: 0.1}\n", 1),
+                   encoding="utf-8")
+    with pytest.raises(sm.ScenarioError, match="controller.armature.*wrst"):
+        sm.load_scenario(str(bad))

@@ -12,8 +12,9 @@ properties are drawn about one of the scenario's two models (``nominal_plant``):
 
 Run ``i`` of a campaign with seed ``S`` draws from ``numpy.random.SeedSequence(S,
 spawn_key=(i,))`` — what ``SeedSequence(S).spawn(N)[i]`` gives, without depending on ``N`` — in
-a fixed order (links in chain order, then the initial state, then the sensors), so a draw depends
-only on ``(S, i)``: not on the worker, the engine or the order runs are computed in.
+a fixed order (links in chain order, then the initial state, then the sensors' noise and delay,
+then the actuators' gain, offset and armature, each joint by joint), so a draw depends only on
+``(S, i)``: not on the worker, the engine or the order runs are computed in.
 
 The file format and its validation: :mod:`.dispersion_file`.
 """
@@ -35,6 +36,8 @@ from .scenario import Scenario
 from .trajectory import Reference, Trajectory
 
 LINK_FIELDS = ("mass_scale", "inertia_scale", "com_offset")
+#: Per-joint actuator fields (file key ``joints``): gain, offset [Nm], rotor inertia [kg m^2].
+JOINT_FIELDS = ("torque_scale", "torque_bias", "armature")
 #: The scenario models a file's link dispersions can be about (key ``nominal_plant``).
 NOMINAL_PLANTS = ("plant", "controller")
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -69,12 +72,13 @@ class DispersionSpec:
     description: str
     links: dict  # link -> {field: Dist}, links in chain order
     initial: dict  # field -> Dist
-    sensors: dict  # field -> Dist
+    sensors: dict  # field -> Dist (noise, delay)
     success: dict  # field -> bound
     converge: dict  # field -> threshold
     arm_joint_names: tuple[str, ...]
     base_order: tuple[str, ...]
     nominal_plant: str = "plant"  # one of NOMINAL_PLANTS: the model the link factors multiply
+    joints: dict = field(default_factory=dict)  # JOINT_FIELDS name -> (n_arm,) Dist | None
 
     def draw(self, seed: int, index: int) -> Draw:
         """Return the draw of run ``index`` of a campaign with ``seed`` (depends on both only)."""
@@ -105,10 +109,14 @@ class DispersionSpec:
             dist = self.sensors["delay_steps"]
             sensor["delay_steps"] = (int(rng.integers(int(dist.a), int(dist.b) + 1))
                                      if dist.kind == "uniform" else int(dist.a))
-        for name in ("torque_scale", "torque_bias"):
-            if name in self.sensors:
-                sensor[name] = tuple(float(x) for x in self.sensors[name].draw(rng, n))
-        if self.sensors:
+        for name in ("torque_scale", "torque_bias"):  # joint by joint, in chain order
+            if name in self.joints:
+                sensor[name] = tuple(float(dist.draw(rng)) for dist in self.joints[name])
+        if "armature" in self.joints:
+            d.armature = {j: float(dist.draw(rng)) for j, dist in
+                          zip(self.arm_joint_names, self.joints["armature"], strict=True)
+                          if dist is not None}
+        if self.sensors or self.joints:
             sensor["seed"] = int(rng.integers(2 ** 63 - 1))
         d.sensor = SensorActuatorModel(**sensor)
         return d
@@ -122,6 +130,7 @@ class Draw:
     mass_scale: dict = field(default_factory=dict)  # link -> factor
     inertia_scale: dict = field(default_factory=dict)  # link -> factor
     com_offset: dict = field(default_factory=dict)  # link -> (3,) [m], link frame
+    armature: dict = field(default_factory=dict)  # joint -> plant rotor inertia [kg m^2]
     phi0_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_dof,) + phi0
     dphi0_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n_dof,) + dphi0
     sensor: SensorActuatorModel = field(default_factory=SensorActuatorModel)
@@ -130,10 +139,11 @@ class Draw:
 
     @property
     def changes_plant(self) -> bool:
-        """True when a mass, an inertia or a centre of mass differs from the nominal plant."""
+        """True when a mass, an inertia, a centre of mass or an armature is drawn."""
         return (any(v != 1.0 for v in self.mass_scale.values())
                 or any(v != 1.0 for v in self.inertia_scale.values())
-                or any(np.any(v != 0.0) for v in self.com_offset.values()))
+                or any(np.any(v != 0.0) for v in self.com_offset.values())
+                or bool(self.armature))
 
     def values(self) -> dict:
         """Return the drawn values as flat named columns (in draw order)."""
@@ -157,6 +167,7 @@ class Draw:
         for name in ("torque_scale", "torque_bias"):
             for j, val in enumerate(getattr(s, name)):
                 out[f"{name}.{self.arm_joint_names[j]}"] = val
+        out.update({f"armature.{j}": v for j, v in self.armature.items()})
         out["sensors.seed"] = int(s.seed)
         return out
 
@@ -213,11 +224,19 @@ def nominal_plant_robot(scenario: Scenario, nominal_plant: str = "plant") -> Rob
 
 
 def dispersed_robot(nominal: RobotModel, draw: Draw) -> RobotModel:
-    """Return the plant model of a draw (``nominal`` itself when the draw leaves it unchanged)."""
+    """
+    Return the plant model of a draw (``nominal`` itself when the draw leaves it unchanged).
+
+    The draw's armature replaces the nominal's on the joints it names; the others keep the
+    nominal's (e.g. the scenario's ``plant.armature``).
+    """
     if not draw.changes_plant:
         return nominal
+    armature = dict(zip(nominal.arm_joint_names, nominal.joint_armature, strict=True))
+    armature.update(draw.armature)
     return load_robot(urdf_path=nominal.urdf_path, output_frame=nominal.output_frame,
-                      base_order=nominal.base_order, urdf_xml=dispersed_urdf(nominal, draw))
+                      base_order=nominal.base_order, urdf_xml=dispersed_urdf(nominal, draw),
+                      armature=armature)
 
 
 def initial_state(scenario: Scenario, draw: Draw) -> tuple[np.ndarray, np.ndarray]:

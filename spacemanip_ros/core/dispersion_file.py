@@ -16,11 +16,19 @@ File layout (every key optional except that distributions need their parameters)
                                                               # not on the base (refused there)
     initial_state: {base_linear_rate: D, base_angular_rate: D, joint_offset: D}
     sensors: {joint_position_sigma: D, ..., delay_steps: D, torque_scale: D, torque_bias: D}
+    joints:                           # '*' = every arm joint; a joint name overrides it
+      '*': {torque_scale: D, torque_bias: D, armature: D}     # gain, offset [Nm], kg m^2
 
 with each ``D`` one of ``{dist: uniform, low: a, high: b}``, ``{dist: normal, mean: m, sigma:
 s}`` (mean defaults to the nominal value: 1 for scales, 0 otherwise) or ``{dist: fixed, value:
-v}``. Vectors (``com_offset``, rates, joint offsets, ``torque_scale``/``torque_bias``) draw
-each component independently from ``D``.
+v}``. Vectors (``com_offset``, rates, joint offsets) draw each component independently from
+``D``.
+
+The actuator fields are per joint: ``joints`` sizes them joint by joint (e.g. a shoulder drive's
+offset ten times a wrist's); ``sensors.torque_scale`` / ``sensors.torque_bias`` are the
+every-joint shorthand (``joints.'*'``), and giving a field in both places is refused. A drawn
+``armature`` (the plant's rotor inertia, >= 0) replaces the scenario's ``plant.armature`` on
+that joint; the controller's model never has it.
 
 ``nominal_plant`` says which of the scenario's two models the link dispersions are about:
 ``plant`` (its plant masses, e.g. Table 3: the truth dispersed) or ``controller`` (the
@@ -36,18 +44,20 @@ import os
 import numpy as np
 import yaml
 
-from .dispersion import LINK_FIELDS, NOMINAL_PLANTS, DispersionSpec, Dist
+from .dispersion import JOINT_FIELDS, LINK_FIELDS, NOMINAL_PLANTS, DispersionSpec, Dist
 from .errors import SpacemanipError
 from .measurement import SIGMA_FIELDS
 from .robot import RobotModel, config_path
 
 INITIAL_FIELDS = ("base_linear_rate", "base_angular_rate", "joint_offset")
-SENSOR_FIELDS = (*SIGMA_FIELDS, "delay_steps", "torque_scale", "torque_bias")
+#: The actuator fields ``sensors`` also takes, as the every-joint shorthand of ``joints``.
+SENSOR_JOINT_FIELDS = ("torque_scale", "torque_bias")
+SENSOR_FIELDS = (*SIGMA_FIELDS, "delay_steps", *SENSOR_JOINT_FIELDS)
 SUCCESS_FIELDS = ("final_position_error", "final_rotation_error", "max_torque",
                   "max_joint_speed")
 CONVERGE_FIELDS = ("position_error", "rotation_error")
 TOP_FIELDS = ("name", "description", "nominal_plant", "success", "converge", "links",
-              "initial_state", "sensors")
+              "initial_state", "sensors", "joints")
 #: Thresholds of the time to converge when the file gives none [m, rad].
 DEFAULT_CONVERGE = {"position_error": 1e-3, "rotation_error": 1e-3}
 _SCALES = ("mass_scale", "inertia_scale", "torque_scale")
@@ -118,6 +128,9 @@ def _check_support(path: str, key: str, d: dict, dist: Dist, field_name: str) ->
     low = dist.a if dist.kind != "normal" else dist.a - 6.0 * dist.b
     if field_name in ("mass_scale", "inertia_scale") and not low > 0.0:
         raise DispersionError(path, key, d, "a scale must stay > 0 (normal: mean - 6 sigma)")
+    if field_name == "armature" and not low >= 0.0:
+        raise DispersionError(path, key, d, "a rotor inertia must stay >= 0 (normal: mean - 6 "
+                              "sigma)")
     if field_name in SIGMA_FIELDS:
         if dist.kind == "normal":
             raise DispersionError(path, key, d, "a noise standard deviation takes fixed or "
@@ -215,6 +228,8 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
                _mapping(path, "initial_state", doc.get("initial_state"), INITIAL_FIELDS).items()}
     sensors = {k: _dist(path, f"sensors.{k}", v, k) for k, v in
                _mapping(path, "sensors", doc.get("sensors"), SENSOR_FIELDS).items()}
+    joints = _joints(path, doc.get("joints"), robot.arm_joint_names,
+                     {k: sensors.pop(k) for k in SENSOR_JOINT_FIELDS if k in sensors})
     converge = dict(DEFAULT_CONVERGE)
     converge.update(_bounds(path, "converge", doc.get("converge"), CONVERGE_FIELDS))
     return DispersionSpec(
@@ -224,5 +239,35 @@ def load_dispersions(name_or_path: str, robot: RobotModel) -> DispersionSpec:
         sensors=sensors, success=_bounds(path, "success", doc.get("success"), SUCCESS_FIELDS),
         converge=converge, arm_joint_names=tuple(robot.arm_joint_names),
         base_order=tuple(robot.base_order),
-        nominal_plant=_nominal_plant(path, doc.get("nominal_plant")))
+        nominal_plant=_nominal_plant(path, doc.get("nominal_plant")), joints=joints)
+
+
+def _joints(path: str, val: object, joint_names: list[str], every_joint: dict) -> dict:
+    """
+    Return ``{field: (Dist per arm joint)}`` from the ``joints`` section.
+
+    ``every_joint`` holds the fields ``sensors`` gave for all joints; a field given there and
+    in ``joints`` is refused. A joint's own entry overrides ``'*'``. A joint left out gets the
+    nominal gain 1 and offset 0 (a fixed draw, no randomness), and no armature entry (None: it
+    keeps the plant's).
+    """
+    doc = _mapping(path, "joints", val, ("*", *joint_names))
+    own = {j: _mapping(path, f"joints.{j}", doc.get(j), JOINT_FIELDS) for j in ("*", *joint_names)}
+    out = {}
+    for name in JOINT_FIELDS:
+        where = [j for j in own if name in own[j]]
+        if name in every_joint and where:
+            raise DispersionError(path, f"joints.{where[0]}.{name}", own[where[0]][name],
+                                  f"also given as sensors.{name} (the every-joint shorthand): "
+                                  "give it in one place")
+        default = every_joint.get(name)
+        if "*" in where:
+            default = _dist(path, f"joints.*.{name}", own["*"][name], name)
+        dists = tuple(_dist(path, f"joints.{j}.{name}", own[j][name], name) if name in own[j]
+                      else default for j in joint_names)
+        if any(d is not None for d in dists):  # an undispersed joint keeps its nominal
+            nominal = None if name == "armature" else Dist(
+                "fixed", 1.0 if name == "torque_scale" else 0.0)
+            out[name] = tuple(nominal if d is None else d for d in dists)
+    return out
 

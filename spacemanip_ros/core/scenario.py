@@ -58,8 +58,11 @@ class Scenario:
     safety: str = D.SAFETY
     guards: Guards = field(default_factory=Guards)
     #: The plant's rotor (reflected) inertia per joint ``{joint: kg m^2}`` (key
-    #: ``plant.armature``; None: none). The controller's model leaves it out, as a model does.
+    #: ``plant.armature``; None: none).
     plant_armature: dict | None = None
+    #: The controller's estimate of it (key ``controller.armature``; None: the model has none,
+    #: so a plant armature is then all model error).
+    controller_armature: dict | None = None
     _robots: dict = field(default_factory=dict, repr=False)
 
     def _robot(self, masses: str | dict | None, armature: dict | None = None) -> RobotModel:
@@ -74,8 +77,8 @@ class Scenario:
         return self._robot(self.plant_masses, self.plant_armature)
 
     def controller_robot(self) -> RobotModel:
-        """Return the controller's model (the estimated masses)."""
-        return self._robot(self.controller_masses)
+        """Return the controller's model (the estimated masses and rotor inertia)."""
+        return self._robot(self.controller_masses, self.controller_armature)
 
     def make_trajectory(self, g_start: np.ndarray) -> Trajectory:
         """Return the scenario's trajectory starting at the output pose ``g_start``."""
@@ -235,8 +238,9 @@ def load_scenario(name_or_path: str) -> Scenario:
         description=_text(doc.get("description", ""), path, "description", "a string", True),
         source_path=os.path.abspath(path), urdf_path=urdf_path, output_frame=output_frame,
         plant_masses=_masses(plant_d.get("masses"), path, "plant.masses"),
-        plant_armature=_armature(plant_d.get("armature"), path),
+        plant_armature=_armature(plant_d.get("armature"), path, "plant.armature"),
         controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
+        controller_armature=_armature(ctrl_d.get("armature"), path, "controller.armature"),
         substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
         plant_dynamics=_dynamics(plant_d.get("dynamics", D.DYNAMICS), path, "plant.dynamics"),
         dt=_positive(_get(ctrl_d, "dt", path, "controller"), path, "controller.dt"),
@@ -289,25 +293,28 @@ def _load_robots(scen: Scenario, path: str) -> RobotModel:
 
     :returns: The controller's model.
     """
-    for name, masses, armature in (("plant.masses", scen.plant_masses, scen.plant_armature),
-                                   ("controller.masses", scen.controller_masses, None)):
+    for role, masses, armature in (("plant", scen.plant_masses, scen.plant_armature),
+                                   ("controller", scen.controller_masses,
+                                    scen.controller_armature)):
         try:
             scen._robot(masses, armature)
         except URDFError as exc:
-            field = (name if exc.what.startswith("masses") else "plant.armature"
+            field = (f"{role}.masses" if exc.what.startswith("masses") else f"{role}.armature"
                      if exc.what.startswith("armature") else "robot.output_frame"
                      if exc.what.startswith("output frame") else "robot.urdf")
             raise ScenarioError(path, field, str(exc)) from exc
     return scen.controller_robot()
 
 
-def _armature(val: object, path: str) -> dict | None:
-    """Return ``plant.armature`` as ``{joint: kg m^2}`` (values checked by ``load_robot``)."""
+def _armature(val: object, path: str, name: str) -> dict | None:
+    """Return ``plant.armature`` / ``controller.armature`` as ``{joint: kg m^2}``.
+
+    The values are checked by ``load_robot``.
+    """
     if val is None:
         return None
     if not isinstance(val, dict):
-        raise ScenarioError(path, "plant.armature", f"expected a mapping {{joint: kg m^2}}, got "
-                            f"{val!r}")
+        raise ScenarioError(path, name, f"expected a mapping {{joint: kg m^2}}, got {val!r}")
     return dict(val)
 
 
