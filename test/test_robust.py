@@ -84,6 +84,24 @@ def _hold_run(bias: np.ndarray, guards: dict, steps: int = 150, dq0: np.ndarray 
     return run_closed_loop(plant, ctrl, traj, scen.dt, steps, "hold", sensor), infos
 
 
+def test_compiled_observer_step_equals_the_numpy_step():
+    """The compiled step (numba) and the numpy step of eqs. (R2b)-(R2c) agree to rounding."""
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(4)
+    n, limits = 7, np.full(7, 2.0)
+    compiled, numpy_ = (TorqueObserver(n, 0.01, 0.04, compiled=c) for c in (True, False))
+    assert compiled._step is not numpy_._step
+    for _ in range(50):  # large residuals too, so the clipping acts
+        A = rng.standard_normal((n, n))
+        M, h, tau, dq = A @ A.T + np.eye(n), rng.standard_normal(n), rng.standard_normal(n), \
+            rng.standard_normal(n)
+        for obs in (compiled, numpy_):
+            obs.update(dq, limits)
+            obs.remember(dq, M, h, tau)
+        np.testing.assert_allclose(compiled.estimate, numpy_.estimate, rtol=0, atol=1e-12)
+    assert np.abs(compiled.estimate).max() == 2.0  # clipped at the limit at the end
+
+
 def test_observer_estimates_an_actuator_offset_and_cancels_it():
     """A wrist offset of 2 mNm (and 0.2 Nm on the shoulder): the estimate converges to it.
 

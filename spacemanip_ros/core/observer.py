@@ -26,7 +26,46 @@ new, which the filter tolerates while ``T_o`` is longer than the delay (docs/rob
 
 from __future__ import annotations
 
+import importlib.util
+from collections.abc import Callable
+
 import numpy as np
+
+
+def observer_step(estimate: np.ndarray, M: np.ndarray, h: np.ndarray, tau: np.ndarray,
+                  dq_prev: np.ndarray, dq: np.ndarray, inv_dt: float, alpha: float,
+                  limits: np.ndarray, sample: np.ndarray) -> None:
+    """Advance ``estimate`` in place by eqs. (R2b)–(R2c), clipped to ``limits`` (numpy)."""
+    np.subtract(dq, dq_prev, out=sample)
+    sample *= inv_dt
+    sample[:] = M @ sample
+    sample += h
+    sample -= tau
+    sample -= estimate
+    sample *= alpha
+    estimate += sample
+    np.clip(estimate, -limits, limits, out=estimate)
+
+
+def _compiled_step() -> Callable | None:
+    """Return the compiled :func:`observer_step` (one call, no temporaries), None without numba."""
+    if importlib.util.find_spec("numba") is None:
+        return None
+    import numba  # noqa: PLC0415 - optional dependency
+
+    @numba.njit(cache=True, nogil=True)
+    def step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits, sample):  # noqa: ANN001
+        n = estimate.shape[0]
+        for i in range(n):
+            sample[i] = (dq[i] - dq_prev[i]) * inv_dt
+        for i in range(n):
+            r = h[i] - tau[i]
+            for j in range(n):
+                r += M[i, j] * sample[j]
+            e = estimate[i] + alpha * (r - estimate[i])
+            estimate[i] = min(max(e, -limits[i]), limits[i])
+
+    return step
 
 
 class TorqueObserver:
@@ -36,9 +75,13 @@ class TorqueObserver:
     :param n: Number of arm joints.
     :param dt: Control period [s].
     :param time_constant: ``T_o`` [s] (> 0).
+    :param compiled: Use the compiled step (numba) when it is installed; False: numpy. Both
+        compute the same to rounding (``test_robust``).
     """
 
-    def __init__(self, n: int, dt: float, time_constant: float) -> None:
+    _compiled: Callable | None = None
+
+    def __init__(self, n: int, dt: float, time_constant: float, compiled: bool = True) -> None:
         if not time_constant > 0.0:
             raise ValueError(f"observer time constant must be > 0, got {time_constant}")
         self.alpha = dt / (time_constant + dt)
@@ -48,6 +91,9 @@ class TorqueObserver:
         self._dq, self._tau = np.zeros(n), np.zeros(n)
         self._sample = np.zeros(n)
         self._have_previous = False
+        if compiled and TorqueObserver._compiled is None:
+            TorqueObserver._compiled = _compiled_step() or observer_step
+        self._step = (TorqueObserver._compiled or observer_step) if compiled else observer_step
 
     def reset(self) -> None:
         """Forget the estimate and the previous period (a new run, or a controller reset)."""
@@ -67,16 +113,8 @@ class TorqueObserver:
         estimate is kept as it is.
         """
         if self._have_previous:
-            s = self._sample
-            np.subtract(dq, self._dq, out=s)
-            s *= 1.0 / self.dt
-            s[:] = self._M @ s
-            s += self._h
-            s -= self._tau
-            s -= self.estimate
-            s *= self.alpha
-            self.estimate += s
-            np.clip(self.estimate, -limits, limits, out=self.estimate)
+            self._step(self.estimate, self._M, self._h, self._tau, self._dq, dq, 1.0 / self.dt,
+                       self.alpha, limits, self._sample)
         return self.estimate
 
     def remember(self, dq: np.ndarray, M: np.ndarray, h: np.ndarray, tau_sent: np.ndarray
