@@ -54,7 +54,7 @@ def _compiled_step() -> Callable | None:
     import numba  # noqa: PLC0415 - optional dependency
 
     @numba.njit(cache=True, nogil=True)
-    def step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits, sample):  # noqa: ANN001
+    def step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits, sample):
         n = estimate.shape[0]
         for i in range(n):
             sample[i] = (dq[i] - dq_prev[i]) * inv_dt
