@@ -36,6 +36,10 @@ sensors:
   base_angular_velocity_sigma: {dist: fixed, value: 5.0e-5}
   delay_steps: {dist: fixed, value: 1}
   torque_scale: {dist: normal, mean: 1.0, sigma: 0.03}
+joints:
+  wrist_y: {torque_bias: {dist: normal, sigma: 0.02},
+            armature: {dist: uniform, low: 0.016, high: 0.024}}
+  elbow_x: {armature: {dist: uniform, low: 0.112, high: 0.168}}
 """
 
 
@@ -47,17 +51,19 @@ def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch):
         __file__))) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     path = write(tmp_path, "everything.yaml", EVERYTHING)
     out = os.path.join(tmp_path, "camp")
-    campaign.run_campaign("trapezoid", path, 2, seed=4, output=out, workers=1, duration=0.5,
-                          figures=False)
+    # The geared arm: the controller's model has the drives' rotor inertia, the plant the drawn.
+    campaign.run_campaign("trapezoid_geared", path, 2, seed=4, output=out, workers=1,
+                          duration=0.5, figures=False)
     task = campaign.task_of(out)
     res = campaign.replay_ros(task, 1, os.path.join(out, "replay-1"))
     assert res["steps"] == res["offline_steps"] == 50
     assert res["max_torque_difference"] <= 1e-9, res
     # The draw matters: the nominal run's torques differ from the recorded ones.
-    scen = sm.load_scenario("trapezoid")
+    scen = sm.load_scenario("trapezoid_geared")
     scen.duration = 0.5
     nominal = sm.run_scenario(scen)
     _, offline = campaign.replay_offline(task, 1)
     assert float(np.abs(nominal.tau - offline.tau).max()) > 1e-3
-    assert load_dispersions(path, scen.plant_robot()).sensors  # the sensors were dispersed
+    spec = load_dispersions(path, scen.plant_robot())
+    assert spec.sensors and spec.draw(task.seed, 1).armature  # sensors and rotor inertia drawn
     assert os.path.isfile(os.path.join(res["bag"], "metadata.yaml"))

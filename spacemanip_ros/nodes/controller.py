@@ -77,7 +77,13 @@ from .convert import (
 )
 from .frames import frame_params
 from .params import Param, finite_list
-from .setup_model import MODEL_PARAMS, load_model, load_scenario_param, masses_param
+from .setup_model import (
+    MODEL_PARAMS,
+    armature_param,
+    load_model,
+    load_scenario_param,
+    masses_param,
+)
 
 COMMAND_TOPIC = "effort_controller/commands"
 #: Run-time settable parameters (applied at the next control step).
@@ -96,6 +102,7 @@ def _gain(value: list) -> str | None:
 PARAMS = [
     *MODEL_PARAMS,
     masses_param("controller_masses", "controller"),
+    armature_param("controller"),
     *(Param(k, None, f"Gain {k} (eqs. 105-110): 1 or 6 numbers (unset: the scenario's); "
             "settable at run time (Theorem 1 checked)", type_=DOUBLE_ARRAY, validator=_gain)
       for k in ("kp", "kd", "ki")),

@@ -40,6 +40,13 @@ def masses_param(name: str, role: str) -> Param:
                  choices=("", "table2", "table3"), read_only=True)
 
 
+def armature_param(role: str) -> Param:
+    """Return the ``<role>_armature`` parameter: rotor inertia per arm joint, unset: scenario's."""
+    return Param(f"{role}_armature", None, f"Rotor (reflected) inertia of the {role} model per "
+                 f"arm joint, URDF joint order [kg m^2] (unset: the scenario's {role}.armature "
+                 "or none)", type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True)
+
+
 def initial_state_params() -> list[Param]:
     """Return the initial-state parameters (unset: the scenario's, else zeros)."""
     return [
@@ -72,12 +79,16 @@ def load_model(values: dict, scenario: Scenario | None, masses_key: str,
     Return the robot model from the parameters, falling back on the scenario.
 
     :param masses_key: Name of the masses parameter (``plant_masses``/``controller_masses``).
-    :param role: ``"plant"`` or ``"controller"`` (which scenario model is the fallback).
+    :param role: ``"plant"`` or ``"controller"`` (which scenario model is the fallback; the
+        ``<role>_armature`` parameter, else the scenario's, gives the rotor inertia).
     """
     masses = values.get(masses_key) or None
+    armature = values.get(f"{role}_armature") or None
     explicit = values["robot_description"] or values["urdf_path"] or values["output_frame"]
-    if scenario is not None and not explicit and masses is None:
+    if scenario is not None and not explicit and masses is None and armature is None:
         return scenario.plant_robot() if role == "plant" else scenario.controller_robot()
+    if armature is None and scenario is not None:
+        armature = scenario.plant_armature if role == "plant" else scenario.controller_armature
     if masses is None:
         if scenario is not None:
             masses = scenario.plant_masses if role == "plant" else scenario.controller_masses
@@ -88,7 +99,7 @@ def load_model(values: dict, scenario: Scenario | None, masses_key: str,
         scenario.output_frame if scenario is not None else None)
     return sm.load_robot(urdf_path=None if values["robot_description"] else urdf_path,
                          output_frame=output_frame, masses=masses,
-                         urdf_xml=values["robot_description"] or None)
+                         urdf_xml=values["robot_description"] or None, armature=armature)
 
 
 def _angles(values: dict, key: str, n: int, fallback: np.ndarray) -> np.ndarray:

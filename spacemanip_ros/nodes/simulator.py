@@ -75,6 +75,7 @@ from .params import Param, finite_list
 from .setup_model import (
     DOUBLE_ARRAY,
     MODEL_PARAMS,
+    armature_param,
     initial_state,
     initial_state_params,
     load_model,
@@ -89,6 +90,7 @@ STEADY = RosClock(clock_type=ClockType.STEADY_TIME)
 PARAMS = [
     *MODEL_PARAMS,
     masses_param("plant_masses", "plant"),
+    armature_param("plant"),
     *initial_state_params(),
     Param("dt", 0.0, "Period of state publication and zero-order hold [s] (0: the scenario's, "
           "else 0.01)", low=0.0, high=10.0, read_only=True),

@@ -39,6 +39,7 @@ from spacemanip_ros.core.control import law_terms
 from spacemanip_ros.core.control_defaults import SAFETY_CHOICES
 from spacemanip_ros.core.dispersion import (
     DispersionSpec,
+    dispersed_robot,
     dispersed_urdf,
     initial_state,
     nominal_plant_robot,
@@ -315,21 +316,24 @@ def ros_overrides(task: CampaignTask, index: int, out_dir: str) -> dict:
     """
     Return the node parameters that make the three nodes run the draw of run ``index``.
 
-    They set the dispersed plant URDF (written to ``out_dir``), the initial state, the sensor
-    model and the task's controller law.
+    They set the dispersed plant URDF (written to ``out_dir``) and rotor inertia, the initial
+    state, the sensor model and the task's controller law.
     """
     scen, spec = load_task(task)
     draw = spec.draw(task.seed, index)
     urdf = os.path.join(out_dir, "plant.urdf")
+    nominal = nominal_plant_robot(scen, spec.nominal_plant)
     with open(urdf, "w", encoding="utf-8") as f:
-        f.write(dispersed_urdf(nominal_plant_robot(scen, spec.nominal_plant), draw))
+        f.write(dispersed_urdf(nominal, draw))
+    # A URDF has no rotor inertia: the plant's (scenario's, or drawn) goes as a parameter.
+    plant_armature = dispersed_robot(nominal, draw).joint_armature.tolist()
     phi0, dphi0 = initial_state(scen, draw)
     state = {"base": phi0[:6].tolist(), "arm": phi0[6:].tolist(),
              "base_rate": dphi0[:6].tolist(), "arm_rate": dphi0[6:].tolist()}
-    nominal = asdict(SensorActuatorModel())
-    sim = {"urdf_path": urdf, "plant_masses": "table2", **state,
-           **{f"measurement.{k}": (list(v) if isinstance(v, tuple) else v)
-              for k, v in asdict(draw.sensor).items() if v != nominal[k]}}
+    off = asdict(SensorActuatorModel())
+    sim = {"urdf_path": urdf, "plant_masses": "table2", "plant_armature": plant_armature,
+           **state, **{f"measurement.{k}": (list(v) if isinstance(v, tuple) else v)
+                       for k, v in asdict(draw.sensor).items() if v != off[k]}}
     if task.duration:
         sim["duration"] = float(task.duration)
     out = {"simulator": sim, "trajectory": {k: list(v) for k, v in state.items()}}
