@@ -339,6 +339,9 @@ class ControllerNode(LifecycleNode):
         """
         Reset the controller when ``topic``'s stamps go back (a simulator reset or restart).
 
+        Called for validated messages only: a stray message (NaN, the stamp 0 of a hand-typed
+        ``ros2 topic pub``) is rejected and resets nothing.
+
         Compared with the same topic's previous stamp, not with the last answered state: the
         joint state and the odometry come from two writers, and over a network (jitter, a
         partition healing) an odometry may arrive after a newer joint state was answered.
@@ -360,13 +363,13 @@ class ControllerNode(LifecycleNode):
         if not self.active:
             return
         stamp = time_to_ns(msg.header.stamp)
-        self._check_time(self.js_topic, stamp)
-        self.last_js_stamp, self.js_wall = stamp, time.monotonic()
         try:
             q, dq = parse_joint_state(msg, self.index, self.js_topic)
-        except InputError as exc:
+        except InputError as exc:  # a rejected message changes no state, its stamp neither
             self._reject(self.js_topic, exc, stamp)
             return
+        self._check_time(self.js_topic, stamp)
+        self.last_js_stamp, self.js_wall = stamp, time.monotonic()
         self._accept(self.js_topic)
         self._store(self.js, stamp, (q, dq))
         if stamp == self.answered:
@@ -378,7 +381,6 @@ class ControllerNode(LifecycleNode):
         if not self.active:
             return
         stamp = time_to_ns(msg.header.stamp)
-        self._check_time(self.odom_topic, stamp)
         try:
             g_s0, V_b = parse_odom(msg, self.odom_topic)
             theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
@@ -386,6 +388,7 @@ class ControllerNode(LifecycleNode):
         except (InputError, sm.SingularBaseError) as exc:
             self._reject(self.odom_topic, exc, stamp)
             return
+        self._check_time(self.odom_topic, stamp)  # only a validated message can be a reset
         self.theta_prev = theta
         self._accept(self.odom_topic)
         self._store(self.odom, stamp, (theta, dtheta))

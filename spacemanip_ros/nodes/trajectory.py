@@ -34,6 +34,7 @@ from .convert import (
     InputError,
     check_frame,
     ns_to_s,
+    parse_joint_state,
     pose_from_msg,
     pose_stamped,
     reference_msg,
@@ -84,6 +85,7 @@ class TrajectoryNode(Node):
         robot = load_model(self.params.values, scen, "controller_masses", "controller")
         phi0, _ = initial_state(self.params.values, robot, scen)
         self.frame = robot.output_frame
+        self.index = {n: i for i, n in enumerate(robot.arm_joint_names)}
         g_start = sm.forward_kinematics(robot, phi0)
         self.base_traj: Trajectory = scen.make_trajectory(g_start) if scen else Hold(g_start)
         self.traj, self.origin_ns, self.now_ns = self.base_traj, 0, 0
@@ -100,8 +102,8 @@ class TrajectoryNode(Node):
             src = self.create_subscription(Clock, "/clock", lambda m: self._on_time(m.clock),
                                            QOS_NEWEST)
         else:
-            src = self.create_subscription(JointState, "joint_states",
-                                           lambda m: self._on_time(m.header.stamp), QOS_NEWEST)
+            src = self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                           QOS_NEWEST)
         self.goal_sub = self.create_subscription(PoseStamped, "ee/goal", self._on_goal,
                                                  QOS_STREAM)
         self.create_timer(1.0, self.diag.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -112,6 +114,15 @@ class TrajectoryNode(Node):
 
     def _sample(self, stamp_ns: int) -> Reference:
         return self.traj.sample(ns_to_s(stamp_ns - self.origin_ns))
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        """Take the plant's time from a valid joint state only (a stray one moves no clock)."""
+        try:
+            parse_joint_state(msg, self.index, "joint_states")
+        except InputError as exc:
+            self.get_logger().warn(f"ignored as a time source: {exc}", throttle_duration_sec=1.0)
+            return
+        self._on_time(msg.header.stamp)
 
     def _on_time(self, stamp: Time) -> None:
         if not self.out.ready():
