@@ -17,6 +17,7 @@ from test_nodes_bad_input import command_for, controller_error, good_messages
 from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.input_assembly import reference_at
 from spacemanip_ros.core.lie import quat_from_rot
 
 pytestmark = pytest.mark.dds
@@ -77,15 +78,23 @@ def _ask(probe: Probe, msgs: dict, keys: tuple, stamp: int, since: int) -> list:
                 raise
 
 
-def _offline(scen: sm.Scenario, robot, msgs: dict, **overrides) -> np.ndarray:
-    """Return the command a fresh offline controller computes from the same messages."""
+def _offline(scen: sm.Scenario, robot, msgs: dict, stamp: int | None = None,
+             **overrides) -> np.ndarray:
+    """
+    Return the command a fresh offline controller computes from the same messages.
+
+    :param stamp: The state's stamp, when the reference carries another one: the reference is
+        then brought to it (``input_assembly.reference_at``), as the node does in ``latest``.
+    """
     ctrl = scen.make_controller(**overrides)
     ref = msgs["ref"]
     g = np.eye(4)
     g[:3, :3] = sm.core.lie.rot_from_quat(np.asarray(ref["q"]))
     g[:3, 3] = ref["p"]
-    tau, _ = ctrl.step(scen.phi0, scen.dphi0, sm.Reference(g, np.asarray(ref["v"]),
-                                                          np.asarray(ref["a"])))
+    reference = sm.Reference(g, np.asarray(ref["v"]), np.asarray(ref["a"]))
+    if stamp is not None:
+        reference, _ = reference_at({ref["stamp"]: reference}, stamp, 10**9)
+    tau, _ = ctrl.step(scen.phi0, scen.dphi0, reference)
     return tau
 
 
@@ -102,15 +111,21 @@ def test_bad_parameter_is_refused():
 
 
 def test_sync_latest_and_fixed_momentum(rig_latest):
-    """The state at stamp k pairs with a reference of another stamp; ``momentum`` is MU."""
+    """
+    The state at stamp 0 takes a reference of another stamp, brought to its own; ``momentum``.
+
+    The reference stamped 1 ms is propagated back to the state's stamp with its twist: the
+    command is the offline one for that reference (and not for the unpropagated one).
+    """
     probe, scen, robot = rig_latest
     msgs = good_messages(scen, robot, 0)
-    msgs["ref"]["stamp"] = 123  # never equal to a state stamp: exact sync would not answer
+    msgs["ref"]["stamp"] = 1_000_000  # never equal to a state stamp: exact sync would not answer
     mark = probe.mark()
     tau = np.array(_ask(probe, msgs, ("ref", "odom", "js"), 0, mark))
-    expected = _offline(scen, robot, msgs, momentum=MU)
+    expected = _offline(scen, robot, msgs, 0, momentum=MU)
     assert np.abs(tau - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
-    assert np.abs(expected - _offline(scen, robot, msgs)).max() > 1e-3  # MU matters
+    assert np.abs(expected - _offline(scen, robot, msgs, 0)).max() > 1e-3  # MU matters
+    assert np.abs(expected - _offline(scen, robot, msgs, momentum=MU)).max() > 1e-6
 
 
 def test_late_odometry_is_not_a_reset(rig_latest):

@@ -468,7 +468,8 @@ class WorkspaceController:
         if self.observer is not None:
             self.observer.reset()
 
-    def step(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference) -> tuple[np.ndarray, dict]:
+    def step(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference,
+             period: float | None = None) -> tuple[np.ndarray, dict]:
         """
         Return the arm torques for the measured state and the desired output, and telemetry.
 
@@ -481,6 +482,8 @@ class WorkspaceController:
         :param phi: Measured generalized coordinates, shape (n_dof,).
         :param dphi: Measured generalized velocities, shape (n_dof,).
         :param ref: Desired pose, body twist and body acceleration.
+        :param period: The measured period since the previous step [s] (e.g. from the
+            states' stamps), for the integral (109) and the observer (R2); None: ``dt``.
         :returns: ``(tau, info)``: torques (n_arm,) and a dict with the
             :data:`TELEMETRY_FIELDS`, ``saturated`` (joint names), ``U``, ``V_e``, ``g_out``,
             ``V_out``, ``mu``, ``tau_demand`` and ``fault`` (str or None).
@@ -522,8 +525,9 @@ class WorkspaceController:
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()
+        dt = self.dt if period is None else float(period)
         if self.observer is not None:  # eq. (R2): tau = tau_law - d_hat
-            tau_demand -= self.observer.update(dq, self.tau_max)
+            tau_demand -= self.observer.update(dq, self.tau_max, dt)
         tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)
         if self.observer is not None:
             self.observer.remember(dq, T.M, T.h, tau)
@@ -533,10 +537,10 @@ class WorkspaceController:
         frozen = ((self.integral_hold and damped)
                   or (self.guards is not None and (damped or clamped or bool(over.any()))))
         if not frozen:
-            self.F_i = self.F_i + self.dt * (self.kp @ out[L.GRAD:L.GRAD + 6]
-                                             + self.kd @ out[L.V_E:L.V_E + 6])
+            self.F_i = self.F_i + dt * (self.kp @ out[L.GRAD:L.GRAD + 6]
+                                        + self.kd @ out[L.V_E:L.V_E + 6])
         elif self.guards is not None:  # eq. (S2): a frozen integral bleeds off
-            self.F_i = self.F_i * (1.0 - self.dt * self.guards.integral_leak)
+            self.F_i = self.F_i * (1.0 - dt * self.guards.integral_leak)
         names = self.robot.arm_joint_names
         sat = [n for n, o in zip(names, over, strict=True) if o] if over.any() else []
         info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist(), strict=True))

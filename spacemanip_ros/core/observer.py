@@ -84,6 +84,7 @@ class TorqueObserver:
     def __init__(self, n: int, dt: float, time_constant: float, compiled: bool = True) -> None:
         if not time_constant > 0.0:
             raise ValueError(f"observer time constant must be > 0, got {time_constant}")
+        self.time_constant = float(time_constant)
         self.alpha = dt / (time_constant + dt)
         self.dt = float(dt)
         self.estimate = np.zeros(n)
@@ -104,17 +105,25 @@ class TorqueObserver:
         """Keep the estimate but pair no sample across a gap (a faulted or skipped step)."""
         self._have_previous = False
 
-    def update(self, dq: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    def update(self, dq: np.ndarray, limits: np.ndarray, period: float | None = None
+               ) -> np.ndarray:
         """
         Advance the estimate with the rates ``dq`` measured now (eqs. R2b–R2c) and return it.
+
+        ``period`` is the time since the remembered rates [s] (None: ``dt``); ``alpha`` of
+        (R2c) follows it, ``dt / (T_o + dt)`` with the period as ``dt``.
 
         The estimate is clipped to the effort ``limits`` (n,). Without a remembered previous
         period (the first step, after a reset or a gap) the
         estimate is kept as it is.
         """
         if self._have_previous:
-            self._step(self.estimate, self._M, self._h, self._tau, self._dq, dq, 1.0 / self.dt,
-                       self.alpha, limits, self._sample)
+            if period is None or period == self.dt:
+                inv_dt, alpha = 1.0 / self.dt, self.alpha
+            else:
+                inv_dt, alpha = 1.0 / period, period / (self.time_constant + period)
+            self._step(self.estimate, self._M, self._h, self._tau, self._dq, dq, inv_dt, alpha,
+                       limits, self._sample)
         return self.estimate
 
     def remember(self, dq: np.ndarray, M: np.ndarray, h: np.ndarray, tau_sent: np.ndarray

@@ -50,6 +50,7 @@ from spacemanip_ros.core.control import (
     WorkspaceController,
     active_guards,
 )
+from spacemanip_ros.core.input_assembly import MODES, InputAssembler
 from spacemanip_ros.core.terms import DYNAMICS
 
 from .common import (
@@ -89,10 +90,6 @@ COMMAND_TOPIC = "effort_controller/commands"
 #: Run-time settable parameters (applied at the next control step).
 LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
 DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
-#: Stamps kept per input while waiting for the other inputs of the same stamp.
-BUFFER = 16
-
-
 def _gain(value: list) -> str | None:
     if value is not None and len(value) not in (0, 1, 6):
         return "needs 1 (scalar) or 6 (diagonal) numbers"
@@ -130,8 +127,12 @@ PARAMS = [
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
           validator=finite_list(6), read_only=True),
-    Param("sync", "exact", "Input pairing: exact (same stamp, lockstep) or latest",
-          choices=("exact", "latest"), read_only=True),
+    Param("sync", "exact", "Input pairing: exact (the three inputs of one stamp, every state in "
+          "order: lockstep) or latest (the newest joint state, the base state and reference "
+          "brought to its stamp; a plant at its own rate)", choices=MODES, read_only=True),
+    Param("max_input_gap", 0.02, "latest: the largest distance [s] between a base state or "
+          "reference and the joint-state stamp it is brought to (farther: the state is not "
+          "answered, and skipped when a newer one comes)", low=0.0, high=10.0, read_only=True),
     Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
           "torque)", low=1e-3, high=3600.0),
     WAIT_FOR_RECORDER,
@@ -299,25 +300,33 @@ class ControllerNode(LifecycleNode):
     # ---- inputs ---------------------------------------------------------------------------
 
     def _clear(self) -> None:
-        self.js: dict[int, tuple] = {}
-        self.odom: dict[int, tuple] = {}
-        self.ref: dict[int, object] = {}
+        self.inputs = InputAssembler(self.params["sync"], self.ctrl.dt,
+                                     self.params["max_input_gap"])
+        self._period_warned = False
         self.theta_prev: np.ndarray | None = None
         self.bad: dict[str, str] = {}
         self.last_js_stamp: int | None = None
         self.js_wall = 0.0
         self.stale_wall = -1e9
         self.last_reason, self.last_reason_wall = "", -1e9
-        self.answered: int | None = None
         self.last_stamp: dict[str, int] = {}  # per input topic (see _check_time)
         self.cached: np.ndarray = np.zeros(self.robot.n_arm)
         self.steps = 0
 
-    @staticmethod
-    def _store(buf: dict, stamp: int, item: object) -> None:
-        buf[stamp] = item
-        while len(buf) > BUFFER:
-            del buf[min(buf)]
+    @property
+    def odom(self) -> dict:
+        """Base states by stamp (the assembler's)."""
+        return self.inputs.base
+
+    @property
+    def ref(self) -> dict:
+        """References by stamp (the assembler's)."""
+        return self.inputs.refs
+
+    @property
+    def answered(self) -> int | None:
+        """Stamp of the newest answered state."""
+        return self.inputs.answered
 
     def _reject(self, topic: str, exc: Exception, stamp: int | None) -> None:
         reason = str(exc) if str(exc).startswith(topic) else f"{topic}: {exc}"
@@ -354,9 +363,8 @@ class ControllerNode(LifecycleNode):
         self.ctrl.reset()
         # Keep what already arrived for the new run (stamps up to this one: a reference for
         # t = 0 may come before the state that reveals the reset); drop the old run's.
-        self.js, self.odom, self.ref = ({s: v for s, v in buf.items() if s <= stamp}
-                                        for buf in (self.js, self.odom, self.ref))
-        self.answered, self.theta_prev = None, None
+        self.inputs.restart(stamp)
+        self.theta_prev = None
         self.last_stamp = {topic: stamp}  # the other topic's first stamp of the new run too
 
     def _on_js(self, msg: JointState) -> None:
@@ -371,11 +379,11 @@ class ControllerNode(LifecycleNode):
         self._check_time(self.js_topic, stamp)
         self.last_js_stamp, self.js_wall = stamp, time.monotonic()
         self._accept(self.js_topic)
-        self._store(self.js, stamp, (q, dq))
         if stamp == self.answered:
             self._publish_command(self.cached, stamp)  # a re-sent state: same answer
             return
-        self._try_compute(stamp)
+        self.inputs.add_joints(stamp, q, dq)
+        self._try_compute()
 
     def _on_odom(self, msg: Odometry) -> None:
         if not self.active:
@@ -391,8 +399,8 @@ class ControllerNode(LifecycleNode):
         self._check_time(self.odom_topic, stamp)  # only a validated message can be a reset
         self.theta_prev = theta
         self._accept(self.odom_topic)
-        self._store(self.odom, stamp, (theta, dtheta))
-        self._try_compute(stamp)
+        self.inputs.add_base(stamp, theta, dtheta)
+        self._try_compute()
 
     def _on_ref(self, msg: MultiDOFJointTrajectory) -> None:
         if not self.active:
@@ -405,32 +413,24 @@ class ControllerNode(LifecycleNode):
             self._reject(self.ref_topic, exc, stamp)
             return
         self._accept(self.ref_topic)
-        self._store(self.ref, stamp, ref)
-        self._try_compute(stamp)
+        self.inputs.add_reference(stamp, ref)
+        self._try_compute()
 
     # ---- control --------------------------------------------------------------------------
 
-    def _try_compute(self, stamp: int) -> None:
-        if self.params["sync"] == "latest" and self.js:
-            stamp = max(self.js)  # any input may complete the newest state's set
-        if self.bad or (self.answered is not None and stamp <= self.answered):
-            return
-        if not self.out.ready():
+    def _try_compute(self) -> None:
+        """Answer the state the assembler has complete (one instant's inputs), if any."""
+        if self.bad or not self.out.ready():
             return  # a re-sent state retries once the recorder is matched
-        if self.params["sync"] == "exact":
-            if stamp not in self.js or stamp not in self.odom or stamp not in self.ref:
-                return
-            js, odom, ref = self.js[stamp], self.odom[stamp], self.ref[stamp]
-        else:
-            if stamp not in self.js or not self.odom or not self.ref:
-                return
-            js, odom, ref = self.js[stamp], self.odom[max(self.odom)], self.ref[max(self.ref)]
+        aligned = self.inputs.next()
+        if aligned is None:
+            return
+        stamp = aligned.stamp
         if self.pending:
             self._apply_pending()
-        phi = np.concatenate([odom[0], js[0]])
-        dphi = np.concatenate([odom[1], js[1]])
+        self._check_period(aligned.period)
         try:
-            tau, info = self.ctrl.step(phi, dphi, ref)
+            tau, info = self.ctrl.step(aligned.phi, aligned.dphi, aligned.ref, aligned.period)
         except (np.linalg.LinAlgError, FloatingPointError) as exc:  # e.g. |dq| = 1e200 (fuzz)
             self.get_logger().error(f"control law failed on the inputs of t={ns_to_s(stamp):.3f}"
                                     f" s: {exc}: zero torque", throttle_duration_sec=1.0)
@@ -438,7 +438,7 @@ class ControllerNode(LifecycleNode):
             self._answer(stamp, self.zero)
             return
         self.steps += 1
-        self._answer(stamp, tau)
+        self._answer(stamp, tau, aligned)
         if info["fault"]:
             self.diag.set(ERROR, f"controller fault: {info['fault']}: zero torque")
         elif info["saturated"]:
@@ -451,6 +451,9 @@ class ControllerNode(LifecycleNode):
             self.diag.set(OK, "running")
         self.diag.stamp_ns = stamp
         self.diag.values.update(t=f"{ns_to_s(stamp):.6f}", steps=self.steps,
+                                aligned_steps=self.inputs.aligned_steps,
+                                skipped_states=self.inputs.skipped,
+                                period=f"{aligned.period:.6g}",
                                 manipulability=f"{info['manipulability']:.6g}",
                                 damping=f"{info['damping']:.6g}")
         if np.all(np.isfinite(info["g_out"])):
@@ -459,9 +462,21 @@ class ControllerNode(LifecycleNode):
         if np.all(np.isfinite(values)):
             self.pub_tel.publish(labelled_array(self.labels, values))
 
-    def _answer(self, stamp: int | None, tau: np.ndarray) -> None:
+    def _check_period(self, period: float) -> None:
+        """Say once when the states' period is not the controller's ``dt`` (by > 10 %)."""
+        dt = self.ctrl.dt
+        if not self._period_warned and abs(period - dt) > 0.1 * dt:
+            self._period_warned = True
+            self.get_logger().warn(
+                f"the states' period from their stamps is {period * 1e3:.3g} ms, not the "
+                f"controller's dt {dt * 1e3:.3g} ms: the integral and the observer use the "
+                "measured period (set dt to the plant's period to silence this)")
+            self.diag.values["period_warning"] = f"{period:.6g} s vs dt {dt:.6g} s"
+
+    def _answer(self, stamp: int | None, tau: np.ndarray, computed: object = None) -> None:
         if stamp is not None and (self.answered is None or stamp >= self.answered):
-            self.answered, self.cached = stamp, tau
+            self.inputs.mark_answered(stamp, computed)
+            self.cached = tau
         self._publish_command(tau, stamp)
 
     def _publish_command(self, tau: np.ndarray, stamp: int | None) -> None:
