@@ -305,6 +305,24 @@ def test_definition_text_follows_rosbag2() -> None:
     assert "\n\n" + "=" * 80 + "\nMSG: geometry_msgs/Pose\n" in text
 
 
+def test_definition_found_beside_a_package_on_the_python_path_only(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The layout of scripts/build_interfaces.sh's tf2_msgs (on PYTHONPATH, not on
+    # AMENT_PREFIX_PATH): without the lookup beside the module, /tf got an empty schema.
+    site = tmp_path / "lib" / "python3.11" / "site-packages"
+    (site / "spacemanip_probe_msgs").mkdir(parents=True)
+    (site / "spacemanip_probe_msgs" / "__init__.py").write_text("", encoding="utf-8")
+    msg_dir = tmp_path / "share" / "spacemanip_probe_msgs" / "msg"
+    msg_dir.mkdir(parents=True)
+    (msg_dir / "Frames.msg").write_text("geometry_msgs/TransformStamped[] transforms\n",
+                                        encoding="utf-8")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    text = message_definition("spacemanip_probe_msgs/msg/Frames")
+    assert text.startswith("geometry_msgs/TransformStamped[] transforms\n")
+    assert "MSG: geometry_msgs/TransformStamped\n" in text
+
+
 def test_three_readers_agree_with_what_was_written(offline_bag: Path) -> None:
     rows = three_routes(offline_bag)
     assert anyreader_count(offline_bag) == N * len(TEST_TOPICS)  # RIHS01 hashes check out

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import importlib.util
 import json
 import os
 import re
@@ -64,18 +65,41 @@ def share_directories() -> list[Path]:
     return out
 
 
+def package_share(package: str) -> Path | None:
+    """
+    Return the ``share`` directory of the prefix whose Python path holds package ``package``.
+
+    A ROS interface package installs its Python module in ``<prefix>/lib/pythonX.Y/
+    site-packages/<pkg>`` and its interface files in ``<prefix>/share/<pkg>``: this finds them
+    for a prefix that is on ``PYTHONPATH`` only (``scripts/build_interfaces.sh``'s tf2_msgs, a
+    colcon install used without its setup script). The package is located, not imported.
+
+    :param package: Top-level Python package name, e.g. ``tf2_msgs``.
+    :returns: ``<prefix>/share``, or None when the package is not found in such a layout.
+    """
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    site = Path(next(iter(spec.submodule_search_locations))).parent
+    if site.name not in ("site-packages", "dist-packages"):
+        return None
+    return site.parent.parent.parent / "share"
+
+
 def interface_file(type_name: str, suffix: str) -> Path:
     """
     Find ``share/<pkg>/<namespace>/<Type><suffix>`` for a type.
 
     :param type_name: ``pkg/msg/Type`` or ``pkg/Type``.
     :param suffix: File suffix, ``.msg`` or ``.json``.
-    :returns: Path of the first match in :func:`share_directories`.
+    :returns: Path of the first match in :func:`share_directories`, then in the share directory
+        beside the package's Python module (:func:`package_share`).
     :raises MessageTypeError: If no share directory holds the file.
     """
     package, namespace, name = split_type(type_name)
     searched = []
-    for share in share_directories():
+    own = package_share(package)
+    for share in [*share_directories(), *([own] if own is not None else [])]:
         path = share / package / namespace / f"{name}{suffix}"
         if path.is_file():
             return path
