@@ -17,14 +17,18 @@ from pathlib import Path
 import pytest
 import rclpy
 import test_bag_writer as sup
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from test_nodes_support import PY, Proc
+from test_nodes_support import PY, ROOT, Proc, log_dir, node
 
 from spacemanip_ros.bag.msgdef import message_class
 from spacemanip_ros.bag.recover import is_finished, recover_bag
 from spacemanip_ros.bag.source import bag_topics
 from spacemanip_ros.bag.topics import CONTRACT_TOPICS
+from spacemanip_ros.nodes.frames import tf_message_type
 
 
 def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
@@ -152,6 +156,75 @@ def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
     assert sorted(rows) == ["/ee/goal", "/elsewhere/odom"]
     assert [sup.index_of("/ee/goal", p) for _, p in rows["/ee/goal"]] == list(range(n))
     assert [sup.index_of("/base/odom", p) for _, p in rows["/elsewhere/odom"]] == list(range(n))
+
+
+@pytest.mark.dds
+@pytest.mark.skipif(tf_message_type() is None, reason="tf2_msgs not importable: no /tf")
+@pytest.mark.parametrize("extra, domain_id", [((), 164), (("--all",), 165)],
+                         ids=["default_topics", "all_topics"])
+def test_latched_topics_recorded_with_their_durability(tmp_path: Path, extra: tuple,
+                                                       domain_id: int) -> None:
+    # What RViz/Foxglove need on replay. The simulator publishes /tf_static and
+    # robot_description once, at configure, before the recorder exists: only a transient-local
+    # reader gets them. Read back with mcap + mcap_ros2 (not the package's reader).
+    bag_dir = tmp_path / "latched"
+    logs = log_dir("recorder_latched")
+    sim = node("simulator", domain_id, logs, scenario="trapezoid")
+    rec = None
+    try:
+        assert sim.wait_log("configured:", 120.0), sim.log()
+        rec = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir), *extra],
+                   domain_id, str(Path(logs) / "recorder.log"))
+        rec.wait_line("recorder ready")
+        for topic in ("/tf_static", "/robot_description", "/tf"):
+            assert rec.wait_log(f"{topic}: first message", 60.0), rec.log()
+        assert rec.stop(signal.SIGINT) == 0, rec.log()
+    finally:
+        sim.stop()
+        if rec is not None:
+            rec.kill()
+    with open(bag_dir / "latched_0.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        channels = {c.topic: c for c in reader.get_summary().channels.values()}
+        decoded: dict[str, list] = {}
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=["/tf_static", "/robot_description", "/tf"]):
+            decoded.setdefault(channel.topic, []).append(msg)
+    urdf = (Path(ROOT) / "config" / "robots" / "paper_arm.urdf").read_text(encoding="utf-8")
+    assert [m.data for m in decoded["/robot_description"]] == [urdf]
+    assert len(decoded["/tf_static"]) == 1
+    assert "ee_output" in {t.child_frame_id for t in decoded["/tf_static"][0].transforms}
+    assert "base_link" in {t.child_frame_id for t in decoded["/tf"][0].transforms}
+    with open(bag_dir / "metadata.yaml", encoding="utf-8") as f:
+        meta = yaml.safe_load(f)["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+              for t in meta["topics_with_message_count"]}
+    for topic, durability in (("/tf_static", "transient_local"),
+                              ("/robot_description", "transient_local"), ("/tf", "volatile")):
+        offered = yaml.safe_load(channels[topic].metadata["offered_qos_profiles"])
+        assert [(p["reliability"], p["durability"]) for p in offered] == [
+            ("reliable", durability)], (topic, offered)
+        assert listed[topic] == offered, topic  # metadata.yaml says the same
+
+
+@pytest.mark.dds
+def test_a_node_waiting_for_the_recorder_names_the_topics_it_lacks() -> None:
+    # The recorder records three topics; the simulator's other outputs are never subscribed,
+    # so it waits (wait_for_recorder) and its log line must say for which topics.
+    logs = log_dir("recorder_wait")
+    rec = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output",
+                str(Path(logs) / "bag"), "--topics", "/joint_states", "/tf_static",
+                "/robot_description"], 166)
+    sim = None
+    try:
+        rec.wait_line("recorder ready")
+        sim = node("simulator", 166, logs, scenario="trapezoid", wait_for_recorder="recorder")
+        assert sim.wait_log("waiting for 'recorder' to subscribe to /diagnostics, /clock, "
+                            "/base/odom, /robot/markers (wait_for_recorder)", 60.0), sim.log()
+    finally:
+        if sim is not None:
+            sim.stop()
+        rec.stop()
 
 
 @pytest.mark.dds

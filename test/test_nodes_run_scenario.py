@@ -50,4 +50,8 @@ def test_run_scenario_records_a_lockstep_run() -> None:
     extra = stale + 1
     assert 30 + extra <= published["/effort_controller/commands"] <= (
         published["/joint_states"] + extra)
-    assert len(published) == 10 and published == counts, (published, counts)
+    assert len(published) == 10 and published == {t: counts[t] for t in published}, (
+        published, counts)
+    # Besides, what a viewer needs on replay (not in the nodes' counts): TF, and the latched
+    # static transforms and URDF, published once at configure.
+    assert counts["/tf"] > 0 and counts["/tf_static"] == counts["/robot_description"] == 1

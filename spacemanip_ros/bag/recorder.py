@@ -3,13 +3,18 @@ Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into
 
 ``python -m spacemanip_ros.bag.recorder --output bags/run1 [--topics /a /b:pkg/msg/T ...]``
 
-- Default topics: the contract table (README, "ROS 2 node set") plus ``/clock``
+- Default topics: the contract table (README, "ROS 2 node set"): ``/clock``, ``/tf``,
+  ``/tf_static`` and ``robot_description`` included
   (:data:`.topics.CONTRACT_TOPICS`); their subscriptions exist before ``recorder ready`` is
   printed (stdout, flushed), which a launcher waits for. Topics of unknown type are subscribed
   when the graph shows them (polled).
 - Subscriptions are reliable, volatile, KEEP_ALL: in a lockstep run nothing is dropped. When a
   topic gets a best-effort publisher (which a reliable reader cannot match), its subscription is
-  recreated best-effort.
+  recreated best-effort. Latched topics (:data:`.topics.LATCHED_TOPICS`, and a discovered topic
+  whose publishers all offer transient local) get a transient-local reader, so the sample
+  published before the recorder subscribed is recorded too. A topic is subscribed on discovery
+  once it has a publisher (its offers decide the durability). The first message of each topic
+  is logged.
 - ``log_time`` = middleware receive time, ``publish_time`` = source time (as rosbag2 Jazzy). The
   channel is registered at the first message, with the offered QoS of its publishers as the
   graph shows them then or last did (waiting up to :data:`OFFER_WAIT` for the graph to show one).
@@ -41,9 +46,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..nodes.common import teardown_deadline
+from .errors import MessageTypeError
 from .msgdef import message_class
 from .qos import profile_from_rclpy
-from .topics import CONTRACT_TOPICS, parse_topic_arg
+from .topics import CONTRACT_TOPICS, LATCHED_TOPICS, parse_topic_arg
 from .writer import DEFAULT_CHUNK_SIZE, BagWriteError, BagWriter
 
 READY_LINE = "recorder ready"
@@ -56,17 +62,25 @@ EXIT_WRITE_FAILED = 1
 OFFER_WAIT = 5.0
 
 
-def subscription_qos(best_effort: bool = False) -> QoSProfile:
+def subscription_qos(best_effort: bool = False, latched: bool = False) -> QoSProfile:
     """
     Return the QoS profile of the recorder's readers.
 
     :param best_effort: Match best-effort publishers too (reliable readers cannot).
-    :returns: KEEP_ALL, volatile, reliable (or best-effort) QoS of the recorder's readers.
+    :param latched: Transient local: also receive what the publishers keep for late joiners
+        (a transient-local reader does not match volatile publishers).
+    :returns: KEEP_ALL, volatile (or transient-local), reliable (or best-effort) QoS.
     """
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL, depth=1,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE)
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def offers_latched(infos: list) -> bool:
+    """Return whether publishers (graph endpoint infos) exist and all offer transient local."""
+    return bool(infos) and all(
+        e.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for e in infos)
 
 
 class Recorder(Node):
@@ -90,6 +104,7 @@ class Recorder(Node):
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         self._best_effort: set[str] = set()
+        self._latched: set[str] = set()  # topics with a transient-local reader
         self._offer_budget = OFFER_WAIT  # seconds left for first messages to wait (_offers)
         self._offered: dict[str, list] = {}  # topic -> its publishers' QoS, as last seen
         self.received = 0
@@ -97,23 +112,29 @@ class Recorder(Node):
         self._unflushed = 0
         for topic, type_name in self._wanted.items():
             if type_name:
-                self._subscribe(topic, type_name)
+                try:
+                    self._subscribe(topic, type_name, latched=topic in LATCHED_TOPICS)
+                except MessageTypeError as err:  # e.g. /tf without tf2_msgs
+                    self.get_logger().warn(f"not recording {topic}: {err}")
         self.create_timer(discovery_period, self._discover)
         if flush_period > 0:
             self.create_timer(flush_period, self._flush)
 
     # ------------------------------------------------------------------------- subscriptions
-    def _subscribe(self, topic: str, type_name: str, best_effort: bool = False) -> None:
+    def _subscribe(self, topic: str, type_name: str, best_effort: bool = False,
+                   latched: bool = False) -> None:
         msg_type = message_class(type_name)
         self._types[topic] = type_name
         old = self._subs.pop(topic, None)
         if old is not None:
             self.destroy_subscription(old)
         self._subs[topic] = self.create_subscription(
-            msg_type, topic, self._callback_for(topic, type_name), subscription_qos(best_effort),
-            raw=True)
+            msg_type, topic, self._callback_for(topic, type_name),
+            subscription_qos(best_effort, latched), raw=True)
         if best_effort:
             self._best_effort.add(topic)
+        if latched:
+            self._latched.add(topic)
 
     def _callback_for(self, topic: str, type_name: str) -> Callable[[bytes, Any], None]:
         def callback(data: bytes, info: Any) -> None:
@@ -126,6 +147,7 @@ class Recorder(Node):
         with self._storage():
             if not self._bag.has_topic(topic):
                 self._bag.add_topic(topic, type_name, self._offers(topic))
+                self.get_logger().info(f"{topic}: first message ({type_name})")
             log_time = int(info.get("received_timestamp") or 0) or time.time_ns()
             publish_time = int(info.get("source_timestamp") or 0) or log_time
             self._bag.write(topic, data, log_time, publish_time)
@@ -179,14 +201,20 @@ class Recorder(Node):
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if types and topic not in self._subs and (topic in self._wanted or self._record_all):
-                self.get_logger().info(f"subscribing to {topic} ({types[0]})")
-                self._subscribe(topic, types[0])
+                infos = self.get_publishers_info_by_topic(topic)
+                if not infos:  # nothing to record yet; its publishers decide the durability
+                    continue
+                latched = offers_latched(infos)
+                self.get_logger().info(f"subscribing to {topic} ({types[0]}"
+                                       + (", transient local)" if latched else ")"))
+                self._subscribe(topic, types[0], latched=latched)
         for topic, infos in self._remember_offers().items():
             if topic in self._best_effort:
                 continue
             if any(e.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for e in infos):
                 self.get_logger().warn(f"{topic}: best-effort publisher; recording best-effort")
-                self._subscribe(topic, self._types[topic], best_effort=True)
+                self._subscribe(topic, self._types[topic], best_effort=True,
+                                latched=topic in self._latched)
 
     def _flush(self) -> None:
         if self._unflushed and self.failure is None:
@@ -223,7 +251,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         prog="recorder", description="Record topics into a rosbag2-layout MCAP bag directory.")
     parser.add_argument("--output", "-o", required=True, help="bag directory, e.g. bags/run1")
     parser.add_argument("--topics", nargs="+", default=None, metavar="TOPIC[:TYPE]",
-                        help="topics to record (default: the contract topics and /clock)")
+                        help="topics to record (default: the contract topics, /clock and TF "
+                             "included)")
     parser.add_argument("--all", action="store_true", help="record every topic that appears")
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="bytes")
     parser.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")

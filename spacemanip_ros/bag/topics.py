@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-#: Every topic of the contract table, ``/clock`` included, with its message type.
+#: Every topic of the contract table, ``/clock``, TF and the URDF included, with its message type.
 CONTRACT_TOPICS: dict[str, str] = {
     "/joint_states": "sensor_msgs/msg/JointState",
     "/base/odom": "nav_msgs/msg/Odometry",
@@ -15,7 +15,13 @@ CONTRACT_TOPICS: dict[str, str] = {
     "/controller/telemetry": "std_msgs/msg/Float64MultiArray",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/robot/markers": "visualization_msgs/msg/MarkerArray",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
 }
+#: The contract topics published latched (transient local): recorded with a transient-local
+#: reader, which also gets the sample published before the recorder subscribed.
+LATCHED_TOPICS = frozenset({"/tf_static", "/robot_description"})
 
 
 def parse_topic_arg(arg: str) -> tuple[str, str | None]:

@@ -117,16 +117,27 @@ class Outputs:
         self.pubs.append(pub)
         return pub
 
+    def unmatched(self) -> list[str]:
+        """
+        Return the output topics still awaited: not subscribed by the awaited node, or not matched.
+
+        A subscription the graph shows but the publisher has not matched yet counts as
+        unmatched (discovery still running).
+        """
+        late = []
+        for pub in self.pubs:
+            infos = self._node.get_subscriptions_info_by_topic(pub.topic_name)
+            if (self._wait_for not in {i.node_name for i in infos}
+                    or pub.get_subscription_count() < len(infos)):
+                late.append(pub.topic_name)
+        return late
+
     def ready(self) -> bool:
         """Return True once every output topic is matched with the awaited subscriber node."""
         if self._ready:
             return True
-        for pub in self.pubs:
-            infos = self._node.get_subscriptions_info_by_topic(pub.topic_name)
-            if self._wait_for not in {i.node_name for i in infos}:
-                return False
-            if pub.get_subscription_count() < len(infos):
-                return False  # discovered but not matched yet
+        if self.unmatched():
+            return False
         self._ready = True
         self._node.get_logger().info(f"outputs matched with '{self._wait_for}'")
         return True

@@ -309,8 +309,8 @@ class SimulatorNode(LifecycleNode):
 
     def _ready(self) -> bool:
         if not self.out.ready():
-            self._log_wait(f"waiting for '{self.params['wait_for_recorder']}' to subscribe "
-                           "(wait_for_recorder)")
+            self._log_wait(f"waiting for '{self.params['wait_for_recorder']}' to subscribe to "
+                           f"{', '.join(self.out.unmatched())} (wait_for_recorder)")
             return False
         want = self.params["wait_for_subscribers"]
         if want <= 0:
