@@ -99,6 +99,10 @@ CASES = [
     ("js", "nan_position", ["/joint_states", "position", "shoulder_x"]),
     ("js", "inf_velocity", ["/joint_states", "velocity", "shoulder_z"]),
     ("odom", "non_unit_quaternion", ["/base/odom", "orientation", "unit quaternion"]),
+    # Another stack's odometry (REP 105 odom -> base_footprint): no transform is attempted.
+    ("odom", "odom_frame", ["/base/odom", "header.frame_id is 'odom', expected 'world'"]),
+    ("odom", "base_footprint", ["/base/odom", "child_frame_id is 'base_footprint', expected "
+                                "'base_link'"]),
     ("ref", "nan_twist", ["/ee/reference", "velocities"]),
 ]
 
@@ -116,6 +120,10 @@ def test_bad_inputs_rejected_and_recovered(rig) -> None:
         msgs = good_messages(scen, robot, k)
         if topic == "js":
             msgs["js"] = corrupt_js(case, msgs["js"])
+        elif case == "odom_frame":
+            msgs["odom"]["frame"] = "odom"
+        elif case == "base_footprint":
+            msgs["odom"]["child"] = "base_footprint"
         elif topic == "odom":
             msgs["odom"]["q"] = [2.0 * v for v in msgs["odom"]["q"]]
         else:

@@ -400,7 +400,8 @@ def _probe_main(topics: list[str]) -> None:  # pragma: no cover - runs in a chil
             m.position, m.velocity = list(c["position"]), list(c["velocity"])
             pubs["js"].publish(m)
         elif op == "odom":
-            m = odom_msg(np.eye(4), np.zeros(6), c["stamp"])
+            m = odom_msg(np.eye(4), np.zeros(6), c["stamp"], c.get("frame", "world"),
+                         c.get("child", "base_link"))
             m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = c["p"]
             o = m.pose.pose.orientation
             o.x, o.y, o.z, o.w = c["q"]

@@ -373,7 +373,8 @@ class ControllerNode(LifecycleNode):
         stamp = time_to_ns(msg.header.stamp)
         self._check_time(self.odom_topic, stamp)
         try:
-            g_s0, V_b = parse_odom(msg, self.odom_topic)
+            g_s0, V_b = parse_odom(msg, self.odom_topic, self.world,
+                                   self.robot.body_groups[0][0], self.prefix)
             theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
             dtheta = sm.base_rates_from_body_twist(self.robot, theta, V_b)
         except (InputError, sm.SingularBaseError) as exc:

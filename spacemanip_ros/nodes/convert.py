@@ -190,8 +190,18 @@ def odom_msg(g_s0: np.ndarray, V_b: np.ndarray, stamp_ns: int, frame: str = WORL
     return msg
 
 
-def parse_odom(msg: Odometry, topic: str) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(g_s0 (4, 4), V_b (6,))`` of an ``Odometry`` (else ``InputError``)."""
+def parse_odom(msg: Odometry, topic: str, world: str = WORLD_FRAME, base: str | None = None,
+               prefix: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return ``(g_s0 (4, 4), V_b (6,))`` of an ``Odometry`` (else ``InputError``).
+
+    The pose is checked to be in frame ``world`` and, when ``base`` is given, the twist in the
+    base frame ``base`` (bare or with the robot's ``prefix``), as :func:`parse_reference` checks
+    its frames.
+    """
+    check_frame(topic, "header.frame_id", msg.header.frame_id, world)
+    if base is not None:
+        check_frame(topic, "child_frame_id", msg.child_frame_id, base, prefix)
     return (pose_from_msg(msg.pose.pose, topic, "pose.pose"),
             twist_from_msg(msg.twist.twist, topic, "twist.twist"))
 
