@@ -9,9 +9,12 @@ import os
 import re
 import subprocess
 
+import numpy as np
 import pytest
 import yaml
 from test_nodes_support import PY, ROOT, dds_env, log_dir
+
+from spacemanip_ros.bag.reader import read_bag
 
 pytestmark = pytest.mark.dds
 
@@ -41,15 +44,16 @@ def test_run_scenario_records_a_lockstep_run() -> None:
         assert "not acknowledged" not in log, (node, log)
         for topic, n in re.findall(r"(\S+)=(\d+)", lines[0].split("published: ", 1)[1]):
             published[topic] = published.get(topic, 0) + int(n)
-        if node == "controller":  # zero torques of stale input while the run was being stopped
-            stale = log.count("stale input")
-    # At least the 30 answers, a zero torque per stale-input line and the one of the
-    # controller's shutdown transition (Ctrl-C of an active controller); at most one answer per
-    # joint-state message (a state the simulator re-sends after resend_period of wall time is
-    # answered again, from the cache) plus those zeros. Re-sends depend on wall time: bounds.
-    extra = stale + 1
-    assert 30 + extra <= published["/effort_controller/commands"] <= (
-        published["/joint_states"] + extra)
+    # At least the 30 answers plus the zero torques (of stale input while the run was being
+    # stopped, once per input_timeout, and the one of the controller's shutdown transition);
+    # at most one answer per joint-state message (a state the simulator re-sends after
+    # resend_period of wall time is answered again, from the cache) plus those zeros. Re-sends
+    # depend on wall time: bounds. The run's own torques are never exactly zero.
+    tau = read_bag(os.path.join(out, "bag"))["/effort_controller/commands"]["data"]
+    zeros = int((np.abs(tau).max(axis=1) == 0.0).sum())
+    assert zeros >= 1  # the shutdown transition's
+    assert 30 + zeros <= published["/effort_controller/commands"] <= (
+        published["/joint_states"] + zeros)
     assert len(published) == 10 and published == {t: counts[t] for t in published}, (
         published, counts)
     # Besides, what a viewer needs on replay (not in the nodes' counts): TF, and the latched

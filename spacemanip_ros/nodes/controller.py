@@ -486,8 +486,9 @@ class ControllerNode(LifecycleNode):
                     f"stamp t={ns_to_s(self.last_js_stamp):.3f} s; for a source that does not "
                     "stamp in step (wall-clock stamps) set sync:=latest")
             if now - self.stale_wall >= timeout:  # zero torque once per timeout, not per tick
+                if self.stale_wall < self.js_wall:  # said once per outage (the diagnostic stays)
+                    self.get_logger().error(f"{reason}: zero torque until input returns")
                 self.stale_wall = now
-                self.get_logger().error(f"{reason}: zero torque")
                 self.diag.set(ERROR, reason, zero_torque=True)
                 self._answer(self.last_js_stamp, self.zero)
         self.diag.tick()
