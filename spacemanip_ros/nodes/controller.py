@@ -390,7 +390,8 @@ class ControllerNode(LifecycleNode):
             return
         stamp = time_to_ns(msg.header.stamp)
         try:
-            g_s0, V_b = parse_odom(msg, self.odom_topic)
+            g_s0, V_b = parse_odom(msg, self.odom_topic, self.world,
+                                   self.robot.body_groups[0][0], self.prefix)
             theta = sm.base_coordinates_from_pose(self.robot, g_s0, theta_hint=self.theta_prev)
             dtheta = sm.base_rates_from_body_twist(self.robot, theta, V_b)
         except (InputError, sm.SingularBaseError) as exc:
@@ -510,8 +511,9 @@ class ControllerNode(LifecycleNode):
                     f"stamp t={ns_to_s(self.last_js_stamp):.3f} s; for a source that does not "
                     "stamp in step (wall-clock stamps) set sync:=latest")
             if now - self.stale_wall >= timeout:  # zero torque once per timeout, not per tick
+                if self.stale_wall < self.js_wall:  # said once per outage (the diagnostic stays)
+                    self.get_logger().error(f"{reason}: zero torque until input returns")
                 self.stale_wall = now
-                self.get_logger().error(f"{reason}: zero torque")
                 self.diag.set(ERROR, reason, zero_torque=True)
                 self._answer(self.last_js_stamp, self.zero)
         self.diag.tick()
