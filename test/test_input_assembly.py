@@ -65,6 +65,11 @@ def test_base_interpolation_and_propagation_are_exact_on_polynomials():
         np.testing.assert_allclose(x, c0 + c1 * t / 1e9, atol=1e-14)
         assert gap == abs(t - 20 * MS)
     assert base_at(line, 26 * MS, 5 * MS) is None  # beyond max_gap
+    # Two older samples: extrapolated with the rates' slope, exact on a quadratic.
+    (x, v), gap = base_at(quad, 27 * MS, 10 * MS)
+    np.testing.assert_allclose(x, c0 + c1 * 0.027 + c2 * 0.027**2, atol=1e-14)
+    np.testing.assert_allclose(v, c1 + 2 * c2 * 0.027, atol=1e-14)
+    assert gap == 7 * MS
 
 
 def test_reference_propagation_follows_the_trajectory_to_second_order():

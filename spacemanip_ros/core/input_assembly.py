@@ -8,8 +8,9 @@ brings every input to the stamp ``t`` of the joint state it answers:
 
 * the base state at ``t``: the sample stamped ``t``; else, between samples at ``a < t < b``, the
   cubic Hermite interpolation of the coordinates with their rates at both ends and the linear
-  interpolation of the rates; else the nearest sample propagated with its rates,
-  ``theta(t) = theta_s + dtheta_s (t - s)``;
+  interpolation of the rates; else the nearest sample propagated with its rates and their slope
+  ``ddtheta_s`` from its neighbour sample, ``theta(t) = theta_s + dtheta_s d + ddtheta_s d^2 / 2``,
+  ``dtheta(t) = dtheta_s + ddtheta_s d`` (``d = t - s``; first order with one sample only);
 * the reference at ``t``: the one stamped ``t``; else the nearest, propagated with its body
   twist and acceleration, ``g(t) = g_s exp((V_s d + A_s d^2 / 2)^)``, ``V(t) = V_s + A_s d``,
   ``A(t) = A_s`` with ``d = t - s`` (exact to second order in ``d``);
@@ -95,8 +96,19 @@ def base_at(samples: dict, t: int, max_gap_ns: int) -> tuple[tuple, int] | None:
     if ok_a or ok_b:
         s_ = a if ok_a and (not ok_b or t - a <= b - t) else b
         x, v = samples[s_]
-        return (x + v * ((t - s_) * 1e-9), v), abs(t - s_)
+        d = (t - s_) * 1e-9
+        acc = _acceleration(samples, s_)
+        return (x + v * d + (0.5 * d * d) * acc, v + d * acc), abs(t - s_)
     return None
+
+
+def _acceleration(samples: dict, s: int) -> np.ndarray:
+    """Return the rates' slope at sample ``s`` from its nearest neighbour (zero: none)."""
+    others = [o for o in samples if o != s]
+    if not others:
+        return np.zeros_like(samples[s][1])
+    o = min(others, key=lambda x: abs(x - s))
+    return (samples[s][1] - samples[o][1]) / ((s - o) * 1e-9)
 
 
 def reference_at(refs: dict, t: int, max_gap_ns: int) -> tuple[Reference, int] | None:
@@ -139,6 +151,7 @@ class InputAssembler:
         self.refs: dict[int, Reference] = {}
         self.answered: int | None = None
         self.steps = self.aligned_steps = self.skipped = 0
+        self.largest_gap = 0  # ns, over the answered steps
         self._candidate: int | None = None  # the newest state not answered yet (latest)
 
     def add_joints(self, stamp: int, q: np.ndarray, dq: np.ndarray) -> None:
@@ -192,6 +205,7 @@ class InputAssembler:
         if computed is not None:
             self.steps += 1
             self.aligned_steps += computed.aligned
+            self.largest_gap = max(self.largest_gap, computed.base_gap, computed.ref_gap)
 
     def restart(self, stamp: int) -> None:
         """Restart at ``stamp`` (a reset): keep what arrived up to it, drop the old run's rest."""

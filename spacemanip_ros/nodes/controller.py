@@ -291,10 +291,18 @@ class ControllerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Publish zero torque if active."""
+        """Publish zero torque if active; say how the inputs were assembled."""
         if self.active:
             self.active = False
             self._publish_command(self.zero, self.last_js_stamp)
+        inputs = getattr(self, "inputs", None)
+        if inputs is not None and inputs.steps:
+            self.get_logger().info(
+                f"inputs: {inputs.steps} control steps, {inputs.aligned_steps} with the base "
+                f"state or reference brought to the joint-state stamp (largest gap "
+                f"{inputs.largest_gap / 1e6:.3g} ms, max_input_gap "
+                f"{self.params['max_input_gap'] * 1e3:.3g} ms), {inputs.skipped} states "
+                "skipped, none mixing instants")
         return TransitionCallbackReturn.SUCCESS
 
     # ---- inputs ---------------------------------------------------------------------------

@@ -21,6 +21,7 @@ finishing the bag after the simulator ended. Never exit 0 on a lost recording.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import subprocess
@@ -167,6 +168,14 @@ def _follow(path: str, stop: threading.Event) -> None:
                 print("  " + line.split("]: ", 1)[-1].rstrip(), flush=True)
 
 
+def _print_inputs_line(path: str) -> None:
+    """Print the controller's ``inputs:`` line (steps, aligned, skipped) from its log."""
+    with contextlib.suppress(OSError), open(path, encoding="utf-8") as f:
+        for line in f:
+            if "[controller]: inputs: " in line:
+                print("  controller " + line.split("]: ", 1)[-1].rstrip(), flush=True)
+
+
 def _wait_simulator(kids: Children) -> int | None:
     """Wait for the simulator's exit code; None if the recorder failed first."""
     sim, rec = kids.procs["simulator"], kids.procs.get("recorder")
@@ -239,6 +248,7 @@ def run(argv: Sequence[str] | None = None, placement: Placement | None = None,
         rc = _wait_simulator(kids)
         stop.set()
         kids.stop([n for n in kids.procs if n != "recorder"])
+        _print_inputs_line(os.path.join(out, "controller.log"))
         if "recorder" in kids.procs:
             kids.stop(["recorder"])
             _check_recording(kids.procs["recorder"].returncode, out)
