@@ -15,6 +15,8 @@ import yaml
 from test_nodes_support import PY, ROOT, dds_env, log_dir
 
 from spacemanip_ros.bag.reader import read_bag
+from spacemanip_ros.tools.bag_run import run_from_bag
+from spacemanip_ros.tools.campaign_report import pose_errors
 
 pytestmark = pytest.mark.dds
 
@@ -59,3 +61,27 @@ def test_run_scenario_records_a_lockstep_run() -> None:
     # Besides, what a viewer needs on replay (not in the nodes' counts): TF, and the latched
     # static transforms and URDF, published once at configure.
     assert counts["/tf"] > 0 and counts["/tf_static"] == counts["/robot_description"] == 1
+
+
+def test_realtime_run_ends_on_target_without_mixing_instants() -> None:
+    """
+    10.2.1 with the simulator at its own 100 Hz wall-clock rate (realtime, sync latest).
+
+    The joint state and the odometry are two messages and the reference comes after the state;
+    the controller brings them to one instant. Before: 80 % of the steps mixed instants and the
+    run ended 11 mm off; here 0.0014 mm. Bound: 1 mm / 1 mrad, max |tau| 60 Nm (the issue's),
+    and the controller's line says no step mixed instants.
+    """
+    out = os.path.join(log_dir("run_scenario_realtime"), "run")
+    proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", "trapezoid",
+                           "--output", out, "--mode", "realtime"], cwd=ROOT, env=dds_env(122),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    line = next(ln for ln in proc.stdout.splitlines() if "controller inputs: " in ln)
+    steps, aligned = map(int, re.search(r"inputs: (\d+) control steps, (\d+) with", line).groups())
+    assert "none mixing instants" in line and steps >= 300 and aligned > 0, line
+    run = run_from_bag(os.path.join(out, "bag"))
+    pos, rot = pose_errors(run.ref_pose[-1], run.ee_pose[-1])
+    print(f"{line.strip()}; final {pos * 1e3:.4f} mm, {rot * 1e3:.4f} mrad")
+    assert run.t[-1] > 3.3 and pos < 1e-3 and rot < 1e-3, (pos, rot)
+    assert np.abs(run.tau).max() <= 60.0
