@@ -37,8 +37,10 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_policy_name_from_kind
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -254,13 +256,14 @@ class ControllerNode(LifecycleNode):
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
         self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
         self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
-        qos = QOS_NEWEST if p["sync"] == "latest" else QOS_STREAM  # lockstep: every state
-        self._subs = [
-            self.create_subscription(JointState, "joint_states", self._on_js, qos),
-            self.create_subscription(Odometry, "base/odom", self._on_odom, qos),
-            self.create_subscription(MultiDOFJointTrajectory, "ee/reference", self._on_ref,
-                                     qos),
-        ]
+        # lockstep: every state, reliable; latest: the newest, best effort (any publisher).
+        qos = QOS_NEWEST if p["sync"] == "latest" else QOS_STREAM
+        self._subs = [self.create_subscription(
+            msg_type, topic, callback, qos, event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=lambda ev, t=topic: self._on_incompatible_qos(t, ev)))
+            for msg_type, topic, callback in (
+                (JointState, "joint_states", self._on_js), (Odometry, "base/odom", self._on_odom),
+                (MultiDOFJointTrajectory, "ee/reference", self._on_ref))]
         self.js_topic, self.odom_topic, self.ref_topic = (s.topic_name for s in self._subs)
         return configured(self, f"{self.robot.n_arm}-joint arm, output "
                                 f"'{self.robot.output_frame}', sync={self.params['sync']}, "
@@ -306,6 +309,16 @@ class ControllerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     # ---- inputs ---------------------------------------------------------------------------
+
+    def _on_incompatible_qos(self, topic: str, event: object) -> None:
+        """Say which input a publisher cannot reach, and why (its messages never arrive)."""
+        policy = qos_policy_name_from_kind(event.last_policy_kind)
+        hint = (" (sync 'exact' reads reliable: publish reliable, or set sync:=latest, which "
+                "takes best-effort and reliable publishers)" if policy == "RELIABILITY" else "")
+        self.get_logger().warn(f"{self.get_namespace().rstrip('/')}/{topic}: a publisher's QoS "
+                               f"is incompatible ({policy}): its messages are not received"
+                               f"{hint}")
+        self.diag.set(WARN, f"{topic}: incompatible publisher QoS ({policy})")
 
     def _clear(self) -> None:
         self.inputs = InputAssembler(self.params["sync"], self.ctrl.dt,
