@@ -108,6 +108,52 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     assert pos_err < 1e-3 and rot_err < 1e-3
 
 
+def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest) -> None:
+    """
+    ``ros2 run`` of the three nodes with no model, scenario or state parameters.
+
+    Before, the arm started straight (zero configuration: singular at full reach), the safe
+    law folded it and the output settled 17 cm from its hold reference; a 2 cm goal was never
+    reached. Now the paper's arm starts in its section-10 posture. Only the start-up knobs of
+    a closed loop are set (``wait_for_subscribers``, ``command_timeout``), as above.
+    """
+    d = log_dir("goal_no_params")
+    robot = sm.load_robot()
+    g0 = sm.forward_kinematics(robot, np.concatenate([np.zeros(6),
+                                                      np.radians([0, 0, 60, -90, 0, 0, 0])]))
+    g_goal = g0.copy()
+    g_goal[:3, 3] += [0.02, 0.0, 0.0]
+    probe = Probe(128, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
+    procs = [probe]
+    request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
+    probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
+    procs.append(node("controller", 128, d))
+    traj = node("trajectory", 128, d)
+    procs.append(traj)
+    probe.send({"op": "wait_matched", "pubs": ["goal"]})
+    probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
+    probe.send({"op": "wait_subscribed", "topics": ["/ee/pose", "/ee/desired_pose"]})
+    probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears the nodes")
+    procs.append(node("simulator", 128, d, wait_for_subscribers=3, command_timeout=120.0))
+    probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
+                   120.0, "t = 0.2 s")
+    desired = probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 1.0,
+                             "a desired pose", since=0)
+    assert np.linalg.norm(_pose(desired)[:3, 3] - g0[:3, 3]) < 1e-9, "holds the start pose"
+    probe.send({"op": "goal", "p": list(g_goal[:3, 3]), "q": list(quat_from_rot(g_goal[:3, :3]))})
+    assert traj.wait_log("goal accepted", 60.0), traj.log()
+    t_goal, t_move = map(float, re.search(r"goal accepted at t=(\S+) s: move of (\S+) s",
+                                          traj.log()).groups())
+    k = math.ceil(round((t_goal + t_move + SETTLE) / 0.01, 6))
+    ev = probe.wait_for(lambda e: e.get("topic") == "/ee/pose" and e["stamp"] == k * 10_000_000,
+                        300.0, f"the output pose {SETTLE} s after the end of the move", since=0)
+    g = _pose(ev)
+    pos_err = float(np.linalg.norm(g[:3, 3] - g_goal[:3, 3]))
+    rot_err = float(np.linalg.norm(sm.core.lie.log_so3(g_goal[:3, :3].T @ g[:3, :3])))
+    print(f"no parameters: error {pos_err * 1e3:.3g} mm, {rot_err * 1e3:.3g} mrad")
+    assert pos_err < 1e-3 and rot_err < 1e-3
+
+
 def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None:
     d = log_dir("restart")
     scen_path = hold_scenario(d, 20.0, spin=True)

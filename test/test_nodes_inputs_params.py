@@ -16,12 +16,15 @@ watchdog must still run on wall time.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from test_nodes_bad_input import DT_NS, command_for, good_messages
 from test_nodes_support import Probe, log_dir, node
 
 import spacemanip_ros as sm
+from spacemanip_ros.nodes.setup_model import initial_state
 
 pytestmark = pytest.mark.dds
 
@@ -155,3 +158,26 @@ def test_sync_exact_ignored_reference_logged_once_with_fix(rig) -> None:
                         "odom": {**msgs["odom"], "stamp": (k + 1) * DT_NS}})
     command_for(probe, (k + 1) * DT_NS, mark)
     assert ctrl.log().count("set sync:=latest") == 1
+
+
+def test_initial_state_parameters_override_the_scenario_before_its_size_is_checked():
+    """
+    A model with an extra joint, the scenario's params and arm/arm_rate of the model's length.
+
+    Before: ``scenario initial state has 13 coordinates, the model 14`` (checked before the
+    overrides). Now the parameters replace the scenario's arm part; its base part (six numbers)
+    still applies; without the arm parameters the error names what to set.
+    """
+    scen = sm.load_scenario("trapezoid")
+    names = (*scen.controller_robot().arm_joint_names, "gripper")
+    robot = SimpleNamespace(n_dof=14, n_arm=8, arm_joint_names=names)
+    values = {"arm_deg": [10.0] * 8, "arm_rate": [0.0] * 8}
+    phi, dphi = initial_state(values, robot, scen)
+    assert phi.shape == dphi.shape == (14,)
+    np.testing.assert_allclose(phi[6:], np.radians(10.0))
+    np.testing.assert_array_equal(dphi[:6], scen.dphi0[:6])  # the scenario's base spin
+    with pytest.raises(ValueError, match="13 coordinates, the model 14.*'arm'"):
+        initial_state({"arm_rate": [0.0] * 8}, robot, scen)
+    # No scenario, no parameters: the paper's arm starts in the section-10 posture.
+    phi, _ = initial_state({}, scen.controller_robot(), None)
+    np.testing.assert_allclose(phi[6:], np.radians([0, 0, 60, -90, 0, 0, 0]))

@@ -48,10 +48,11 @@ def armature_param(role: str) -> Param:
 
 
 def initial_state_params() -> list[Param]:
-    """Return the initial-state parameters (unset: the scenario's, else zeros)."""
+    """Return the initial-state parameters (unset: the scenario's, else :func:`default_arm`)."""
     return [
         Param("arm_deg", None, "Initial arm angles [deg], URDF joint order (unset: arm, the "
-              "scenario's or zeros)", type_=DOUBLE_ARRAY, validator=finite_list()),
+              "scenario's, else the paper's section-10 posture 0 0 60 -90 0 0 0 for the "
+              "paper's arm, zeros for another)", type_=DOUBLE_ARRAY, validator=finite_list()),
         Param("arm", None, "Initial arm angles [rad] (used when arm_deg is unset)",
               type_=DOUBLE_ARRAY, validator=finite_list()),
         Param("arm_rate_deg", None, "Initial arm rates [deg/s] (unset: arm_rate, the "
@@ -113,14 +114,45 @@ def _angles(values: dict, key: str, n: int, fallback: np.ndarray) -> np.ndarray:
     return fallback
 
 
+#: The paper's arm joints and its section-10 posture (deg): the start without a scenario.
+PAPER_ARM_JOINTS = ("shoulder_z", "shoulder_y", "shoulder_x", "elbow_x", "wrist_z", "wrist_y",
+                    "wrist_x")
+PAPER_ARM_DEG = (0.0, 0.0, 60.0, -90.0, 0.0, 0.0, 0.0)
+
+
+def default_arm(robot: RobotModel) -> np.ndarray:
+    """
+    Return the arm's start without a scenario or arm parameters [rad].
+
+    The paper's arm starts in its section-10 posture (elbow bent, far from the straight,
+    singular zero configuration at full reach); another arm at zero.
+    """
+    if tuple(robot.arm_joint_names) == PAPER_ARM_JOINTS:
+        return np.radians(PAPER_ARM_DEG)
+    return np.zeros(robot.n_arm)
+
+
 def initial_state(values: dict, robot: RobotModel,
                   scenario: Scenario | None) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(phi0, dphi0)`` from the initial-state parameters and the scenario."""
+    """
+    Return ``(phi0, dphi0)`` from the initial-state parameters and the scenario.
+
+    Parameters take precedence over the scenario, part by part (base, arm, rates): the
+    scenario's value of a part is used (and must fit the model) only where no parameter is set.
+    """
     n, m = robot.n_dof, robot.n_arm
-    phi = scenario.phi0.copy() if scenario is not None else np.zeros(n)
-    dphi = scenario.dphi0.copy() if scenario is not None else np.zeros(n)
-    if phi.shape != (n,):
-        raise ValueError(f"scenario initial state has {phi.size} coordinates, the model {n}")
+    phi, dphi = np.zeros(n), np.zeros(n)
+    phi[6:] = default_arm(robot)
+    for part, key, sl in (("phi", "arm", slice(6, n)), ("dphi", "arm_rate", slice(6, n)),
+                          ("phi", "base", slice(0, 6)), ("dphi", "base_rate", slice(0, 6))):
+        arr = phi if part == "phi" else dphi
+        if scenario is not None and not (values.get(key) or values.get(f"{key}_deg")):
+            src = scenario.phi0 if part == "phi" else scenario.dphi0
+            if key.startswith("arm") and src.shape != (n,):  # the base's six always fit
+                raise ValueError(f"scenario initial state has {src.size} coordinates, the model "
+                                 f"{n}: set the parameter '{key}' (or '{key}_deg') for this "
+                                 "model")
+            arr[sl] = src[sl]
     phi[6:] = _angles(values, "arm", m, phi[6:])
     dphi[6:] = _angles(values, "arm_rate", m, dphi[6:])
     for key, arr in (("base", phi), ("base_rate", dphi)):
