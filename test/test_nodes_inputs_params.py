@@ -84,6 +84,8 @@ def test_gain_set_applied_at_next_step_and_theorem1_refusal(rig) -> None:
     assert param(probe, "get_param", "ki")["value"] == [10.0] * 6
     res = param(probe, "set_param", "kp", value=90)  # an integer, at run time
     assert res["successful"], res
+    # It stays the double list it is declared as (before: an integer from then on).
+    assert param(probe, "get_param", "kp")["value"] == [90.0]
     k = 3
     mark = send(probe, good_messages(scen, robot, k))
     tau = np.array(command_for(probe, k * DT_NS, mark))

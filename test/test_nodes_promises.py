@@ -110,6 +110,24 @@ def test_bad_parameter_is_refused():
     assert "input_timeout" in log and "-1.0" in log, log
 
 
+def test_unsafe_gains_refused_naming_the_override_and_accepted_with_it():
+    """Gains against Theorem 1 (Kd - Ki not PD): refused with a hint naming a real parameter."""
+    d = log_dir("unsafe_gains")
+    refused = node("controller", 123, d, scenario="trapezoid", ki=[20.0])
+    try:
+        assert refused.wait_log("configure failed", 60.0), refused.log()
+        assert "Kd - Ki" in refused.log() and "controller node's parameter" in refused.log()
+    finally:
+        refused.stop()
+    accepted = node("controller", 123, d, scenario="trapezoid", ki=[20.0],
+                    allow_unsafe_gains=True)
+    try:
+        assert accepted.wait_log("configured", 60.0), accepted.log()
+        assert "configure failed" not in accepted.log()
+    finally:
+        accepted.stop()
+
+
 def test_sync_latest_and_fixed_momentum(rig_latest):
     """
     The state at stamp 0 takes a reference of another stamp, brought to its own; ``momentum``.

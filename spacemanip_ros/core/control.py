@@ -430,7 +430,8 @@ class WorkspaceController:
         problems = check_gains(new_kp, new_kd, new_ki)
         if problems and not self.allow_unsafe_gains:
             raise GainError("gains refused (Theorem 1): " + "; ".join(problems)
-                            + " (set allow_unsafe_gains to override)")
+                            + " (set allow_unsafe_gains to override: the scenario's "
+                            "controller.allow_unsafe_gains, the controller node's parameter)")
         for name, val in (("w_t", w_t), ("lambda0", lambda0)):
             if val is not None and not (np.isfinite(val) and (val > 0.0 if name == "w_t"
                                                                else val >= 0.0)):

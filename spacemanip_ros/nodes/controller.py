@@ -129,6 +129,8 @@ PARAMS = [
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
           validator=finite_list(6), read_only=True),
+    Param("allow_unsafe_gains", False, "Accept gains that violate Theorem 1, with a warning "
+          "(or the scenario's controller.allow_unsafe_gains)", read_only=True),
     Param("sync", "exact", "Input pairing: exact (the three inputs of one stamp, every state in "
           "order: lockstep) or latest (the newest joint state, the base state and reference "
           "brought to its stamp; a plant at its own rate)", choices=MODES, read_only=True),
@@ -182,7 +184,8 @@ class ControllerNode(LifecycleNode):
             feedforward=pick("feedforward", "", D.FEEDFORWARD),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
             dynamics=pick("dynamics", "", D.DYNAMICS), safety=pick("safety", "", D.SAFETY),
-            guards=guards)
+            guards=guards, allow_unsafe_gains=bool(
+                v["allow_unsafe_gains"] or (scen is not None and scen.allow_unsafe_gains)))
         if v["effort_limits"]:
             ctrl.set_gains(effort_limits=v["effort_limits"])
         return ctrl

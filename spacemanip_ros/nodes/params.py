@@ -220,3 +220,21 @@ class ParamTable:
             self.values[name] = self._specs[name].coerce(self._read(name))
         if names and self.on_change is not None:
             self.on_change(names)
+        self._keep_types(names)
+
+    def _keep_types(self, names: set[str]) -> None:
+        """
+        Store a coerced value back with its declared type (``param set kp 80``: an integer).
+
+        A numeric parameter accepts integers (dynamic typing), but would then stay an integer
+        for ``param get`` and every later reader; it is set again as the double (list) it is.
+        The second set has the declared type, so it ends here.
+        """
+        retyped = []
+        for name in sorted(names):
+            spec, value = self._specs[name], self.values[name]
+            if (spec.numeric() and value is not None
+                    and self._node.get_parameter(name).type_ != spec.ptype()):
+                retyped.append(Parameter(name, spec.ptype(), value))
+        if retyped:
+            self._node.set_parameters(retyped)
