@@ -11,7 +11,13 @@ from spacemanip_ros.core.base_state import (
     base_pose,
     base_rates_from_body_twist,
 )
-from spacemanip_ros.core.kinematics import Kinematics, body_jacobian_eq25
+from spacemanip_ros.core.kinematics import (
+    Kinematics,
+    arm_reach,
+    body_jacobian_eq25,
+    forward_kinematics,
+    link_poses,
+)
 from spacemanip_ros.core.lie import Ad, inv_se3, vee6
 
 
@@ -85,3 +91,22 @@ def test_singular_base_is_detected(robot):
         sm.spatial_momentum(robot, phi, np.zeros(13))
     with pytest.raises(sm.SingularBaseError):
         base_coordinates_from_pose(robot, base_pose(robot, phi[:6]))
+
+
+def test_arm_reach_bounds_the_output_distance_from_the_first_joint():
+    """``arm_reach``: never exceeded over random configurations, nearly reached at zero."""
+    robot = sm.load_robot()
+    bound = arm_reach(robot)
+    rng = np.random.default_rng(11)
+    first = robot.body_groups[1][0]  # the first arm joint's child link (on its axis)
+    worst = 0.0
+    for _ in range(300):
+        phi = rng.uniform(-np.pi, np.pi, robot.n_dof)
+        links = link_poses(robot, phi)
+        d = np.linalg.norm(forward_kinematics(robot, phi)[:3, 3] - links[first][:3, 3])
+        worst = max(worst, float(d))
+    zero = np.linalg.norm(robot.out_g0[:3, 3] - link_poses(robot, np.zeros(robot.n_dof))[
+        first][:3, 3])
+    assert worst <= bound + 1e-12 and zero <= bound
+    assert zero > 0.9 * bound  # the straight arm nearly attains it (offsets of 0.1 m aside)
+    assert bound == pytest.approx(4.28)  # the paper arm: 0.1 + 0.1 + 2 + 2 + 0.04 + 0.04

@@ -140,6 +140,11 @@ def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest) -
     desired = probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 1.0,
                              "a desired pose", since=0)
     assert np.linalg.norm(_pose(desired)[:3, 3] - g0[:3, 3]) < 1e-9, "holds the start pose"
+    # A goal 10 m away is refused at once (before: accepted as a 180 s move), naming the span.
+    far = g0[:3, 3] + [10.0, 0.0, 0.0]
+    probe.send({"op": "goal", "p": list(far), "q": list(quat_from_rot(g0[:3, :3]))})
+    assert traj.wait_log("out of reach", 60.0), traj.log()
+    assert "goal rejected" in traj.log() and "span 8.560 m" in traj.log()
     probe.send({"op": "goal", "p": list(g_goal[:3, 3]), "q": list(quat_from_rot(g_goal[:3, :3]))})
     assert traj.wait_log("goal accepted", 60.0), traj.log()
     t_goal, t_move = map(float, re.search(r"goal accepted at t=(\S+) s: move of (\S+) s",

@@ -76,6 +76,28 @@ def forward_kinematics(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     return Kinematics(robot, phi).g_out
 
 
+def arm_reach(robot: RobotModel) -> float:
+    """
+    Return a bound on the output origin's distance from the first arm joint [m].
+
+    With ``o_i`` the origin of joint ``i``'s child link at the zero configuration (on the
+    joint's axis, as URDF places it), a rotation about axis ``i`` keeps every downstream
+    distance to ``o_i``, so for any configuration ``|p_out - o_1| <= sum |o_(i+1) - o_i| +
+    |p_out - o_N|`` over the joints before the output frame (eq. 14's product of
+    exponentials, joint by joint); equality where the chain is straight through the origins.
+    A prismatic joint has no bound (inf).
+    """
+    if any(np.linalg.norm(robot.xi[i, 3:]) < 1e-12 for i in range(6, robot.out_l)):
+        return float("inf")
+    links = link_poses(robot, np.zeros(robot.n_dof))
+    points = [links[group[0]][:3, 3] for group, before in zip(robot.body_groups, robot.body_l,
+                                                              strict=True)
+              if 6 < before <= robot.out_l]
+    points.append(robot.out_g0[:3, 3])
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:],
+                                                            strict=True)))
+
+
 def body_poses(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     """Return the pose ``g_sk`` of every rigid body, eq. (15), shape (n_bodies, 4, 4)."""
     return Kinematics(robot, phi).g_body

@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.kinematics import arm_reach
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
 from .common import ERROR, OK, QOS_NEWEST, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing, run_node
@@ -86,6 +87,9 @@ class TrajectoryNode(Node):
         phi0, _ = initial_state(self.params.values, robot, scen)
         self.frame = robot.output_frame
         self.index = {n: i for i, n in enumerate(robot.arm_joint_names)}
+        #: No goal farther than this from the current reference can be reached (twice the
+        #: arm's reach from its first joint): refused at once.
+        self.span = 2.0 * arm_reach(robot)
         g_start = sm.forward_kinematics(robot, phi0)
         self.base_traj: Trajectory = scen.make_trajectory(g_start) if scen else Hold(g_start)
         self.traj, self.origin_ns, self.now_ns = self.base_traj, 0, 0
@@ -161,6 +165,14 @@ class TrajectoryNode(Node):
             return
         p = self.params
         ref_now = self._sample(self.now_ns)
+        distance = float(np.linalg.norm(g_goal[:3, 3] - ref_now.pose[:3, 3]))
+        if distance > self.span:
+            reason = (f"{topic}: goal p={np.round(g_goal[:3, 3], 4)} is {distance:.3f} m from "
+                      f"the current reference, beyond the arm's span {self.span:.3f} m (twice "
+                      "its reach from the first joint): out of reach")
+            self.get_logger().error(f"goal rejected: {reason}")
+            self.diag.set(WARN, f"goal rejected: {reason}")
+            return
         self.traj = plan_pose_move(ref_now, g_goal, v_max=p["v_max"], a_max=p["a_max"],
                                    w_max=p["w_max"], alpha_max=p["alpha_max"])
         self.origin_ns = self.now_ns
