@@ -302,7 +302,7 @@ class SimulatorNode(LifecycleNode):
         self.missed_deadlines = 0
         self.miss_wall = -math.inf
         self.command_timeouts = 0
-        self.bad_commands = 0
+        self.bad_commands = self.good_commands = 0
         self.next_marker_ns = 0
         self.last_tick = math.inf
         self.run_wall = time.monotonic()
@@ -449,6 +449,7 @@ class SimulatorNode(LifecycleNode):
             self.diag.set(ERROR, f"bad command: {exc}", bad_commands=self.bad_commands)
             tau, stamp = np.zeros(self.robot.n_arm), None
         else:
+            self.good_commands += 1
             if self._started and not self.braking and self.diag.message.startswith(
                     ("waiting for a command", "command timeout", "bad command")):
                 self.diag.set(OK, "running")  # the command's absence or fault has ended
@@ -570,9 +571,15 @@ class SimulatorNode(LifecycleNode):
             self.diag.set(WARN, f"stopped early: {stopped}")
         else:
             self.diag.set(OK, "finished")
+        refused_all = self.bad_commands > 0 and self.good_commands == 0
+        if refused_all:  # a run on zero torque throughout is no result: said, status 1
+            reason = (f"every command was refused ({self.bad_commands} bad commands on "
+                      f"{self.cmd_topic}): the run took zero torque throughout")
+            self.get_logger().error(reason)
+            self.diag.set(ERROR, reason)
         self.diag.publish()
         if self.params["exit_at_end"] and not self.done.done():
-            self.done.set_result(True)
+            self.done.set_result(not refused_all)
 
     # ---- viewers and services -------------------------------------------------------------
 
