@@ -108,19 +108,23 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     assert pos_err < 1e-3 and rot_err < 1e-3
 
 
-def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest) -> None:
+@pytest.mark.parametrize("plant_arm_deg", [None, [0.0, 10.0, 50.0, -80.0, 0.0, 0.0, 0.0]])
+def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest,
+                                               plant_arm_deg: list | None) -> None:
     """
     ``ros2 run`` of the three nodes with no model, scenario or state parameters.
 
     Before, the arm started straight (zero configuration: singular at full reach), the safe
     law folded it and the output settled 17 cm from its hold reference; a 2 cm goal was never
-    reached. Now the paper's arm starts in its section-10 posture. Only the start-up knobs of
-    a closed loop are set (``wait_for_subscribers``, ``command_timeout``), as above.
+    reached. Now the paper's arm starts in its section-10 posture, and the trajectory node
+    holds the pose the plant is measured in (second case: a plant started elsewhere; before,
+    its first reference was the assumed start, far from it). Only the start-up knobs of a
+    closed loop are set (``wait_for_subscribers``, ``command_timeout``), as above.
     """
     d = log_dir("goal_no_params")
     robot = sm.load_robot()
-    g0 = sm.forward_kinematics(robot, np.concatenate([np.zeros(6),
-                                                      np.radians([0, 0, 60, -90, 0, 0, 0])]))
+    arm = np.radians(plant_arm_deg or [0, 0, 60, -90, 0, 0, 0])
+    g0 = sm.forward_kinematics(robot, np.concatenate([np.zeros(6), arm]))
     g_goal = g0.copy()
     g_goal[:3, 3] += [0.02, 0.0, 0.0]
     probe = Probe(128, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
@@ -134,7 +138,9 @@ def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest) -
     probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
     probe.send({"op": "wait_subscribed", "topics": ["/ee/pose", "/ee/desired_pose"]})
     probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears the nodes")
-    procs.append(node("simulator", 128, d, wait_for_subscribers=3, command_timeout=120.0))
+    plant_params = {} if plant_arm_deg is None else {"arm_deg": plant_arm_deg}
+    procs.append(node("simulator", 128, d, wait_for_subscribers=3, command_timeout=120.0,
+                      **plant_params))
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
                    120.0, "t = 0.2 s")
     desired = probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 1.0,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -36,6 +37,7 @@ from .convert import (
     check_frame,
     ns_to_s,
     parse_joint_state,
+    parse_odom,
     pose_from_msg,
     pose_stamped,
     reference_msg,
@@ -55,6 +57,8 @@ from .setup_model import (
 #: The desired output frame's TF name (after the robot's frame prefix).
 DESIRED_FRAME = "ee_desired"
 
+#: Initial-state parameters: any of them set pins the start pose (as a scenario does).
+STATE_PARAMS = ("arm_deg", "arm", "arm_rate_deg", "arm_rate", "base", "base_rate")
 PARAMS = [
     *MODEL_PARAMS,
     masses_param("controller_masses", "controller"),
@@ -90,9 +94,16 @@ class TrajectoryNode(Node):
         #: No goal farther than this from the current reference can be reached (twice the
         #: arm's reach from its first joint): refused at once.
         self.span = 2.0 * arm_reach(robot)
+        self.robot = robot
+        pinned = scen is not None or any(self.params[k] for k in STATE_PARAMS)
         g_start = sm.forward_kinematics(robot, phi0)
-        self.base_traj: Trajectory = scen.make_trajectory(g_start) if scen else Hold(g_start)
+        #: None until the plant's first state gives the start pose (no scenario, no state
+        #: parameters: hold the pose the plant is in, not an assumed one).
+        self.base_traj: Trajectory | None = (
+            (scen.make_trajectory(g_start) if scen else Hold(g_start)) if pinned else None)
         self.traj, self.origin_ns, self.now_ns = self.base_traj, 0, 0
+        self._seen_q: dict[int, np.ndarray] = {}
+        self._seen_theta: dict[int, np.ndarray] = {}
         self.pub_ref = self.out.publisher(MultiDOFJointTrajectory, "ee/reference", QOS_STREAM)
         self.pub_desired = self.out.publisher(PoseStamped, "ee/desired_pose", QOS_STREAM)
         tf_type = tf_message_type() if self.params["publish_tf"] else None
@@ -102,19 +113,28 @@ class TrajectoryNode(Node):
         # a lost one until the writer repairs it, seconds after a partition heals, while the
         # controller goes on with a stale reference; in lockstep the simulator re-sends a state
         # whose answer it did not get.
-        if self.params["time_source"] == "clock":
+        clock = self.params["time_source"] == "clock"
+        if clock:
             src = self.create_subscription(Clock, "/clock", lambda m: self._on_time(m.clock),
                                            QOS_NEWEST)
-        else:
-            src = self.create_subscription(JointState, "joint_states", self._on_joint_state,
-                                           QOS_NEWEST)
+        if not clock or self.base_traj is None:
+            js = self.create_subscription(JointState, "joint_states", self._on_joint_state,
+                                          QOS_NEWEST)
+            src = src if clock else js
+        self._odom_sub = (None if self.base_traj is not None else self.create_subscription(
+            Odometry, "base/odom", self._on_odom, QOS_NEWEST))
         self.goal_sub = self.create_subscription(PoseStamped, "ee/goal", self._on_goal,
                                                  QOS_STREAM)
         self.create_timer(1.0, self.diag.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
-        self.diag.set(OK, f"waiting for {src.topic_name}",
-                      trajectory=type(self.base_traj).__name__)
-        self.get_logger().info(f"ready: {type(self.base_traj).__name__} of '{self.frame}', "
-                               f"{self.base_traj.duration:.3f} s")
+        if self.base_traj is None:
+            self.diag.set(OK, "waiting for the plant's first state (the start pose)")
+            self.get_logger().info(f"ready: Hold of '{self.frame}' at the plant's first "
+                                   "measured pose (no scenario or state parameters)")
+        else:
+            self.diag.set(OK, f"waiting for {src.topic_name}",
+                          trajectory=type(self.base_traj).__name__)
+            self.get_logger().info(f"ready: {type(self.base_traj).__name__} of "
+                                   f"'{self.frame}', {self.base_traj.duration:.3f} s")
 
     def _sample(self, stamp_ns: int) -> Reference:
         return self.traj.sample(ns_to_s(stamp_ns - self.origin_ns))
@@ -122,13 +142,49 @@ class TrajectoryNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         """Take the plant's time from a valid joint state only (a stray one moves no clock)."""
         try:
-            parse_joint_state(msg, self.index, "joint_states")
+            q, _ = parse_joint_state(msg, self.index, "joint_states")
         except InputError as exc:
-            self.get_logger().warn(f"ignored as a time source: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warn(f"ignored: {exc}", throttle_duration_sec=1.0)
             return
-        self._on_time(msg.header.stamp)
+        if self.base_traj is None:
+            self._seen_q[time_to_ns(msg.header.stamp)] = q
+            if not self._measure_start():
+                return
+        if self.params["time_source"] != "clock":
+            self._on_time(msg.header.stamp)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        """Until the start pose is measured: the plant's base pose, to pair with its joints."""
+        try:
+            g_s0, _ = parse_odom(msg, "base/odom", self.world, self.robot.body_groups[0][0],
+                                 self.prefix)
+            theta = sm.base_coordinates_from_pose(self.robot, g_s0)
+        except (InputError, sm.SingularBaseError) as exc:
+            self.get_logger().warn(f"ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        self._seen_theta[time_to_ns(msg.header.stamp)] = theta
+        if self._measure_start() and self.params["time_source"] != "clock":
+            self._on_time(msg.header.stamp)
+
+    def _measure_start(self) -> bool:
+        """Hold the output pose of the plant's state (joints and base of one stamp), once."""
+        common = set(self._seen_q) & set(self._seen_theta)
+        if self.base_traj is not None or not common:
+            return self.base_traj is not None
+        stamp = max(common)
+        phi = np.concatenate([self._seen_theta[stamp], self._seen_q[stamp]])
+        g = sm.forward_kinematics(self.robot, phi)
+        self.base_traj = self.traj = Hold(g)
+        self.origin_ns = 0
+        self.get_logger().info(f"start pose measured from the plant at t={ns_to_s(stamp):.3f} "
+                               f"s: holding p={np.round(g[:3, 3], 4)}")
+        self.destroy_subscription(self._odom_sub)
+        self._seen_q, self._seen_theta = {}, {}
+        return True
 
     def _on_time(self, stamp: Time) -> None:
+        if self.traj is None:
+            return  # the start pose is not measured yet
         if not self.out.ready():
             return  # the simulator re-sends an unanswered state (and its clock)
         stamp_ns = time_to_ns(stamp)
@@ -162,6 +218,9 @@ class TrajectoryNode(Node):
         except InputError as exc:
             self.get_logger().error(f"goal rejected: {exc}")
             self.diag.set(WARN, f"goal rejected: {exc}")
+            return
+        if self.traj is None:
+            self.get_logger().error("goal rejected: the plant's pose is not known yet")
             return
         p = self.params
         ref_now = self._sample(self.now_ns)
