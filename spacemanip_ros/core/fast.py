@@ -34,6 +34,8 @@ compiled loops, one call per term, ~7x faster on the paper's robot: see
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .errors import SingularBaseError
@@ -362,27 +364,22 @@ class FastModel:
         X = np.linalg.solve(I0 @ J[:6].T, rhs)
         return X[:, 1:], X[:, 0]
 
-    def integrate(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
-                  n_sub: int, mu: np.ndarray, project: bool,
-                  dissipation: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
+    def substeps(self, dissipation: tuple = ()) -> Callable | None:
         """
-        Return the state after ``n_sub`` RK4 steps of ``h`` of eq. (51), in one compiled call.
+        Return the compiled sub-step loop of the plant, or None on the numpy backend.
 
-        Each step is projected onto the momentum level set ``mu`` (eq. 68) when ``project``.
-        Numba backend only: :class:`~spacemanip_ros.core.plant.Plant` loops in Python otherwise.
-        ``dissipation`` is ``()`` or the arm joints' ``(damping, friction, v_friction)``
-        (see :meth:`~spacemanip_ros.core.plant.Plant.dissipation`).
-
-        :raises SingularBaseError: Where the base Euler angles reach their singularity.
+        ``substeps(state, phi, dphi, tau_arm, h, n_sub, mu, project) -> code`` takes ``n_sub``
+        RK4 steps of ``h`` of eq. (51) in one compiled call, each projected onto the momentum
+        level set ``mu`` (eq. 68) when ``project``, writes ``[phi; dphi]`` into ``state``
+        (2, n) and returns one of :mod:`~spacemanip_ros.core.integrator`'s ``STEP_*`` codes
+        (``STEP_SINGULAR_BASE`` at the base Euler singularity). ``dissipation`` is ``()`` or
+        the arm joints' ``(damping, friction, v_friction)``
+        (:attr:`~spacemanip_ros.core.plant.Plant.dissipation`). It shares this model's work
+        arrays (:class:`~spacemanip_ros.core.plant.Plant` owns its model).
         """
         if self.dynamics != "numba":
-            raise NotImplementedError("integrate() needs the numba backend")
-        phi, dphi, ok = self._data.rk4(phi, dphi, tau_arm, float(h), int(n_sub), mu,
-                                       bool(project), self._rot, BASE_SINGULARITY_COS,
-                                       dissipation)
-        if not ok:
-            raise SingularBaseError(float(phi[self._rot]))
-        return phi, dphi
+            return None
+        return self._data.substeps(self._rot, BASE_SINGULARITY_COS, dissipation)
 
     def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
                          tau_arm: np.ndarray) -> np.ndarray:

@@ -16,10 +16,19 @@ the numpy backend without it.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numba
 import numpy as np
 
-from .integrator import make_rk4_step
+from .integrator import (
+    STEP_BAD_TORQUE,
+    STEP_NOT_FINITE,
+    STEP_OK,
+    STEP_SINGULAR_BASE,
+    make_rk4_step,
+)
 from .robot import RobotModel
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -36,7 +45,9 @@ def _cross(a, b, out):  # pragma: no cover - compiled
 def _kinematics(phi, xi, P, J):  # pragma: no cover - compiled
     """Prefix products ``P[i] = E_1 ... E_i`` (eqs. 5, 14) and spatial Jacobian rows (20)."""
     n = phi.shape[0]
-    P[0] = np.eye(4)
+    P[0] = 0.0
+    for a in range(4):
+        P[0, a, a] = 1.0
     E = np.zeros((4, 4))
     E[3, 3] = 1.0
     u = np.empty(3)
@@ -103,8 +114,10 @@ def _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp,
             Ik[a, 3 + b] = m * c[e]
             Ik[b, 3 + a] = -m * c[e]
     I_comp[nb] = 0.0
-    for k in range(nb - 1, -1, -1):
-        I_comp[k] = I_comp[k + 1] + I_body[k]
+    for k in range(nb - 1, -1, -1):  # suffix sums, element by element (no temporaries)
+        for a in range(6):
+            for b in range(6):
+                I_comp[k, a, b] = I_comp[k + 1, a, b] + I_body[k, a, b]
     n = phi.shape[0]
     for i in range(n):
         Ic = I_comp[first_body[i]]
@@ -161,7 +174,8 @@ def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out):  # pragma: no c
         _cross(Vk[:3], h[:3], u2)
         for a in range(3):
             f[3 + a] += u[a] + u2[a]
-        f_comp[k] = f_comp[k + 1] + f
+        for a in range(6):
+            f_comp[k, a] = f_comp[k + 1, a] + f[a]
     for i in range(n):
         fc = f_comp[first_body[i]]
         acc = 0.0
@@ -275,41 +289,72 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
 
 
 #: The one RK4 step compiled around each forward dynamics (closures: compiled into the cached
-#: :func:`_rk4_steps`, not cached by themselves).
+#: :func:`_substeps`, not cached by themselves).
 _rk4_forward = numba.njit(cache=False, fastmath=False, nogil=True)(make_rk4_step(_forward))
 _rk4_dissipative = numba.njit(cache=False, fastmath=False, nogil=True)(
     make_rk4_step(_forward_dissipative))
 
 
 @_jit
-def _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min, dissipative,
-               dissipation, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
-               VA, f_comp, armature):  # pragma: no cover - compiled
-    """
-    Take ``n_sub`` RK4 steps of eq. (51) (:func:`~spacemanip_ros.core.integrator.make_rk4_step`).
+def _all_finite(x):  # pragma: no cover - compiled
+    """Return whether every entry of the vector ``x`` is finite."""
+    for v in x:  # noqa: SIM110 - a loop: numba compiles it without a temporary array
+        if not np.isfinite(v):
+            return False
+    return True
 
-    Each is followed (``project``) by the momentum projection
-    ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)`` (eq. 68, as ``FastModel.momentum_map``).
-    With ``dissipative`` the forward dynamics is :func:`_forward_dissipative` with
-    ``dissipation = (damping, friction, v_friction)``, else :func:`_forward`. Returns
-    ``(phi, dphi, ok)``; ``ok`` is False where the base Euler angles reach their singularity
-    (nothing is projected then). The armature enters ``bar M`` of eq. (51) only: the
-    projection's base rows carry none (see ``_mass``).
+
+@_jit
+def _project(phi, dphi, mu, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp,
+             F):  # pragma: no cover - compiled
     """
-    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature)
+    Set ``dphi``'s base part on the level set of ``mu``: eq. (68), ``dtheta = B - S dq``.
+
+    As ``FastModel.momentum_map``: ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)``.
+    """
     n = phi.shape[0]
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
+    rhs = mu - np.ascontiguousarray(F[6:n].T) @ dphi[6:]
+    dphi[:6] = np.linalg.solve(I_comp[0] @ np.ascontiguousarray(J[:6].T), rhs)
+
+
+@_jit
+def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
+              armature, rot, cos_min, dissipative, damping, friction, v_friction, state, phi,
+              dphi, tau_arm, h, n_sub, mu, project):  # pragma: no cover - compiled
+    """
+    Take ``n_sub`` RK4 steps of eq. (51), write ``[phi; dphi]`` to ``state`` and return a code.
+
+    The RK4 step is :func:`~spacemanip_ros.core.integrator.make_rk4_step` around
+    :func:`_forward_dissipative` (``dissipative``: ``damping dq + friction tanh(dq /
+    v_friction)`` off the torque, ``Plant.dissipation``) or :func:`_forward`. Each step is
+    followed (``project``) by :func:`_project` onto ``mu``, eq. (68). The code is one of
+    :mod:`~spacemanip_ros.core.integrator`'s ``STEP_*``: ``STEP_SINGULAR_BASE`` where the
+    base Euler angle ``phi[rot]`` has ``|cos| < cos_min`` (that state is written, unprojected).
+    Robot arrays and work arrays come first so that ``functools.partial`` binds them
+    (``NumbaData.substeps``). The armature enters ``bar M`` of eq. (51) only: the projection's
+    base rows carry none (see ``_mass``).
+    """
+    if not _all_finite(tau_arm):
+        return STEP_BAD_TORQUE
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature)
+    code = STEP_OK
     for _ in range(n_sub):
         if dissipative:
-            phi, dphi = _rk4_dissipative(phi, dphi, tau_arm, h, dissipation + a)
+            phi, dphi = _rk4_dissipative(phi, dphi, tau_arm, h,
+                                         (damping, friction, v_friction) + a)
         else:
             phi, dphi = _rk4_forward(phi, dphi, tau_arm, h, a)
         if project:
             if abs(np.cos(phi[rot])) < cos_min:
-                return phi, dphi, False
-            _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
-            rhs = mu - np.ascontiguousarray(F[6:n].T) @ dphi[6:]
-            dphi[:6] = np.linalg.solve(I_comp[0] @ np.ascontiguousarray(J[:6].T), rhs)
-    return phi, dphi, True
+                code = STEP_SINGULAR_BASE
+                break
+            _project(phi, dphi, mu, *a[:11])
+    state[0] = phi
+    state[1] = dphi
+    if code == STEP_OK and not (_all_finite(phi) and _all_finite(dphi)):
+        code = STEP_NOT_FINITE
+    return code
 
 
 class NumbaData:
@@ -350,7 +395,8 @@ class NumbaData:
         self.forward_dynamics(zeros, zeros, zeros[6:])
         self.control_terms(zeros, zeros[6:], zeros[:6])
         self.control_terms(zeros, zeros, None)
-        self.rk4(zeros, zeros, zeros[6:], 1e-3, 1, zeros[:6], True, 4, 1e-6, ())
+        self.substeps(4, 1e-6, ())(np.empty((2, self.n)), zeros, zeros, zeros[6:], 1e-3, 1,
+                                  zeros[:6], True)
 
     def crba(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``J_s`` (n, 6), ``F`` (n, 6) and ``I^c_0`` (6, 6) (views of work arrays)."""
@@ -393,13 +439,13 @@ class NumbaData:
         return _control(phi, v, self._zero6 if measured else mu, measured, *self.out,
                         *self.dyn_args)
 
-    def rk4(self, phi: np.ndarray, dphi: np.ndarray, tau_arm: np.ndarray, h: float,
-            n_sub: int, mu: np.ndarray, project: bool, rot: int, cos_min: float,
-            dissipation: tuple) -> tuple[np.ndarray, np.ndarray, bool]:
+    def substeps(self, rot: int, cos_min: float, dissipation: tuple) -> Callable:
         """
-        Return the state after ``n_sub`` projected RK4 steps (see ``_rk4_steps``).
+        Return ``substeps(state, phi, dphi, tau_arm, h, n_sub, mu, project) -> code``.
 
-        ``dissipation`` is ``()`` or ``(damping, friction, v_friction)`` of the arm joints.
+        :func:`_substeps` bound to this robot's arrays, these work arrays and the plant's
+        constants: the base Euler angle's index ``rot`` and singular bound ``cos_min``, and
+        ``dissipation``, ``()`` or ``(damping, friction, v_friction)`` of the arm joints.
         """
         if dissipation:
             damping, friction, v_f = dissipation
@@ -407,5 +453,5 @@ class NumbaData:
                     np.ascontiguousarray(friction, dtype=float), float(v_f))
         else:
             args = (self._zero_arm, self._zero_arm, 1.0)
-        return _rk4_steps(phi, dphi, tau_arm, h, n_sub, mu, project, rot, cos_min,
-                          bool(dissipation), args, *self.dyn_args)
+        return functools.partial(_substeps, *self.dyn_args, int(rot), float(cos_min),
+                                 bool(dissipation), *args)

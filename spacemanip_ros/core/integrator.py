@@ -7,6 +7,9 @@ It integrates eq. (51) written as first-order ODE ``d/dt (phi, dphi) = (dphi, dd
 plant loop builds it around a Python forward-dynamics function, the compiled plant loop
 (:mod:`~spacemanip_ros.core.fast_numba`) compiles it around a compiled one, so both routes take
 the same arithmetic (same operations in the same order) from one source.
+
+A plant's sub-step loop reports how it ended with one of the ``STEP_*`` codes below (the
+compiled loop cannot raise the plant's errors itself, so both loops return a code).
 """
 
 from __future__ import annotations
@@ -14,6 +17,15 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
+#: The sub-steps ran and the state is finite.
+STEP_OK = 0
+#: A sub-step reached the base Euler singularity (the state is the one that reached it).
+STEP_SINGULAR_BASE = 1
+#: The state after the sub-steps is not finite.
+STEP_NOT_FINITE = 2
+#: The held torque is not finite (nothing was integrated).
+STEP_BAD_TORQUE = 3
 
 
 def make_rk4_step(fd: Callable) -> Callable:

@@ -36,12 +36,19 @@ which :meth:`Plant.out_of_range` reports; stepping a stopped plant raises
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from .errors import PlantDivergedError, SingularBaseError
-from .integrator import make_rk4_step
+from .integrator import (
+    STEP_BAD_TORQUE,
+    STEP_NOT_FINITE,
+    STEP_OK,
+    STEP_SINGULAR_BASE,
+    make_rk4_step,
+)
 from .model import DynamicsModel, dynamics_model
 from .robot import RobotModel
 
@@ -88,8 +95,12 @@ class Plant:
         #: ``()`` or ``(damping, friction, v_f)`` of the arm joints.
         self.dissipation = ((np.array(robot.joint_damping), np.array(robot.joint_friction),
                              self.friction_velocity) if dissipative else ())
-        # The whole step in one compiled call where the fast path runs on numba.
-        self._compiled = forward is None and self.dynamics == "numba"
+        # The whole step in one compiled call where the fast path runs on numba (else None).
+        self._substeps = (self.model.substeps(self.dissipation)
+                          if forward is None and self.dynamics == "numba" else None)
+        #: Scratch: the state ``[phi; dphi]`` a step ends in.
+        self._state = np.empty((2, robot.n_dof))
+        self._tau_shape = (robot.n_arm,)
         self.fd = forward if forward is not None else self.model.forward_dynamics
         self.reset(phi0, dphi0)
 
@@ -118,18 +129,30 @@ class Plant:
         out[:6] = B - S @ dphi[6:]
         return out
 
-    def _integrate(self, tau: np.ndarray, h: float, n_sub: int) -> tuple[np.ndarray, np.ndarray]:
-        """Return the state after ``n_sub`` (projected) RK4 steps of ``h``."""
-        if self._compiled:
-            return self.model.integrate(self.phi, self.dphi, tau, h, n_sub, self.mu,
-                                       self.project, self.dissipation)
+    def _integrate(self, tau: np.ndarray, h: float, n_sub: int) -> int:
+        """
+        Write the state after ``n_sub`` (projected) RK4 steps of ``h`` to ``_state``.
+
+        Returns a :mod:`~spacemanip_ros.core.integrator` ``STEP_*`` code; raises
+        :class:`SingularBaseError` at the base Euler singularity.
+        """
+        if self._substeps is not None:
+            code = self._substeps(self._state, self.phi, self.dphi, tau, h, n_sub, self.mu,
+                                  self.project)
+            if code == STEP_SINGULAR_BASE:
+                raise SingularBaseError(float(self._state[0, self.robot.base_rot_index]))
+            return code
+        if not np.all(np.isfinite(tau)):
+            return STEP_BAD_TORQUE
         rk4_step = make_rk4_step(self._fd if self.dissipation else self.fd)
         phi, dphi = self.phi, self.dphi
-        for _ in range(n_sub):
-            phi, dphi = rk4_step(phi, dphi, tau, h, ())
-            if self.project:
-                dphi = self.project_velocity(phi, dphi)
-        return phi, dphi
+        with np.errstate(all="ignore"):  # a diverging state is reported, not warned
+            for _ in range(n_sub):
+                phi, dphi = rk4_step(phi, dphi, tau, h, ())
+                if self.project:
+                    dphi = self.project_velocity(phi, dphi)
+        self._state[0], self._state[1] = phi, dphi
+        return STEP_OK if np.all(np.isfinite(self._state)) else STEP_NOT_FINITE
 
     def step(self, tau_arm: np.ndarray, dt: float) -> None:
         """
@@ -142,22 +165,27 @@ class Plant:
         """
         if self.stopped:
             raise PlantDivergedError(self.stopped)
-        tau = np.asarray(tau_arm, dtype=float)
-        if tau.shape != (self.robot.n_arm,) or not np.all(np.isfinite(tau)):
-            raise ValueError(f"tau_arm must be {self.robot.n_arm} finite numbers, got {tau}")
-        n_sub = max(1, int(np.ceil(dt / self.substep - 1e-9)))
-        h = dt / n_sub
+        tau = np.ascontiguousarray(tau_arm, dtype=float)
+        if tau.shape != self._tau_shape:
+            raise self._torque_error(tau)
+        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
         try:
-            with np.errstate(all="ignore"):  # a diverging state is reported, not warned
-                phi, dphi = self._integrate(tau, h, n_sub)
+            code = self._integrate(tau, dt / n_sub, n_sub)
         except (np.linalg.LinAlgError, SingularBaseError, ZeroDivisionError) as exc:
             self.stopped = f"plant diverged at t = {self.t:.2f} s: {exc}"
             return
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dphi))):
+        if code == STEP_BAD_TORQUE:
+            raise self._torque_error(tau)
+        if code == STEP_NOT_FINITE:
             self.stopped = f"plant state not finite at t = {self.t + dt:.2f} s"
             return
-        self.phi, self.dphi = phi, dphi
+        new = self._state.copy()  # fresh arrays: callers may keep the previous state's
+        self.phi, self.dphi = new[0], new[1]
         self.t += dt
+
+    def _torque_error(self, tau: np.ndarray) -> ValueError:
+        """Return the error that refuses ``tau`` (wrong shape or not finite)."""
+        return ValueError(f"tau_arm must be {self.robot.n_arm} finite numbers, got {tau}")
 
     def out_of_range(self) -> str:
         """
