@@ -15,6 +15,7 @@ the fixed-step plant is no longer accurate either). The arrays then hold the ste
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,25 +57,42 @@ class ClosedLoopResult:
         self.telemetry = {k: v[:n] for k, v in self.telemetry.items()}
 
 
+#: The telemetry of one step's ``info`` as a tuple in :data:`TELEMETRY_FIELDS` order.
+_telemetry_of = operator.itemgetter(*TELEMETRY_FIELDS)
+
+
+def _empty_result(n_steps: int, n: int, m: int, dt: float,
+                  name: str) -> tuple[ClosedLoopResult, np.ndarray]:
+    """
+    Return the arrays of a run of ``n_steps`` instants, allocated once, and its telemetry.
+
+    The telemetry is one (fields, K) array whose rows are the result's per-field arrays, so
+    that a step writes all its fields at once.
+    """
+    K = n_steps
+    tel = np.empty((len(TELEMETRY_FIELDS), K))
+    return ClosedLoopResult(
+        t=np.arange(K) * dt, phi=np.empty((K, n)), dphi=np.empty((K, n)), tau=np.empty((K, m)),
+        tau_demand=np.empty((K, m)), ee_pose=np.empty((K, 4, 4)), ee_twist=np.empty((K, 6)),
+        ref_pose=np.empty((K, 4, 4)), ref_twist=np.empty((K, 6)), ref_accel=np.empty((K, 6)),
+        mu_true=np.empty((K, 6)), mu_estimate=np.empty((K, 6)),
+        telemetry=dict(zip(TELEMETRY_FIELDS, tel, strict=True)), name=name), tel
+
+
 def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: Trajectory,
                     dt: float, n_steps: int, name: str = "",
                     sensor: SensorActuator | None = None) -> ClosedLoopResult:
     """
     Run ``n_steps`` control periods of ``dt`` and return every instant's arrays.
 
+    Each step writes into the arrays allocated up front (:func:`_empty_result`), row ``k``.
+
     :param sensor: Measurement and actuation models between plant and controller
         (:mod:`.measurement`); None: the controller sees the plant state, the plant gets the
         command. ``phi``/``dphi`` hold the true state, ``tau`` the command either way.
     """
-    n, m = plant.robot.n_dof, plant.robot.n_arm
-    K = n_steps
-    out = ClosedLoopResult(
-        t=np.arange(K) * dt, phi=np.empty((K, n)), dphi=np.empty((K, n)), tau=np.empty((K, m)),
-        tau_demand=np.empty((K, m)), ee_pose=np.empty((K, 4, 4)), ee_twist=np.empty((K, 6)),
-        ref_pose=np.empty((K, 4, 4)), ref_twist=np.empty((K, 6)), ref_accel=np.empty((K, 6)),
-        mu_true=np.empty((K, 6)), mu_estimate=np.empty((K, 6)),
-        telemetry={f: np.empty(K) for f in TELEMETRY_FIELDS}, name=name)
-    for k in range(K):
+    out, tel = _empty_result(n_steps, plant.robot.n_dof, plant.robot.n_arm, dt, name)
+    for k in range(n_steps):
         t_k = k * dt
         ref = trajectory.sample(t_k)
         out.phi[k], out.dphi[k] = plant.phi, plant.dphi
@@ -85,8 +103,7 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: T
         out.ee_pose[k], out.ee_twist[k] = info["g_out"], info["V_out"]
         out.ref_pose[k], out.ref_twist[k], out.ref_accel[k] = ref.pose, ref.twist, ref.accel
         out.mu_true[k], out.mu_estimate[k] = plant.mu, info["mu"]
-        for f in TELEMETRY_FIELDS:
-            out.telemetry[f][k] = info[f]
+        tel[:, k] = _telemetry_of(info)  # every field in one write
         plant.step(tau if sensor is None else sensor.actuate(tau), dt)
         reason = plant.out_of_range()
         if reason:
