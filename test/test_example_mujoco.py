@@ -105,7 +105,12 @@ def test_mujoco_model_matches_the_package_plant_open_loop(scenario: sm.Scenario)
 
 def _close_loop(domain_id: int, mode: str, sync: str, probe_topics: list[str]
                 ) -> tuple[dict, Probe]:
-    """Run the controller, the trajectory node and the MuJoCo plant; return its summary."""
+    """
+    Run the controller, the trajectory node and the MuJoCo plant over DDS.
+
+    Return the plant's ``done`` summary and the probe, which heard ``probe_topics`` (the
+    controller's) from before the plant started.
+    """
     logs = log_dir(f"example_mujoco_{mode}")
     probe = Probe(domain_id, logs, probe_topics)
     procs: list[Proc] = [probe]

@@ -54,11 +54,11 @@ def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def _quat_text(R: np.ndarray) -> str:
-    """Return MuJoCo's ``w x y z`` quaternion text of a rotation matrix."""
+def _quat(R: np.ndarray) -> np.ndarray:
+    """Return MuJoCo's ``(w, x, y, z)`` quaternion of a rotation matrix."""
     q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
-    return " ".join(repr(float(v)) for v in q)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
 
 
 def _vec_text(v: Sequence[float]) -> str:
@@ -100,11 +100,12 @@ def _add_child(body: ET.Element, joint: ET.Element, links: dict[str, ET.Element]
     if links[child].find("inertial") is None:
         if jtype != "fixed" or children[child]:
             raise ValueError(f"link '{child}': a massless link must be a fixed leaf (a site)")
-        ET.SubElement(body, "site", name=child, pos=_vec_text(pos), quat=_quat_text(rot))
+        ET.SubElement(body, "site", name=child, pos=_vec_text(pos), quat=_vec_text(_quat(rot)))
         return
-    sub = ET.SubElement(body, "body", name=child, pos=_vec_text(pos), quat=_quat_text(rot))
+    sub = ET.SubElement(body, "body", name=child, pos=_vec_text(pos), quat=_vec_text(_quat(rot)))
     if jtype in HINGE_TYPES:
-        axis = _floats(joint.find("axis").get("xyz"), "1 0 0")
+        axis_el = joint.find("axis")  # URDF's default axis is x
+        axis = _floats(None if axis_el is None else axis_el.get("xyz"), "1 0 0")
         ET.SubElement(sub, "joint", name=name, type="hinge", axis=_vec_text(axis))
     elif jtype != "fixed":
         raise ValueError(f"joint '{name}': type '{jtype}' is not supported by this example")
@@ -244,7 +245,7 @@ class MujocoPlant:
         """Set the base pose and body twist and the arm's angles and rates; time 0."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = initial.base_position
-        self.data.qpos[3:7] = [float(v) for v in _quat_text(initial.base_rotation).split()]
+        self.data.qpos[3:7] = _quat(initial.base_rotation)
         self.data.qvel[:3] = initial.base_rotation @ initial.base_twist[:3]
         self.data.qvel[3:6] = initial.base_twist[3:]
         self.data.qpos[self._qpos] = initial.arm_q
