@@ -9,7 +9,7 @@ import tomllib
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS = sorted(os.path.relpath(p, ROOT)
                  for p in glob.glob(os.path.join(ROOT, "scripts", "*.py")))
-TARGETS = ["spacemanip_ros", "test", "benchmarks", "launch", "setup.py", *SCRIPTS]
+TARGETS = ["spacemanip_ros", "test", "benchmarks", "examples", "launch", "setup.py", *SCRIPTS]
 
 
 def test_ruff_finds_nothing():
