@@ -29,7 +29,8 @@ import numpy as np
 import rclpy
 
 import spacemanip_ros as sm
-from spacemanip_ros.nodes.frames import QOS_TF, TfTree, tf_message_type
+from spacemanip_ros.nodes.frames import TfTree, tf_message_type
+from spacemanip_ros.nodes.qos import QOS_TF
 from spacemanip_ros.tools.run_scenario import run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from spacemanip_ros.nodes.common import QOS_STREAM
+from spacemanip_ros.nodes.qos import QOS_STREAM
 
 
 def main() -> None:

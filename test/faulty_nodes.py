@@ -2,7 +2,7 @@
 Node executables with one fault each (child processes of the lifecycle tests).
 
 ``python faulty_nodes.py FAULT [SIGNAL] --ros-args ...`` runs a node through
-:func:`spacemanip_ros.nodes.common.run_node`, as its console script does, with one change:
+:func:`spacemanip_ros.nodes.process.run_node`, as its console script does, with one change:
 
 - ``signal-in-activate SIGNAL``: the controller; its ``on_activate`` first sends SIGNAL to its
   own process and gives the handler time to run, then activates as usual. The signal always
@@ -29,7 +29,7 @@ from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 
 from spacemanip_ros.bag import recorder
 from spacemanip_ros.nodes import controller, trajectory
-from spacemanip_ros.nodes.common import run_node
+from spacemanip_ros.nodes.process import run_node
 
 
 class ControllerSignalledInActivate(controller.ControllerNode):

@@ -31,7 +31,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from test_nodes_support import PY, ROOT, Proc, dds_env, log_dir, node
 
-from spacemanip_ros.nodes.common import QOS_STREAM
+from spacemanip_ros.nodes.qos import QOS_STREAM
 
 #: What must never appear on a node's stderr.
 NOISE = ("Traceback", "Failed to publish", "[FATAL]", "RCLError", "Exception")

@@ -37,7 +37,6 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from spacemanip_ros.core.lie import rot_from_quat
 from spacemanip_ros.core.trajectory import Reference
-from spacemanip_ros.nodes.common import QOS_LATCHED, QOS_STREAM
 from spacemanip_ros.nodes.convert import (
     joint_state_msg,
     odom_msg,
@@ -46,6 +45,7 @@ from spacemanip_ros.nodes.convert import (
     time_to_ns,
 )
 from spacemanip_ros.nodes.frames import tf_message_type
+from spacemanip_ros.nodes.qos import QOS_LATCHED, QOS_STREAM
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = sys.executable

@@ -45,7 +45,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from ..nodes.common import teardown_deadline
+from ..nodes.process import teardown_deadline
 from .errors import MessageTypeError
 from .msgdef import message_class
 from .qos import profile_from_rclpy

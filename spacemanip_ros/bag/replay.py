@@ -30,7 +30,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from ..nodes.common import teardown_deadline
+from ..nodes.process import teardown_deadline
 from .errors import BagError
 from .metadata import TopicInfo
 from .msgdef import message_class

@@ -55,18 +55,6 @@ from spacemanip_ros.core.control import (
 from spacemanip_ros.core.input_assembly import MODES, InputAssembler
 from spacemanip_ros.core.terms import DYNAMICS
 
-from .common import (
-    AUTOSTART,
-    ERROR,
-    OK,
-    QOS_NEWEST,
-    QOS_STREAM,
-    WAIT_FOR_RECORDER,
-    WARN,
-    configured,
-    plumbing,
-    run_node,
-)
 from .convert import (
     InputError,
     command_msg,
@@ -79,7 +67,10 @@ from .convert import (
     time_to_ns,
 )
 from .frames import frame_params
+from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
 from .params import Param, finite_list
+from .process import AUTOSTART, configured, run_node
+from .qos import QOS_NEWEST, QOS_STREAM
 from .setup_model import (
     MODEL_PARAMS,
     armature_param,

@@ -19,20 +19,12 @@ import xml.etree.ElementTree as ET
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from spacemanip_ros.core.lie import quat_from_rot, rot_from_rpy
 from spacemanip_ros.core.robot import RobotModel
 
 from .convert import ns_to_time
 from .params import Param
-
-#: tf2's broadcaster profiles (tf2_ros::DynamicBroadcasterQoS / StaticBroadcasterQoS).
-QOS_TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-QOS_TF_STATIC = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def namespace_prefix(namespace: str) -> str:

@@ -47,19 +47,6 @@ from spacemanip_ros.core import control_defaults as D
 from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 from spacemanip_ros.core.terms import DYNAMICS
 
-from .common import (
-    AUTOSTART,
-    ERROR,
-    OK,
-    QOS_LATCHED,
-    QOS_NEWEST,
-    QOS_STREAM,
-    WAIT_FOR_RECORDER,
-    WARN,
-    configured,
-    plumbing,
-    run_node,
-)
 from .convert import (
     InputError,
     joint_state_msg,
@@ -70,8 +57,11 @@ from .convert import (
     pose_to_msg,
     s_to_ns,
 )
-from .frames import QOS_TF, QOS_TF_STATIC, TfTree, frame_params, tf_message_type
+from .frames import TfTree, frame_params, tf_message_type
+from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
 from .params import Param, finite_list
+from .process import AUTOSTART, configured, run_node
+from .qos import QOS_LATCHED, QOS_NEWEST, QOS_STREAM, QOS_TF, QOS_TF_STATIC
 from .setup_model import (
     DOUBLE_ARRAY,
     MODEL_PARAMS,

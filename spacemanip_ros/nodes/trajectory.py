@@ -31,7 +31,6 @@ import spacemanip_ros as sm
 from spacemanip_ros.core.kinematics import arm_reach
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
-from .common import ERROR, OK, QOS_NEWEST, QOS_STREAM, WAIT_FOR_RECORDER, WARN, plumbing, run_node
 from .convert import (
     InputError,
     check_frame,
@@ -43,8 +42,11 @@ from .convert import (
     reference_msg,
     time_to_ns,
 )
-from .frames import QOS_TF, frame_params, pose_transform, tf_message_type
+from .frames import frame_params, pose_transform, tf_message_type
+from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
 from .params import Param
+from .process import run_node
+from .qos import QOS_NEWEST, QOS_STREAM, QOS_TF
 from .setup_model import (
     MODEL_PARAMS,
     initial_state,
