@@ -30,21 +30,9 @@ __all__ = [
     "forward_dynamics",
     "forward_kinematics", "GainError", "Hold", "link_poses", "load_robot", "load_scenario",
     "mass_matrix", "plan_pose_move", "Plant", "PoseMove", "reduced_dynamics", "Reference",
-    "run_campaign", "run_closed_loop", "run_scenario", "Scenario", "ScenarioError",
+    "run_closed_loop", "run_scenario", "Scenario", "ScenarioError",
     "SingularBaseError",
     "SpacemanipError", "spatial_jacobian", "spatial_momentum", "TABLE3_TRUE_MASSES",
     "TELEMETRY_FIELDS", "Trajectory", "Trapezoid", "URDFError", "WorkspaceController",
 ]
 
-
-def __getattr__(name: str) -> object:
-    """Load ``run_campaign`` on first use, not when the package is imported.
-
-    Importing the package (every node does) must not import the campaign tool, and
-    ``python -m spacemanip_ros.tools.campaign`` must not find it imported already (runpy warns).
-    """
-    if name == "run_campaign":
-        from .tools.campaign import run_campaign  # noqa: PLC0415 - tools layer, on demand
-
-        return run_campaign
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,6 +1,9 @@
 """
 The package's layers import only downwards: core <- nodes <- bag <- tools.
 
+The package root (``spacemanip_ros/__init__.py``, the Python API) is core: it imports no node,
+bag or tool module, so ``import spacemanip_ros`` never loads ROS or the campaign engine.
+
 And core never imports rclpy (it must run on a machine without ROS). Fast: parses the sources,
 imports nothing of ROS.
 """
@@ -54,7 +57,10 @@ def imports_of(module: str, path: str) -> set[str]:
 
 
 def _layer(module: str) -> str | None:
+    """Return the layer of a package module; the package root re-exports core, so it is core."""
     parts = module.split(".")
+    if module == "spacemanip_ros":
+        return "core"
     return parts[1] if len(parts) > 1 and parts[1] in LAYERS else None
 
 
