@@ -1,14 +1,15 @@
 """
-Issue 10 item 13: the README says what is published and refers only to documents that exist.
+The README and docs/ say what is published and refer only to documents that exist.
 
-- the ``/controller/telemetry`` label order in the README is the order the controller
+- the ``/controller/telemetry`` label order in ``docs/nodes.md`` is the order the controller
   publishes (``t`` then :data:`TELEMETRY_FIELDS`);
-- every referenced document (``docs/*.md``, ``UPPERCASE.md``) in the README, the package
-  sources and the shipped configuration exists in the repository.
+- every referenced document (``docs/*.md``, ``UPPERCASE.md``) in the README, ``docs/*.md``,
+  ``CHANGELOG.md``, the package sources and the shipped configuration exists in the repository.
 """
 
 from __future__ import annotations
 
+import glob
 import os
 import re
 
@@ -17,16 +18,20 @@ from spacemanip_ros.core.control import TELEMETRY_FIELDS
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _readme() -> str:
-    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+def _read(relpath: str) -> str:
+    with open(os.path.join(ROOT, relpath), encoding="utf-8") as f:
         return f.read()
 
 
+def _readme() -> str:
+    return _read("README.md")
+
+
 def test_readme_telemetry_labels_in_published_order() -> None:
-    text = _readme()
+    text = _read(os.path.join("docs", "nodes.md"))
     item = re.search(r"- `/controller/telemetry`: `layout\.dim` labels(.*?)\(one dim", text,
                      re.S)
-    assert item, "README lists the telemetry labels"
+    assert item, "docs/nodes.md lists the telemetry labels"
     labels = re.findall(r"`([a-z_]+)`", item.group(1))
     assert labels == ["t", *TELEMETRY_FIELDS], labels
 
@@ -44,4 +49,9 @@ def test_referenced_documents_exist() -> None:
                                     if not os.path.exists(os.path.join(ROOT, ref))]
     missing += [("README.md", ref) for ref in pattern.findall(_readme())
                 if not os.path.exists(os.path.join(ROOT, ref))]
+    docs = sorted(glob.glob(os.path.join(ROOT, "docs", "*.md")))
+    for path in [*docs, os.path.join(ROOT, "CHANGELOG.md")]:
+        with open(path, encoding="utf-8") as f:
+            missing += [(path, ref) for ref in pattern.findall(f.read())
+                        if not os.path.exists(os.path.join(ROOT, ref))]
     assert not missing, missing

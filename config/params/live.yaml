@@ -2,7 +2,7 @@
 # the simulator runs until stopped (duration 0 without a scenario), on the wall clock, quietly
 # (no progress lines; its /diagnostics carry t and step). The trajectory node holds the start
 # pose until a goal arrives on ee/goal. Keys use the /** wildcard, so the file applies under
-# any namespace (__ns:=/robot1), e.g. README's two-robot example.
+# any namespace (__ns:=/robot1), e.g. the two-robot example of docs/nodes.md.
 # The models are the paper's (plant Table 3, controller Table 2, the default gains); the start
 # is the paper's arm pose at rest (zero momentum, so a held pose stays reachable).
 /**/simulator:

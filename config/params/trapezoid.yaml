@@ -1,7 +1,7 @@
 # Node parameters of the "trapezoid" scenario (ROS 2 format: --ros-args --params-file THIS).
 # Keys use the /** wildcard, so the file applies under any namespace (__ns:=/robot1).
 # The scenario file supplies models, initial state, periods and gains; set a parameter here to
-# override it (README "ROS 2 node set" lists them; `ros2 param describe` gives the details).
+# override it (docs/nodes.md "Parameters" lists them; `ros2 param describe` gives the details).
 /**/simulator:
   ros__parameters:
     scenario: trapezoid
