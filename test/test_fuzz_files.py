@@ -8,7 +8,7 @@ What must hold: a file is either accepted, giving models whose masses, effort an
 limits are finite and positive (so no torque can be unbounded) and a controller; or rejected
 with the loader's own error type (``URDFError``, ``ScenarioError``) whose message names the file;
 for a YAML mutation of one field the message also names that field's key path. The number of
-cases run is printed. The defects the fuzzer found (issue 12) are pinned by explicit tests.
+cases run is printed. The defects the fuzzer found are pinned by explicit tests.
 """
 
 from __future__ import annotations
@@ -230,7 +230,7 @@ def _without(joint: str, edit: str) -> str:
     ("type=continuous", "continuous joint without <limit"),
 ])
 def test_joint_without_effort_limit_is_refused(edit: str, message: str) -> None:
-    """Found by the fuzzer (issue 12): a joint without ``<limit effort>`` loaded unbounded.
+    """Found by the fuzzer: a joint without ``<limit effort>`` loaded unbounded.
 
     Its torque limit was inf. URDF requires ``<limit>`` on revolute and prismatic joints and
     effort and velocity in every ``<limit>``; this package needs a bound on every moving joint.

@@ -244,7 +244,7 @@ def check_pose_and_command(pose: PoseStamped, cmd: Float64MultiArray) -> None:
 def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
     """A finite but huge joint velocity gives a fault and zero torque, not a LinAlgError.
 
-    Found by the fuzzer (issue 12): a finite but huge joint velocity (1e200 rad/s passes
+    Found by the fuzzer: a finite but huge joint velocity (1e200 rad/s passes
     parse_joint_state) made the compiled law raise LinAlgError; now a fault, zero torque.
     """
     dphi = np.zeros(6 + N)

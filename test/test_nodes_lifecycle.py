@@ -1,5 +1,5 @@
 """
-Lifecycle and exit of the node processes over real DDS (issue 10, items 3 and 5).
+Lifecycle and exit of the node processes over real DDS.
 
 * A failed configure (a missing URDF, an output frame the URDF lacks) with autostart ends the
   process with status 1 and exactly one log line, no traceback; without autostart the node stays

@@ -1,5 +1,5 @@
 """
-Issue 10 acceptance over real DDS: two complete robots in one domain.
+ROS 2 integration acceptance over real DDS: two complete robots in one domain.
 
 The robots are ``__ns:=/robot1`` and ``/robot2`` (lockstep; the second simulator with
 ``publish_clock:=false``), tested as follows.

@@ -1,5 +1,5 @@
 """
-Issue 10 items 1, 2, 4, 8 and ``limit_action`` over real DDS, as follows.
+Start-up, sim time, realtime diagnostics and ``limit_action`` over real DDS, as follows.
 
 - the README commands (the three nodes with ``--params-file config/params/trapezoid.yaml``)
   run to the end without a recorder, under a namespace too (the ``/**`` keys apply), and the

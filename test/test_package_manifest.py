@@ -1,5 +1,5 @@
 """
-package.xml declares what the code uses, with keys rosdep can resolve (issue 10, item 7).
+package.xml declares what the code uses, with keys rosdep can resolve.
 
 Every ROS package imported by the package or its launch file is an ``exec_depend``; every other
 key is one of rosdistro's; every ``install_requires`` of setup.py has its rosdep key.

@@ -44,7 +44,7 @@ def params_wait_for_a_recorder() -> bool:
     """Return True while a shipped params file makes the simulator wait for a recorder.
 
     That is, for more subscriber nodes than the README commands start (trajectory and
-    controller): issue 10, item 2.
+    controller).
     """
     folder = os.path.join(ROOT, "config", "params")
     for name in os.listdir(folder):

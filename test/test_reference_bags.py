@@ -97,7 +97,7 @@ def test_fresh_lockstep_run_matches_the_reference_bag():
 
 @pytest.mark.dds
 def test_singularity_return_through_the_nodes_equals_the_offline_run():
-    """Issue 11: out of reach and back through the three nodes over DDS, safe law, = offline."""
+    """Out of reach and back through the three nodes over DDS, safe law, = offline."""
     fresh = _fresh_run("singularity_return", 117)
     offline = sm.run_scenario(sm.load_scenario("singularity_return"))
     assert len(fresh.t) == len(offline.t) == 800 and offline.stopped == ""

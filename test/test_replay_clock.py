@@ -1,5 +1,5 @@
 """
-Issue 10 item 12 over real DDS: a filtered replay publishes the bag's recorded ``/clock``.
+Over real DDS: a filtered replay publishes the bag's recorded ``/clock``.
 
 A replay filtered with ``--topics /joint_states`` of a bag that recorded ``/clock`` (simulation
 time) publishes that ``/clock``, in the time base of the messages' stamps, not the recording's

@@ -1,5 +1,5 @@
 """
-Acceptance of the safe law (issue 11) on closed loops.
+Acceptance of the safe law on closed loops.
 
 10.2.2 and ``singularity_return`` with ``safety="on"`` complete safely and re-converge, 10.2.1
 keeps the paper's accuracy, with the printed feedforward, the nominal plant masses and the

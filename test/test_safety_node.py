@@ -1,4 +1,4 @@
-"""The controller node's ``safety`` and ``guards.*`` parameters (issue 11), over DDS."""
+"""The controller node's ``safety`` and ``guards.*`` parameters, over DDS."""
 
 from __future__ import annotations
 
