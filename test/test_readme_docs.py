@@ -55,3 +55,15 @@ def test_referenced_documents_exist() -> None:
             missing += [(path, ref) for ref in pattern.findall(f.read())
                         if not os.path.exists(os.path.join(ROOT, ref))]
     assert not missing, missing
+
+
+def test_layout_map_lists_every_module() -> None:
+    """The README's layout map names every module of the package's four layers."""
+    text = _readme()
+    missing = []
+    for layer in ("core", "nodes", "bag", "tools"):
+        folder = os.path.join(ROOT, "spacemanip_ros", layer)
+        missing += [f"{layer}/{f}" for f in sorted(os.listdir(folder))
+                    if f.endswith(".py") and f != "__init__.py"
+                    and not re.search(rf"^\s+{re.escape(f)}\s", text, re.M)]
+    assert not missing, f"README layout map lacks {missing}"
