@@ -1,5 +1,5 @@
 """
-The safe law (``safety="on"``, README "Safety beyond the envelope").
+The safe law (``safety="on"``, docs/safety.md).
 
 Each guard term against an independent computation, the reduction to the paper's law where
 nothing is guarded, the guard parameters' validation, and the out-and-back trajectory of

@@ -18,7 +18,7 @@ controller:
   w_t: 3.1622776601683795
   lambda0: 200.0
   feedforward: corrected
-  safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
+  safety: "on"                       # guards of docs/safety.md; "off": the paper's law
   momentum: estimate
   dynamics: fast                     # the model's route: fast, numba, numpy or paper (tensors, slower)
 initial_state:

@@ -1,7 +1,6 @@
 # Out and back through the singular region: section 10.2.2's path (the target leaves reach at
 # about 1.5 s), at rest at 2.75 s, then from 3.0 s the same path reversed, back at the start pose
-# at 5.75 s, held to 8 s. The controller must come back and re-converge (README "Safety beyond
-# the envelope").
+# at 5.75 s, held to 8 s. The controller must come back and re-converge (docs/safety.md).
 name: singularity_return
 description: "10.2.2 out of reach and back: re-convergence after the singular region"
 robot:
@@ -20,7 +19,7 @@ controller:
   w_t: 3.1622776601683795
   lambda0: 200.0
   feedforward: corrected
-  safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
+  safety: "on"                       # guards of docs/safety.md; "off": the paper's law
   momentum: estimate
   dynamics: fast                     # the model's route: fast, numba, numpy or paper (tensors, slower)
 initial_state:

@@ -27,7 +27,7 @@ controller:
   w_t: 3.1622776601683795            # sqrt(10)
   lambda0: 200.0
   feedforward: corrected             # or: paper (eqs. 107 and 110 as printed)
-  safety: "on"                       # guards of README "Safety beyond the envelope"; "off": the paper's law
+  safety: "on"                       # guards of docs/safety.md; "off": the paper's law
   momentum: estimate                 # or six numbers [linear; angular]
   dynamics: fast                     # the model's route: fast, numba, numpy or paper (tensors, slower)
 initial_state:

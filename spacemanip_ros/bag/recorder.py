@@ -3,8 +3,8 @@ Recorder node: subscribe to topics with ``raw=True`` and write the wire CDR into
 
 ``python -m spacemanip_ros.bag.recorder --output bags/run1 [--topics /a /b:pkg/msg/T ...]``
 
-- Default topics: the contract table (README, "ROS 2 node set"): ``/clock``, ``/tf``,
-  ``/tf_static`` and ``robot_description`` included
+- Default topics: the contract table (docs/nodes.md, "Node set and topic contract"):
+  ``/clock``, ``/tf``, ``/tf_static`` and ``robot_description`` included
   (:data:`.topics.CONTRACT_TOPICS`); their subscriptions exist before ``recorder ready`` is
   printed (stdout, flushed), which a launcher waits for. Topics of unknown type are subscribed
   when the graph shows them (polled).

@@ -1,4 +1,4 @@
-"""The default topics to record: the topic contract (README, "ROS 2 node set"): name -> type."""
+"""The default topics to record, name -> type: the topic contract (docs/nodes.md)."""
 
 from __future__ import annotations
 

@@ -343,8 +343,8 @@ class WorkspaceController:
         tensors). On the numba route the control law itself runs compiled
         (:mod:`~spacemanip_ros.core.control_numba`); the other routes keep it in numpy. The
         model is the attribute ``model`` and its resolved route ``dynamics``.
-    :param safety: ``"on"`` (default): the paper's law with the guards of README "Safety
-        beyond the envelope" (error clamp S1, integral freeze S2, joint damping and
+    :param safety: ``"on"`` (default): the paper's law with the guards of docs/safety.md
+        (error clamp S1, integral freeze S2, joint damping and
         manipulability ascent through the damped null-space projector S3–S4); ``"off"``: the
         paper's law exactly (eqs. 95–128 with the errata), for reproduction.
     :param guards: Guard gains (:class:`~spacemanip_ros.core.control_defaults.Guards` or a

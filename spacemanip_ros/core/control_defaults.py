@@ -3,8 +3,8 @@ Defaults of the workspace controller in one place, and the guard parameters of t
 
 Every default used by the controller class, the scenario loader, the controller node and the
 report comes from here: the paper's gains (section 10: Kp = 60, Kd = 15, Ki = 10), its damping
-(eq. 128: ``w_t = sqrt(10)``, ``lambda0 = 200``) and the guards of ``safety="on"`` (README,
-"Safety beyond the envelope").
+(eq. 128: ``w_t = sqrt(10)``, ``lambda0 = 200``) and the guards of ``safety="on"``
+(docs/safety.md).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class Guards:
     """
     Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R2.
 
-    The guards are README "Safety beyond the envelope"; the robustness terms docs/robustness.md.
+    The guards are docs/safety.md; the robustness terms docs/robustness.md.
 
     :param joint_damping: ``k_q0`` [1/s], joint-speed damping always applied through the damped
         null-space projector (S3); with ``lambda = 0`` it acts on self-motion only.

@@ -30,8 +30,9 @@ def jacobian_partials(J: np.ndarray) -> np.ndarray:
     Return all partial derivatives of a body Jacobian, eqs. (44)–(46), shape (n, 6, n).
 
     ``out[i][:, j] = d J_j / d phi_i``. With the index condition of eq. (46) corrected (see
-    the errata in the README): column j depends only on ``phi_i`` with ``j < i <= l_k``, and
-    then eq. (46) equals ``ad_{J_j} J_i`` (both columns of the same body Jacobian).
+    the errata in docs/paper_mapping.md): column j depends only on ``phi_i`` with
+    ``j < i <= l_k``, and then eq. (46) equals ``ad_{J_j} J_i`` (both columns of the same body
+    Jacobian).
 
     :param J: Body Jacobian, shape (6, n); columns past ``l_k`` are zero.
     """

@@ -110,8 +110,8 @@ PARAMS = [
     Param("dynamics", "", "Route of the controller's model: fast (numba where it imports, "
           "else numpy), numba, numpy or paper (empty: the scenario's controller.dynamics, else "
           "fast)", choices=("", *DYNAMICS), read_only=True),
-    Param("safety", "", "Safe law: on (the paper's law with the guards of README 'Safety beyond "
-          "the envelope') or off (the paper's law exactly) (empty: the scenario's, else on; quote "
+    Param("safety", "", "Safe law: on (the paper's law with the guards of docs/safety.md) or "
+          "off (the paper's law exactly) (empty: the scenario's, else on; quote "
           "it on the command line: safety:=\"'off'\")",
           choices=("", *D.SAFETY_CHOICES), read_only=True),
     *(Param(f"guards.{name}", -1.0, f"Guard {name} of the safe law (negative: the scenario's, "

@@ -1,5 +1,7 @@
 """
-Message conversions of the topic contract (README, "ROS 2 node set"): numpy <-> ROS messages.
+Message conversions of the topic contract: numpy <-> ROS messages.
+
+The contract is docs/nodes.md, "Node set and topic contract".
 
 Every incoming field is checked. A bad message raises :class:`InputError` whose text names the
 topic, the field and (for joint states) the joint, so a node can log it and publish a

@@ -119,7 +119,7 @@ def singularity_rows(run: RunData, pinv: RunData | None = None) -> list[Row]:
             f"{np.abs(tau[window, :3]).max():.3g} / {np.abs(tau[window, 3]).max():.3g} Nm"),
         Row("run", "completes, damping rises again",
             run.stopped or "completed", "the paper's law stops here; the safe law completes "
-            "(README: Safety beyond the envelope)" if run.stopped else ""),
+            "(docs/safety.md)" if run.stopped else ""),
     ]
     if pinv is not None:
         tau_p = pinv.tau_demand if pinv.tau_demand is not None else pinv.tau

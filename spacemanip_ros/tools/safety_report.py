@@ -111,6 +111,6 @@ def safety_section(out_dir: str, runs: dict | None = None) -> list[str]:
     figs = safety_figures(runs, out_dir)
     return (["## The paper's law and the safe law (issue 11)", "",
              "Same scenarios, `safety=\"off\"` (eqs. 95–128 with the errata) and `safety=\"on\"` "
-             "(README \"Safety beyond the envelope\"). Torques are the applied (saturated) ones.",
+             "(docs/safety.md). Torques are the applied (saturated) ones.",
              "", safety_table(runs), ""]
             + [f"![{os.path.basename(p)}]({os.path.basename(p)})" for p in figs] + [""])
