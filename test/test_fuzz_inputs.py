@@ -45,7 +45,7 @@ NAMES = list(ROBOT.arm_joint_names)
 INDEX = {name: k for k, name in enumerate(NAMES)}
 N = ROBOT.n_arm
 CASES = {"joint_state": 0, "odometry": 0, "reference": 0, "pose": 0, "command": 0,
-         "law": 0, "accepted": 0, "law raised (node: zero torque)": 0}
+         "law": 0, "accepted": 0}
 FUZZ = settings(deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow])
 
@@ -170,14 +170,18 @@ def convert(fn, *args):
         return None
 
 
-def test_joint_names_known() -> None:
-    assert len(NAMES) == N > 0
-
-
 @fuzz_budget(full=300, fast=75)
 def test_fuzzed_inputs_to_the_law(examples: int) -> None:
+    """Fuzzed inputs never make the law raise or publish a non-finite or unbounded torque.
+
+    The strategies must also reach the law (every input valid) in some cases, else the check
+    of the law would pass without running: counted here, in this test, whatever runs before.
+    """
+    before = CASES["law"]
     settings(FUZZ, max_examples=examples)(
         given(js=joint_states(), odom=odometries(), ref=references())(check_inputs_to_the_law))()
+    print("fuzzed inputs: " + ", ".join(f"{k} {v}" for k, v in CASES.items()))
+    assert CASES["law"] > before, "no fuzzed case reached the law"
 
 
 def check_inputs_to_the_law(js: JointState, odom: Odometry,
@@ -210,11 +214,7 @@ def check_inputs_to_the_law(js: JointState, odom: Odometry,
     ctrl = SCEN.make_controller()
     phi = np.concatenate([base[0], arm[0]])
     dphi = np.concatenate([base[1], arm[1]])
-    try:
-        tau, info = ctrl.step(phi, dphi, reference)
-    except np.linalg.LinAlgError:  # the defect below; the controller node answers zero torque
-        CASES["law raised (node: zero torque)"] += 1
-        return
+    tau, info = ctrl.step(phi, dphi, reference)  # a LinAlgError here is a defect: a fault
     assert tau.shape == (N,) and np.isfinite(tau).all(), (tau, info.get("fault"))
     assert (np.abs(tau) <= ROBOT.effort_limits + 1e-9).all(), (tau, ROBOT.effort_limits)
     CASES["accepted"] += 1
@@ -252,9 +252,3 @@ def test_law_on_huge_finite_joint_velocity(safety: str) -> None:
     tau, info = SCEN.make_controller(safety=safety).step(
         np.zeros(6 + N), dphi, Reference(np.eye(4), np.zeros(6), np.zeros(6)))
     assert np.isfinite(tau).all() and not tau.any() and info["fault"]
-
-
-def test_print_case_counts() -> None:
-    """Runs last in this file (pytest keeps file order): how many cases each target got."""
-    print("fuzzed inputs: " + ", ".join(f"{k} {v}" for k, v in CASES.items()))
-    assert CASES["law"] > 0 or CASES["joint_state"] == 0
