@@ -128,6 +128,17 @@ def test_unsafe_gains_refused_naming_the_override_and_accepted_with_it():
         accepted.stop()
 
 
+def test_posture_parameter_reaches_the_law_and_is_checked():
+    """The node's ``posture`` (R1's q_c): a wrong length is refused at configure, naming it."""
+    d = log_dir("posture_param")
+    bad = node("controller", 123, d, scenario="trapezoid", posture=[0.0, 0.5])
+    try:
+        assert bad.wait_log("configure failed", 60.0), bad.log()
+        assert "posture must be 7 finite joint angles" in bad.log(), bad.log()
+    finally:
+        bad.stop()
+
+
 def test_sync_latest_and_fixed_momentum(rig_latest):
     """
     The state at stamp 0 takes a reference of another stamp, brought to its own; ``momentum``.

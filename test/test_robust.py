@@ -190,3 +190,24 @@ def test_scenario_controller_armature_reaches_the_controller_model(tmp_path):
                    encoding="utf-8")
     with pytest.raises(sm.ScenarioError, match="controller.armature.*wrst"):
         sm.load_scenario(str(bad))
+
+
+def test_scenario_posture_key_sets_the_posture_task(tmp_path):
+    """``controller.posture_deg`` is the posture the task pulls to, not the first joints."""
+    with open(sm.load_scenario("trapezoid").source_path, encoding="utf-8") as f:
+        text = f.read()
+    path = tmp_path / "posture.yaml"
+    path.write_text(text.replace("controller:\n", "controller:\n  posture_deg: [0, 0, 50, "
+                                 "-80, 0, 0, 0]\n", 1), encoding="utf-8")
+    scen = sm.load_scenario(str(path))
+    np.testing.assert_allclose(scen.posture, np.radians([0, 0, 50, -80, 0, 0, 0]))
+    ctrl = scen.make_controller()
+    ref = scen.make_trajectory(forward_kinematics(scen.controller_robot(), scen.phi0)).sample(0)
+    _, info = ctrl.step(scen.phi0, scen.dphi0, ref)
+    expect = np.linalg.norm(scen.phi0[6:] - scen.posture)  # 10 degrees on two joints
+    assert info["posture_error"] == pytest.approx(expect) and expect > 0.2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("controller:\n", "controller:\n  posture_deg: [0, 0]\n", 1),
+                   encoding="utf-8")
+    with pytest.raises(sm.ScenarioError, match="controller.posture_deg"):
+        sm.load_scenario(str(bad))

@@ -63,6 +63,9 @@ class Scenario:
     #: The controller's estimate of it (key ``controller.armature``; None: the model has none,
     #: so a plant armature is then all model error).
     controller_armature: dict | None = None
+    #: The posture ``q_c`` of the null-space posture task (eq. R1) [rad] (key
+    #: ``controller.posture`` or ``controller.posture_deg``; None: the first measured joints).
+    posture: np.ndarray | None = None
     _robots: dict = field(default_factory=dict, repr=False)
 
     def _robot(self, masses: str | dict | None, armature: dict | None = None) -> RobotModel:
@@ -96,7 +99,8 @@ class Scenario:
         kwargs = {"kp": self.kp, "kd": self.kd, "ki": self.ki, "dt": self.dt, "w_t": self.w_t,
                       "lambda0": self.lambda0, "feedforward": self.feedforward,
                       "momentum": self.momentum, "dynamics": self.dynamics, "safety": self.safety,
-                      "guards": self.guards, "allow_unsafe_gains": self.allow_unsafe_gains}
+                      "guards": self.guards, "allow_unsafe_gains": self.allow_unsafe_gains,
+                      "posture": self.posture}
         kwargs.update(overrides)
         return WorkspaceController(self.controller_robot(), **kwargs)
 
@@ -262,6 +266,8 @@ def load_scenario(name_or_path: str) -> Scenario:
                             f"integral_leak = {scen.guards.integral_leak!r} 1/s: the frozen "
                             "integral's decay per step integral_leak * dt must be <= 1")
     robot = _load_robots(scen, path)
+    if "posture" in ctrl_d or "posture_deg" in ctrl_d:
+        scen.posture = _angles(ctrl_d, "posture", robot.n_arm, path, "controller")
     arm = _angles(init_d, "arm", robot.n_arm, path, "initial_state")
     arm_rate = _angles(init_d, "arm_rate", robot.n_arm, path, "initial_state")
     scen.phi0 = np.concatenate([scen.phi0, arm])

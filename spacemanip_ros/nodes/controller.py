@@ -120,6 +120,9 @@ PARAMS = [
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
           validator=finite_list(6), read_only=True),
+    Param("posture", None, "Posture q_c of the null-space posture task (R1), URDF joint "
+          "order [rad] (unset: the scenario's controller.posture, else the first measured "
+          "joints)", type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
     Param("allow_unsafe_gains", False, "Accept gains that violate Theorem 1, with a warning "
           "(or the scenario's controller.allow_unsafe_gains)", read_only=True),
     Param("sync", "exact", "Input pairing: exact (the three inputs of one stamp, every state in "
@@ -175,6 +178,7 @@ class ControllerNode(LifecycleNode):
             feedforward=pick("feedforward", "", D.FEEDFORWARD),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
             dynamics=pick("dynamics", "", D.DYNAMICS), safety=pick("safety", "", D.SAFETY),
+            posture=v["posture"] or (scen.posture if scen is not None else None),
             guards=guards, allow_unsafe_gains=bool(
                 v["allow_unsafe_gains"] or (scen is not None and scen.allow_unsafe_gains)))
         if v["effort_limits"]:
