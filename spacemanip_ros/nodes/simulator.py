@@ -72,6 +72,7 @@ from .setup_model import (
     load_scenario_param,
     masses_param,
 )
+from .stepping import Stepper
 
 COMMAND_TOPIC = "effort_controller/commands"
 #: Wall-clock timers: the simulator's loop and watchdogs never wait for a /clock.
@@ -164,6 +165,7 @@ class SimulatorNode(LifecycleNode):
         self.done = Future()
         self._timers: list = []
         self.rt_timer = None  # the realtime clock, once started
+        self.stepper: Stepper | None = None  # the stepping rule, from configure on
 
     # ---- lifecycle ------------------------------------------------------------------------
 
@@ -187,6 +189,7 @@ class SimulatorNode(LifecycleNode):
             self.diag.set(ERROR, f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
         self.dt_ns = s_to_ns(self.dt)
+        self.stepper = Stepper(p["mode"], self.dt_ns, self.robot.n_arm)
         self.names = list(self.robot.arm_joint_names)
         self.box_links = [n for n, li in self.robot.links.items() if li.box_size is not None]
         self.brake = (p["limit_action"] == "brake" or not p["limit_action"] and not p["scenario"]
@@ -249,7 +252,6 @@ class SimulatorNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Stop stepping; the state is kept."""
         self._stop_timers()
-        self.awaiting = False
         self.diag.set(WARN, "inactive")
         return TransitionCallbackReturn.SUCCESS
 
@@ -276,28 +278,24 @@ class SimulatorNode(LifecycleNode):
             self.destroy_timer(tmr)
         self._timers = []
         self.rt_timer = None
+        if self.stepper is not None:
+            self.stepper.stop_clock()
 
     # ---- loop -----------------------------------------------------------------------------
 
     def _reset_counters(self) -> None:
-        self.k = 0
+        self.stepper.restart()
         self.tau_applied = np.zeros(self.robot.n_arm)
-        self.tau_cmd = np.zeros(self.robot.n_arm)
-        self.cmd_wall = -math.inf
-        self.cmd_stamp: int | None = None
-        self.state_wall = 0.0
-        self.sent_wall = 0.0
-        self.awaiting = False
         self.finished = False
-        self.missed_deadlines = 0
-        self.miss_wall = -math.inf
-        self.command_timeouts = 0
         self.bad_commands = self.good_commands = 0
         self.next_marker_ns = 0
-        self.last_tick = math.inf
         self.run_wall = time.monotonic()
-        self.latencies: list[float] = []
         self.braking = False
+
+    @property
+    def k(self) -> int:
+        """The current step (its state is published or about to be)."""
+        return self.stepper.k
 
     def _ready(self) -> bool:
         if not self.out.ready():
@@ -360,24 +358,22 @@ class SimulatorNode(LifecycleNode):
             if self.params["wait_for_subscribers"] <= 0:
                 self._start_realtime()
             self._publish_state()
-        elif self.awaiting:
-            # Before the first command ever (controller still starting) only re-send: the
-            # timeout guards a controller lost mid-run, it must not change a run's first steps.
-            if (self.cmd_wall > -math.inf
-                    and now - self.state_wall > self.params["command_timeout"]):
-                self.command_timeouts += 1
-                self._report_timeout(now - self.state_wall)
+        else:
+            action = self.stepper.watch(now, self.params["command_timeout"],
+                                        self.params["resend_period"])
+            if action == "timeout":
+                self._report_timeout(now - self.stepper.state_wall)
                 self._advance(np.zeros(self.robot.n_arm))
-            elif now - self.sent_wall > self.params["resend_period"]:
-                if self.cmd_wall == -math.inf and self.diag.level == OK:
+            elif action == "resend":
+                if not self.stepper.commanded and self.diag.level == OK:
                     what = (f"waiting for a command on {self.cmd_topic} "
                             f"(t={self.k * self.dt:.3f} s)")
                     self.get_logger().info(what)
                     self.diag.set(WARN, what)
                 self._publish_state(resend=True)
         self.diag.values.update(t=f"{self.k * self.dt:.6f}", step=self.k,
-                                missed_deadlines=self.missed_deadlines,
-                                command_timeouts=self.command_timeouts,
+                                missed_deadlines=self.stepper.missed_deadlines,
+                                command_timeouts=self.stepper.command_timeouts,
                                 bad_commands=self.bad_commands)
         self.diag.tick()
 
@@ -386,48 +382,29 @@ class SimulatorNode(LifecycleNode):
                f"(command_timeout {self.params['command_timeout']} s): zero torque")
         self.get_logger().error(msg, throttle_duration_sec=1.0)
         self.diag.set(ERROR, "command timeout: zero torque",
-                      command_timeouts=self.command_timeouts)
+                      command_timeouts=self.stepper.command_timeouts)
 
     def _start_realtime(self) -> None:
         if self.params["mode"] == "realtime":
-            self.last_tick = math.inf
+            self.stepper.start_clock()
             self.run_wall = time.monotonic()
             self.rt_timer = self.create_timer(self.dt, self._realtime_tick, clock=STEADY)
             self._timers.append(self.rt_timer)
 
     def _realtime_tick(self) -> None:
-        """
-        Take one real-time step, counting the deadlines missed since the previous one.
-
-        Deadlines missed = periods without a step: a tick that comes ``n dt`` after the previous
-        one (n >= 2, rounded) missed ``n - 1`` (the timer drops the periods it could not serve;
-        the ticks after it are on their new schedule).
-        """
+        """Take one real-time step (the rule and the deadline count: :class:`.Stepper`)."""
         now = time.monotonic()
-        missed = round((now - self.last_tick) / self.dt) - 1 if self.last_tick < now else 0
-        self.last_tick = now
-        if missed > 0:
-            self.missed_deadlines += missed
-            self.miss_wall = now
-        tau = self.tau_cmd
-        # A command is as old as the later of its arrival and the state it answers: one that
-        # answers a state older than the timeout (a controller working through a backlog) is
-        # as missing as one that never came.
-        age = now - self.cmd_wall
-        if self.cmd_stamp is not None:
-            age = max(age, (self.k * self.dt_ns - self.cmd_stamp) * 1e-9)
-        if age > self.params["command_timeout"]:
-            if self.k > 0 and self.cmd_wall > -math.inf:
-                self.command_timeouts += 1
-                self._report_timeout(age)
-            elif self.cmd_wall == -math.inf and self.diag.level == OK:
-                self.diag.set(WARN, f"waiting for a command on {self.cmd_topic}: zero torque")
-            tau = np.zeros(self.robot.n_arm)
-        self._advance(tau)
-        if self.miss_wall == now and self.diag.level == OK:
+        tick = self.stepper.tick(now, self.params["command_timeout"])
+        if tick.timed_out:
+            self._report_timeout(tick.age)
+        elif tick.no_command_yet and self.diag.level == OK:
+            self.diag.set(WARN, f"waiting for a command on {self.cmd_topic}: zero torque")
+        self._advance(tick.tau)
+        miss_wall = self.stepper.miss_wall
+        if miss_wall == now and self.diag.level == OK:
             self.diag.set(WARN, "missed real-time deadlines",
-                          missed_deadlines=self.missed_deadlines)
-        elif self.diag.message == "missed real-time deadlines" and now - self.miss_wall > 1.0:
+                          missed_deadlines=self.stepper.missed_deadlines)
+        elif self.diag.message == "missed real-time deadlines" and now - miss_wall > 1.0:
             self.diag.set(OK, "running")  # on time again for a second
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -443,20 +420,16 @@ class SimulatorNode(LifecycleNode):
             if self._started and not self.braking and self.diag.message.startswith(
                     ("waiting for a command", "command timeout", "bad command")):
                 self.diag.set(OK, "running")  # the command's absence or fault has ended
-        self.tau_cmd, self.cmd_stamp = tau, stamp
-        self.cmd_wall = time.monotonic()
-        if (self.params["mode"] == "lockstep" and self.awaiting
-                and (stamp is None or stamp == self.k * self.dt_ns)):
-            self.latencies.append(self.cmd_wall - self.state_wall)
+        action = self.stepper.command(tau, stamp, time.monotonic())
+        if action == "step":
             self._advance(tau)
-        elif self.awaiting and self.params["mode"] == "realtime":  # the first answer
-            self.awaiting = False
+        elif action == "start":  # realtime: the first answer
             self.get_logger().info("first command: stepping")
             self._start_realtime()
 
     def _advance(self, tau: np.ndarray) -> None:
         """Step the plant by dt holding ``tau``; publish the next state or finish."""
-        self.awaiting = False
+        self.stepper.awaiting = False
         if self.braking:
             tau = np.zeros(self.robot.n_arm)
         tau = self.sensor.actuate(tau)
@@ -466,7 +439,7 @@ class SimulatorNode(LifecycleNode):
             self._fail(f"plant step failed: {exc}")
             return
         self.tau_applied = np.array(tau, dtype=float)
-        self.k += 1
+        self.stepper.stepped()
         stopped = self.plant.out_of_range()  # the offline closed loop's rule, same step
         if stopped and not (self.brake and np.all(np.isfinite(self.plant.dphi))):
             self._finish(stopped)
@@ -514,13 +487,9 @@ class SimulatorNode(LifecycleNode):
         if self.pub_tf is not None:
             self.pub_tf.publish(self.tf_type(transforms=self.tf_tree.dynamic(g_s0, phi[6:],
                                                                              stamp_ns)))
-        now = time.monotonic()
-        self.sent_wall = now
+        self.stepper.published(time.monotonic(), resend)
         self.diag.stamp_ns = stamp_ns
         if not resend:
-            self.state_wall = now
-            # Realtime: only the states before the clock started (the first one) await.
-            self.awaiting = self.params["mode"] == "lockstep" or self.rt_timer is None
             period = self.params["marker_period"]
             if period > 0.0 and stamp_ns >= self.next_marker_ns:
                 self.next_marker_ns = stamp_ns + s_to_ns(period)
@@ -536,7 +505,6 @@ class SimulatorNode(LifecycleNode):
         self.get_logger().error(reason)
         self.diag.set(ERROR, reason)
         self._stop_timers()
-        self.awaiting = False
         if self.params["exit_at_end"] and self.n_steps is not None and not self.done.done():
             self.done.set_result(False)
 
@@ -547,12 +515,12 @@ class SimulatorNode(LifecycleNode):
         if stopped:
             self.get_logger().warn(f"stopped early: {stopped}")
         self.get_logger().info(f"finished: {self.k} steps, t={self.k * self.dt:.6f} s, "
-                               f"command timeouts {self.command_timeouts}, missed deadlines "
-                               f"{self.missed_deadlines}")
+                               f"command timeouts {self.stepper.command_timeouts}, missed "
+                               f"deadlines {self.stepper.missed_deadlines}")
         wall = time.monotonic() - self.run_wall
         stats = {"loop_rate_hz": f"{self.k / wall:.1f}"}
-        if self.latencies:
-            lat = np.array(self.latencies) * 1e3
+        if self.stepper.latencies:
+            lat = np.array(self.stepper.latencies) * 1e3
             stats.update(latency_median_ms=f"{np.median(lat):.3f}",
                          latency_p99_ms=f"{np.percentile(lat, 99):.3f}")
         self.get_logger().info("timing: " + ", ".join(f"{k} {v}" for k, v in stats.items()))
