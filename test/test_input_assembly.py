@@ -162,3 +162,17 @@ def test_a_5ms_plant_with_the_default_dt_equals_a_5ms_loop():
         tau2, _ = ctrl2.step(plant2.phi, plant2.dphi, traj.sample(k * 0.005))
         plant2.step(tau2, 0.005)
     assert np.abs(tau2 - offline.tau[-1]).max() > 1e-6
+
+
+def test_a_stamp_going_back_on_one_input_is_a_reset_not_a_late_sample():
+    """Per input: a late odometry after a newer joint state is no reset; a jump back is."""
+    a = InputAssembler("exact", 0.01, 0.0)
+    q = np.zeros(7)
+    assert not a.jumped_back("js", 20 * MS) and not a.jumped_back("odom", 10 * MS)  # late
+    a.add_joints(20 * MS, q, q)
+    a.add_base(30 * MS, np.zeros(6), np.zeros(6))
+    a.mark_answered(20 * MS)
+    assert not a.jumped_back("odom", 30 * MS)
+    assert a.jumped_back("js", 0)  # the plant restarted at t = 0
+    assert a.answered is None and not a.joints and not a.base  # the old run's samples go
+    assert not a.jumped_back("odom", 0)  # the other input's first stamp of the new run

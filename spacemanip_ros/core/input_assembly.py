@@ -153,6 +153,7 @@ class InputAssembler:
         self.steps = self.aligned_steps = self.skipped = 0
         self.largest_gap = 0  # ns, over the answered steps
         self._candidate: int | None = None  # the newest state not answered yet (latest)
+        self._last_stamp: dict[str, int] = {}  # per input (see jumped_back)
 
     def add_joints(self, stamp: int, q: np.ndarray, dq: np.ndarray) -> None:
         """Keep a validated joint state; in ``latest`` a newer one supersedes an unanswered one."""
@@ -206,6 +207,23 @@ class InputAssembler:
             self.steps += 1
             self.aligned_steps += computed.aligned
             self.largest_gap = max(self.largest_gap, computed.base_gap, computed.ref_gap)
+
+    def jumped_back(self, source: str, stamp: int) -> bool:
+        """
+        Return True when ``source``'s stamps go back (a plant reset): then :meth:`restart`.
+
+        Compared with the same source's previous stamp, not with the last answered state: the
+        joint state and the odometry come from two writers, and over a network (jitter, a
+        partition healing) an odometry may arrive after a newer joint state was answered. Feed
+        it validated messages only (a stray message must reset nothing).
+        """
+        last = self._last_stamp.get(source)
+        self._last_stamp[source] = stamp
+        if last is None or stamp >= last:
+            return False
+        self.restart(stamp)
+        self._last_stamp = {source: stamp}  # the other sources' first stamps of the new run
+        return True
 
     def restart(self, stamp: int) -> None:
         """Restart at ``stamp`` (a reset): keep what arrived up to it, drop the old run's rest."""

@@ -328,7 +328,6 @@ class ControllerNode(LifecycleNode):
         self.js_wall = 0.0
         self.stale_wall = -1e9
         self.last_reason, self.last_reason_wall = "", -1e9
-        self.last_stamp: dict[str, int] = {}  # per input topic (see _check_time)
         self.cached: np.ndarray = np.zeros(self.robot.n_arm)
         self.steps = 0
 
@@ -368,23 +367,15 @@ class ControllerNode(LifecycleNode):
         Reset the controller when ``topic``'s stamps go back (a simulator reset or restart).
 
         Called for validated messages only: a stray message (NaN, the stamp 0 of a hand-typed
-        ``ros2 topic pub``) is rejected and resets nothing.
-
-        Compared with the same topic's previous stamp, not with the last answered state: the
-        joint state and the odometry come from two writers, and over a network (jitter, a
-        partition healing) an odometry may arrive after a newer joint state was answered.
+        ``ros2 topic pub``) is rejected and resets nothing. The rule, and what of the inputs
+        is kept (what arrived for the new run: a reference for t = 0 may come before the state
+        that reveals the reset), is :meth:`InputAssembler.jumped_back`.
         """
-        last = self.last_stamp.get(topic)
-        self.last_stamp[topic] = stamp
-        if last is None or stamp >= last:
+        if not self.inputs.jumped_back(topic, stamp):
             return
         self.get_logger().info("time jumped back (simulator reset): controller reset")
         self.ctrl.reset()
-        # Keep what already arrived for the new run (stamps up to this one: a reference for
-        # t = 0 may come before the state that reveals the reset); drop the old run's.
-        self.inputs.restart(stamp)
         self.theta_prev = None
-        self.last_stamp = {topic: stamp}  # the other topic's first stamp of the new run too
 
     def _on_js(self, msg: JointState) -> None:
         if not self.active:
