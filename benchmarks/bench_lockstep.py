@@ -72,8 +72,7 @@ def tf_cost_us(scenario: str, n: int = 2000) -> float:
     """
     scen = sm.load_scenario(scenario)
     robot = scen.plant_robot()
-    with open(robot.urdf_path, encoding="utf-8") as f:
-        tree = TfTree(robot, f.read(), "", "world")
+    tree = TfTree(robot, "", "world")
     tf_type = tf_message_type()
     rclpy.init()
     try:

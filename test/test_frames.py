@@ -31,8 +31,7 @@ def _matrix(t) -> np.ndarray:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_tf_chain_equals_link_poses(seed: int) -> None:
     robot = sm.load_robot(masses="table3")
-    with open(robot.urdf_path, encoding="utf-8") as f:
-        tree = TfTree(robot, f.read(), "robot1/", "world")
+    tree = TfTree(robot, "robot1/", "world")
     phi = np.random.default_rng(seed).normal(size=robot.n_dof)
     edges = {t.child_frame_id: (t.header.frame_id, _matrix(t))
              for t in tree.dynamic(sm.base_pose(robot, phi[:6]), phi[6:], 123) + tree.static(0)}

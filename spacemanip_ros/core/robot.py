@@ -80,6 +80,8 @@ class LinkInfo:
     mass: float
     box_size: np.ndarray | None  # (3,) visual box size (x, y, z), if any
     g_link_visual: np.ndarray  # (4, 4) visual origin in the link frame
+    parent: str | None = None  # the URDF parent link (None: the root)
+    joint: str | None = None  # the URDF joint from the parent (None: the root)
 
 
 @dataclass(frozen=True)
@@ -547,7 +549,10 @@ def _assemble(tree: _Tree, chain: _Chain, heads: list[str], base_link: str,
             g_bl = np.eye(4)
             g_bl[:3, :3] = chain.link_pose[ln][:3, :3]
             g_bl[:3, 3] = chain.link_pose[ln][:3, 3] - c
-            link_infos[ln] = LinkInfo(ln, k, g_bl, link_mass[ln], box, g_vis)
+            up = tree.parent_of.get(ln)
+            link_infos[ln] = LinkInfo(ln, k, g_bl, link_mass[ln], box, g_vis,
+                                      None if up is None else up.find("parent").get("link"),
+                                      None if up is None else up.get("name"))
     return RobotModel(
         urdf_path=os.path.abspath(urdf_path) if urdf_path else path,
         output_frame=output_frame, base_order=order, n_dof=len(xi), n_arm=len(chain.screws),

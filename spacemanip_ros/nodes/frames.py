@@ -14,13 +14,13 @@ their values change): building messages is most of what TF costs.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
 
-from spacemanip_ros.core.lie import quat_from_rot, rot_from_rpy
+from spacemanip_ros.core.kinematics import link_poses
+from spacemanip_ros.core.lie import inv_se3, quat_from_rot
 from spacemanip_ros.core.robot import RobotModel
 
 from .convert import ns_to_time
@@ -52,58 +52,45 @@ def _quat_mul(a: tuple, b: tuple) -> tuple:
             aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
-def _vec(text: str | None, default: str) -> np.ndarray:
-    return np.array([float(v) for v in (text or default).split()])
-
-
 class TfTree:
     """
-    The URDF chain as TF edges, computed as robot_state_publisher does.
+    The URDF chain as TF edges, computed as robot_state_publisher does, from the model.
 
-    Each joint's transform is its ``<origin>`` followed by the motion about (along) its axis by
-    the joint value.
+    Each joint's transform is its origin (the child link's pose in the parent's at the zero
+    configuration, from :func:`~spacemanip_ros.core.kinematics.link_poses`) followed by the
+    motion about (along) its axis by the joint value (the axis from the model's joint twist,
+    eq. 130's ``xi``); no second reading of the URDF.
 
-    :param robot: The model (its links are the tree's nodes; it was loaded from ``urdf_xml``,
-        so the URDF is valid).
-    :param urdf_xml: The URDF text (joint origins and axes).
+    :param robot: The model (its links are the tree's nodes, with their URDF parents).
     :param prefix: Prepended to every link name.
     :param world: The TF root (``world_frame``), parent of ``<prefix><base link>``.
-    :raises ValueError: For a moving joint type TF does not support here (planar, floating).
     """
 
-    def __init__(self, robot: RobotModel, urdf_xml: str, prefix: str, world: str) -> None:
-        index = {n: i for i, n in enumerate(robot.arm_joint_names)}
+    def __init__(self, robot: RobotModel, prefix: str, world: str) -> None:
+        coordinate = {n: 6 + i for i, n in enumerate(robot.arm_joint_names)}
+        g0 = link_poses(robot, np.zeros(robot.n_dof))
         self.moving: list[tuple] = []  # (transform, joint index, prismatic, axis, p, quat)
         self.fixed: list[TransformStamped] = []
-        has_parent = set()
-        for joint in ET.fromstring(urdf_xml).findall("joint"):
-            parent = joint.find("parent").get("link")
-            child = joint.find("child").get("link")
-            if parent not in robot.links or child not in robot.links:
+        for name, info in robot.links.items():
+            if info.parent is None or info.parent not in robot.links:
                 continue
-            has_parent.add(child)
-            origin = joint.find("origin")
-            p = _vec(None if origin is None else origin.get("xyz"), "0 0 0")
-            R = rot_from_rpy(_vec(None if origin is None else origin.get("rpy"), "0 0 0"))
-            quat = tuple(float(v) for v in quat_from_rot(R))
+            g_pc = inv_se3(g0[info.parent]) @ g0[name]
+            p, quat = g_pc[:3, 3], tuple(float(v) for v in quat_from_rot(g_pc[:3, :3]))
             t = TransformStamped()
-            t.header.frame_id, t.child_frame_id = prefix + parent, prefix + child
-            kind = joint.get("type")
-            if kind == "fixed":
+            t.header.frame_id, t.child_frame_id = prefix + info.parent, prefix + name
+            i = coordinate.get(info.joint)
+            if i is None:
                 _set(t, p, quat)
                 self.fixed.append(t)
-            elif kind in ("revolute", "continuous", "prismatic"):
-                axis = _vec(None if joint.find("axis") is None else joint.find("axis").get("xyz"),
-                            "1 0 0")
-                axis = axis / np.linalg.norm(axis)
-                if kind == "prismatic":
-                    axis = R @ axis  # translation along the axis, in the parent frame
-                self.moving.append((t, index[joint.get("name")], kind == "prismatic", axis, p,
-                                    quat))
-            else:
-                raise ValueError(f"joint '{joint.get('name')}' of type '{kind}': TF is "
-                                 "published for revolute, continuous, prismatic and fixed joints")
-        self.base = next(n for n in robot.links if n not in has_parent)
+                continue
+            w, v = robot.xi[i, 3:], robot.xi[i, :3]
+            prismatic = not np.linalg.norm(w) > 1e-12
+            # Revolute: the axis in the child frame (URDF's joint frame); prismatic: the
+            # direction of travel in the parent frame.
+            axis = (g0[info.parent][:3, :3].T @ v if prismatic else g0[name][:3, :3].T @ w)
+            self.moving.append((t, i - 6, prismatic, axis / np.linalg.norm(axis), p, quat))
+        self.base = next(n for n, info in robot.links.items()
+                         if info.parent is None or info.parent not in robot.links)
         self.g_body_base = robot.links[self.base].g_body_link
         self.base_tf = TransformStamped()
         self.base_tf.header.frame_id = world

@@ -233,7 +233,7 @@ class SimulatorNode(LifecycleNode):
                                        "build_interfaces.sh, or install ros-jazzy-tf2-msgs)")
             return
         try:
-            self.tf_tree = TfTree(self.robot, self.urdf, self.prefix, self.world)
+            self.tf_tree = TfTree(self.robot, self.prefix, self.world)
         except ValueError as exc:
             self.get_logger().warn(f"no /tf: {exc}")
             return
