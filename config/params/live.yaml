@@ -1,5 +1,5 @@
 # A live robot (ROS 2 format: --ros-args --params-file THIS): no scenario, so no end time —
-# the simulator runs until stopped (duration 0 without a scenario), on the wall clock, quietly
+# the simulator runs until stopped (duration 0), on the wall clock, quietly
 # (no progress lines; its /diagnostics carry t and step). The trajectory node holds the start
 # pose until a goal arrives on ee/goal. Keys use the /** wildcard, so the file applies under
 # any namespace (__ns:=/robot1), e.g. the two-robot example of docs/nodes.md.
@@ -9,7 +9,7 @@
   ros__parameters:
     arm_deg: [0.0, 0.0, 60.0, -90.0, 0.0, 0.0, 0.0]
     mode: realtime               # sim time = wall time, for viewers and other stacks
-    duration: 0.0                # 0 without a scenario: until stopped
+    duration: 0.0                # until stopped
     progress_period: 0.0         # no progress lines
     limit_action: brake          # a joint over its velocity limit: zero torque, keep running
     wait_for_subscribers: 2      # controller and trajectory (3 with a recorder); logged

@@ -16,6 +16,8 @@ from .errors import GainError
 
 KP, KD, KI = 60.0, 15.0, 10.0
 DT = 0.01
+#: The plant's largest RK4 sub-step [s] when a scenario gives none (plant.substep).
+SUBSTEP = 1e-3
 W_T = math.sqrt(10.0)
 LAMBDA0 = 200.0
 FEEDFORWARD = "corrected"

@@ -245,7 +245,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         plant_armature=_armature(plant_d.get("armature"), path, "plant.armature"),
         controller_masses=_masses(ctrl_d.get("masses"), path, "controller.masses"),
         controller_armature=_armature(ctrl_d.get("armature"), path, "controller.armature"),
-        substep=_positive(plant_d.get("substep", 1e-3), path, "plant.substep"),
+        substep=_positive(plant_d.get("substep", D.SUBSTEP), path, "plant.substep"),
         plant_dynamics=_dynamics(plant_d.get("dynamics", D.DYNAMICS), path, "plant.dynamics"),
         dt=_positive(_get(ctrl_d, "dt", path, "controller"), path, "controller.dt"),
         kp=kp, kd=kd, ki=ki,

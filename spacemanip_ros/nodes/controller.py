@@ -72,8 +72,12 @@ from .params import Param, finite_list
 from .process import AUTOSTART, configured, run_node
 from .qos import QOS_NEWEST, QOS_STREAM
 from .setup_model import (
+    DOUBLE,
+    DOUBLE_ARRAY,
     MODEL_PARAMS,
+    STRING,
     armature_param,
+    from_scenario,
     load_model,
     load_scenario_param,
     masses_param,
@@ -82,7 +86,6 @@ from .setup_model import (
 COMMAND_TOPIC = "effort_controller/commands"
 #: Run-time settable parameters (applied at the next control step).
 LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
-DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
 def _gain(value: list) -> str | None:
     if value is not None and len(value) not in (0, 1, 6):
         return "needs 1 (scalar) or 6 (diagonal) numbers"
@@ -99,23 +102,27 @@ PARAMS = [
     Param("effort_limits", None, "Torque bounds [Nm]: 1 (all joints) or one per arm joint "
           "(unset: the URDF's <limit effort>); settable at run time", type_=DOUBLE_ARRAY,
           validator=finite_list()),
-    Param("dt", 0.0, "Control period [s] for the integral term (0: the scenario's, else 0.01)",
-          low=0.0, high=10.0, read_only=True),
-    Param("w_t", 0.0, "Manipulability threshold of the damping (eq. 127) (0: the scenario's, "
-          f"else {D.W_T:.6g}); settable at run time", low=0.0, high=1e9),
-    Param("lambda0", -1.0, "Largest damping factor (eq. 127) (negative: the scenario's, else "
-          f"{D.LAMBDA0:g}); settable at run time", low=-1.0, high=1e9),
-    Param("feedforward", "", "Feedforward law: corrected (default) or paper (as printed) "
-          "(empty: the scenario's)", choices=("", "corrected", "paper"), read_only=True),
-    Param("dynamics", "", "Route of the controller's model: fast (numba where it imports, "
-          "else numpy), numba, numpy or paper (empty: the scenario's controller.dynamics, else "
-          "fast)", choices=("", *DYNAMICS), read_only=True),
-    Param("safety", "", "Safe law: on (the paper's law with the guards of docs/safety.md) or "
-          "off (the paper's law exactly) (empty: the scenario's, else on; quote "
-          "it on the command line: safety:=\"'off'\")",
-          choices=("", *D.SAFETY_CHOICES), read_only=True),
-    *(Param(f"guards.{name}", -1.0, f"Guard {name} of the safe law (negative: the scenario's, "
-            f"else {default})", low=-1.0, high=1e9, read_only=True)
+    Param("dt", None, f"Nominal control period [s]; the integral and observer use the states' "
+          f"period from their stamps (unset: the scenario's, else {D.DT:g})", type_=DOUBLE,
+          low=1e-6, high=10.0, read_only=True),
+    Param("w_t", None, "Manipulability threshold of the damping (eq. 127) (unset: the "
+          f"scenario's, else {D.W_T:.6g}); settable at run time", type_=DOUBLE, low=1e-12,
+          high=1e9),
+    Param("lambda0", None, "Largest damping factor (eq. 127); 0: the plain pseudo-inverse "
+          f"(unset: the scenario's, else {D.LAMBDA0:g}); settable at run time", type_=DOUBLE,
+          low=0.0, high=1e9),
+    Param("feedforward", None, "Feedforward law: corrected or paper (as printed) (unset: the "
+          "scenario's, else corrected)", type_=STRING, choices=("corrected", "paper"),
+          read_only=True),
+    Param("dynamics", None, "Route of the controller's model: fast (numba where it imports, "
+          "else numpy), numba, numpy or paper (unset: the scenario's controller.dynamics, else "
+          "fast)", type_=STRING, choices=DYNAMICS, read_only=True),
+    Param("safety", None, "Safe law: on (the paper's law with the guards of docs/safety.md) or "
+          "off (the paper's law exactly) (unset: the scenario's, else on; quote "
+          "it on the command line: safety:=\"'off'\")", type_=STRING,
+          choices=D.SAFETY_CHOICES, read_only=True),
+    *(Param(f"guards.{name}", None, f"Guard {name} of the safe law (unset: the scenario's, "
+            f"else {default})", type_=DOUBLE, low=0.0, high=1e9, read_only=True)
       for name, default in D.Guards().as_dict().items()),
     Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
           "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
@@ -162,22 +169,21 @@ class ControllerNode(LifecycleNode):
         scen = load_scenario_param(v)
         self.robot = load_model(v, scen, "controller_masses", "controller")
 
-        def pick(name: str, unset: object, fallback: object) -> object:
+        def pick(name: str, fallback: object) -> object:
             val = v[name]
-            if val is None or val == unset or (isinstance(val, list) and not val):
-                return getattr(scen, name) if scen is not None else fallback
-            return val[0] if isinstance(val, list) and len(val) == 1 else val
+            if isinstance(val, list):  # a list of one is a scalar; an empty one is unset
+                val = None if not val else val[0] if len(val) == 1 else val
+            return from_scenario(val, scen, name, fallback)
 
         momentum = v["momentum"] or (scen.momentum if scen is not None else None)
         guards = (scen.guards if scen is not None else D.Guards()).as_dict()
-        guards.update({k: v[f"guards.{k}"] for k in guards if v[f"guards.{k}"] >= 0.0})
+        guards.update({k: v[f"guards.{k}"] for k in guards if v[f"guards.{k}"] is not None})
         ctrl = WorkspaceController(
-            self.robot, kp=pick("kp", None, D.KP), kd=pick("kd", None, D.KD),
-            ki=pick("ki", None, D.KI), dt=pick("dt", 0.0, D.DT), w_t=pick("w_t", 0.0, D.W_T),
-            lambda0=pick("lambda0", -1.0, D.LAMBDA0),
-            feedforward=pick("feedforward", "", D.FEEDFORWARD),
+            self.robot, kp=pick("kp", D.KP), kd=pick("kd", D.KD), ki=pick("ki", D.KI),
+            dt=pick("dt", D.DT), w_t=pick("w_t", D.W_T), lambda0=pick("lambda0", D.LAMBDA0),
+            feedforward=pick("feedforward", D.FEEDFORWARD),
             momentum=None if momentum is None else np.asarray(momentum, dtype=float),
-            dynamics=pick("dynamics", "", D.DYNAMICS), safety=pick("safety", "", D.SAFETY),
+            dynamics=pick("dynamics", D.DYNAMICS), safety=pick("safety", D.SAFETY),
             posture=v["posture"] or (scen.posture if scen is not None else None),
             guards=guards, allow_unsafe_gains=bool(
                 v["allow_unsafe_gains"] or (scen is not None and scen.allow_unsafe_gains)))

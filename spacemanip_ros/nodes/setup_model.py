@@ -17,6 +17,7 @@ from spacemanip_ros.core.scenario import Scenario, load_scenario
 from .params import Param, finite_list
 
 DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
+DOUBLE, STRING = Parameter.Type.DOUBLE, Parameter.Type.STRING
 
 #: Parameters naming the robot model (every node that loads one declares them).
 MODEL_PARAMS = [
@@ -33,11 +34,25 @@ MODEL_PARAMS = [
 
 
 def masses_param(name: str, role: str) -> Param:
-    """Return the ``<role>_masses`` parameter: '' (scenario's), table2 or table3."""
-    return Param(name, "", f"Masses of the {role} model: table2 (the URDF's), table3 (the "
-                 "paper's true masses), empty: the scenario's (else " +
-                 ("table3" if role == "plant" else "table2") + ")",
-                 choices=("", "table2", "table3"), read_only=True)
+    """Return the ``<role>_masses`` parameter: table2 or table3 (unset: the scenario's)."""
+    return Param(name, None, f"Masses of the {role} model: table2 (the URDF's), table3 (the "
+                 "paper's true masses) (unset: the scenario's, else " +
+                 ("table3" if role == "plant" else "table2") + ")", type_=STRING,
+                 choices=("table2", "table3"), read_only=True)
+
+
+def from_scenario(value: object, scenario: Scenario | None, attr: str,
+                  fallback: object) -> object:
+    """
+    Return a parameter's value, else the scenario's ``attr``, else ``fallback``.
+
+    The one rule of every parameter that defaults to the scenario's value: such a parameter
+    is declared without a value ("unset", None); a set value always wins, also one that
+    equals a former sentinel (``duration:=0.0`` runs until stopped, even with a scenario).
+    """
+    if value is not None:
+        return value
+    return getattr(scenario, attr) if scenario is not None else fallback
 
 
 def armature_param(role: str) -> Param:

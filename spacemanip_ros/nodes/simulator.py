@@ -63,9 +63,12 @@ from .params import Param, finite_list
 from .process import AUTOSTART, configured, run_node
 from .qos import QOS_LATCHED, QOS_NEWEST, QOS_STREAM, QOS_TF, QOS_TF_STATIC
 from .setup_model import (
+    DOUBLE,
     DOUBLE_ARRAY,
     MODEL_PARAMS,
+    STRING,
     armature_param,
+    from_scenario,
     initial_state,
     initial_state_params,
     load_model,
@@ -83,15 +86,16 @@ PARAMS = [
     masses_param("plant_masses", "plant"),
     armature_param("plant"),
     *initial_state_params(),
-    Param("dt", 0.0, "Period of state publication and zero-order hold [s] (0: the scenario's, "
-          "else 0.01)", low=0.0, high=10.0, read_only=True),
-    Param("substep", 0.0, "Largest integration sub-step [s] (0: the scenario's, else 0.001)",
-          low=0.0, high=1.0, read_only=True),
-    Param("dynamics", "", "Route of the plant's model: fast (numba where it imports, else "
-          "numpy), numba, numpy or paper (empty: the scenario's plant.dynamics, else fast)",
-          choices=("", *DYNAMICS), read_only=True),
-    Param("duration", 0.0, "Simulated time to run [s], then stop (0: the scenario's, else "
-          "until stopped)", low=0.0, high=1e9, read_only=True),
+    Param("dt", None, f"Period of state publication and zero-order hold [s] (unset: the "
+          f"scenario's, else {D.DT:g})", type_=DOUBLE, low=1e-6, high=10.0, read_only=True),
+    Param("substep", None, f"Largest integration sub-step [s] (unset: the scenario's, else "
+          f"{D.SUBSTEP:g})", type_=DOUBLE, low=1e-9, high=1.0, read_only=True),
+    Param("dynamics", None, "Route of the plant's model: fast (numba where it imports, else "
+          "numpy), numba, numpy or paper (unset: the scenario's plant.dynamics, else fast)",
+          type_=STRING, choices=DYNAMICS, read_only=True),
+    Param("duration", None, "Simulated time to run [s], then stop; 0: until stopped (unset: "
+          "the scenario's, else until stopped)", type_=DOUBLE, low=0.0, high=1e9,
+          read_only=True),
     Param("mode", "lockstep", "Stepping: lockstep (wait for the command of each state) or "
           "realtime (wall-clock rate)", choices=("lockstep", "realtime"), read_only=True),
     Param("command_timeout", 1.0, "Wall seconds without a (current) command before zero "
@@ -106,10 +110,10 @@ PARAMS = [
     Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
           "domain)", read_only=True),
     Param("publish_tf", True, "Publish /tf and /tf_static (needs tf2_msgs)", read_only=True),
-    Param("limit_action", "", "When an arm joint exceeds its URDF velocity limit: stop (end "
+    Param("limit_action", None, "When an arm joint exceeds its URDF velocity limit: stop (end "
           "the run, as the offline loop) or brake (zero torque, ERROR diagnostic, keep running);"
-          " empty: stop for a scenario or bounded run, else brake",
-          choices=("", "stop", "brake"), read_only=True),
+          " unset: stop for a scenario or bounded run, else brake", type_=STRING,
+          choices=("stop", "brake"), read_only=True),
     WAIT_FOR_RECORDER,
     Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
           low=0.0, high=1e6),
@@ -176,11 +180,11 @@ class SimulatorNode(LifecycleNode):
             scen = load_scenario_param(p.values)
             self.robot = load_model(p.values, scen, "plant_masses", "plant")
             self.phi0, self.dphi0 = initial_state(p.values, self.robot, scen)
-            self.dt = p["dt"] or (scen.dt if scen else 0.01)
-            substep = p["substep"] or (scen.substep if scen else 1e-3)
-            duration = p["duration"] or (scen.duration if scen else 0.0)
+            self.dt = from_scenario(p["dt"], scen, "dt", D.DT)
+            substep = from_scenario(p["substep"], scen, "substep", D.SUBSTEP)
+            duration = from_scenario(p["duration"], scen, "duration", 0.0)
             self.n_steps = int(round(duration / self.dt)) if duration > 0.0 else None
-            dynamics = p["dynamics"] or (scen.plant_dynamics if scen else D.DYNAMICS)
+            dynamics = from_scenario(p["dynamics"], scen, "plant_dynamics", D.DYNAMICS)
             self.plant = sm.Plant(self.robot, self.phi0, self.dphi0, substep, dynamics=dynamics)
             self.sensor = SensorActuator(sensor_model(p.values), self.robot)
             self.urdf = p["robot_description"] or self._read_urdf(self.robot.urdf_path)
@@ -192,7 +196,7 @@ class SimulatorNode(LifecycleNode):
         self.stepper = Stepper(p["mode"], self.dt_ns, self.robot.n_arm)
         self.names = list(self.robot.arm_joint_names)
         self.box_links = [n for n, li in self.robot.links.items() if li.box_size is not None]
-        self.brake = (p["limit_action"] == "brake" or not p["limit_action"] and not p["scenario"]
+        self.brake = (p["limit_action"] == "brake" or p["limit_action"] is None and not scen
                       and self.n_steps is None)
         self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self._g_desired: np.ndarray | None = None
