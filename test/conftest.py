@@ -5,9 +5,10 @@ There is one central-difference helper; the numba kernels are compiled once per 
 the first DDS test starts node processes.
 
 ``test/`` is on ``sys.path`` (pytest's rootdir-relative import, made explicit here), so tests
-import their helpers by module name: ``from test_nodes_support import node, Probe``. The DDS
-environment of the pytest process (localhost only) is set here too, before any test module
-imports rclpy.
+import their helpers by module name from the support modules (``support_*.py``; a test module is
+never imported by another, test_suite_layout.py checks it): ``from support_nodes import node,
+Probe``. The DDS environment of the pytest process (localhost only) is set here too, before any
+test module imports rclpy.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import os
 import sys
 
 # Test modules import rclpy and message packages at top level (the pytest process never starts
-# DDS itself; its child processes get their own environment from test_nodes_support.dds_env):
+# DDS itself; its child processes get their own environment from support_nodes.dds_env):
 # keep DDS on this machine anyway, set before pytest imports any test module.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "150")

@@ -14,7 +14,7 @@ import os
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_pinocchio import pinocchio_model
+from support_robots import ARMATURE, pinocchio_model
 
 from benchmarks.chain_urdf import write_chain_urdf
 from spacemanip_ros.core.errors import URDFError
@@ -24,8 +24,6 @@ from spacemanip_ros.core.momentum import kinetic_energy, spatial_momentum_of_bod
 from spacemanip_ros.core.plant import Plant
 from spacemanip_ros.core.robot import load_robot
 
-#: Reflected rotor inertias of the paper's arm joints [kg m^2], the range of N = 100 drives.
-ARMATURE = (0.14, 0.12, 0.10, 0.08, 0.04, 0.03, 0.02)
 ROUTES = ("paper", "numpy", "numba")
 SEEDS = (0, 1, 2)
 

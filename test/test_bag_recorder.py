@@ -1,33 +1,27 @@
 """
 Recorder over real DDS: separate publisher and recorder processes, the bag read back three ways.
 
-Run as a script (``python test_bag_recorder.py publish ...``) this file is the publisher process:
-plain rclpy, reliable publishers of real contract types, waits for a subscription on every topic,
-publishes N messages per topic, waits until all are acknowledged, prints ``published N``.
+The publisher is a plain rclpy process (``support_bag_peers.publisher``): reliable publishers of
+real contract types, it waits for a subscription on every topic, publishes N messages per
+topic, waits until all are acknowledged, prints ``published N``.
 """
 
 from __future__ import annotations
 
-import argparse
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
-import rclpy
-import test_bag_writer as sup
+import support_bags as sup
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rclpy.duration import Duration
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from test_nodes_support import PY, ROOT, Proc, log_dir, node
+from support_bag_peers import publisher
+from support_nodes import PY, ROOT, Proc, log_dir, node
 
-from spacemanip_ros.bag.msgdef import message_class
 from spacemanip_ros.bag.recover import is_finished, recover_bag
 from spacemanip_ros.bag.source import bag_topics
-from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 from spacemanip_ros.nodes.frames import tf_message_type
 
 
@@ -37,14 +31,6 @@ def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
                 domain_id)
     proc.wait_line("recorder ready")
     return proc
-
-
-def publisher(domain_id: int, n: int, topics: list[str], period: float = 0.0,
-              linger: bool = False) -> Proc:
-    """Start the publisher process (this file as a script); ``linger``: stay until killed."""
-    return Proc([PY, str(Path(__file__).resolve()), "publish", "--n", str(n), "--period",
-                 str(period), "--topics", *topics, *(["--linger"] if linger else [])],
-                domain_id)
 
 
 # ------------------------------------------------------------------------------------ tests
@@ -270,56 +256,3 @@ def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
     assert sup.anyreader_count(bag_dir) == survivors
     print(f"SIGKILL: {2 * n} published, {on_disk} in finished chunks, {survivors} survive the "
           f"torn last chunk ({len(chunks)} chunks of <= {per_chunk} messages)")
-
-
-# ------------------------------------------------------------------------------ publisher
-def publish_main(argv: list[str]) -> int:
-    """
-    Run the publisher process.
-
-    Its command line is ``publish --n N [--period S] --topics /t[=/contract_topic] ...``.
-    """
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--n", type=int, required=True)
-    parser.add_argument("--period", type=float, default=0.0)
-    parser.add_argument("--topics", nargs="+", required=True)
-    parser.add_argument("--linger", action="store_true", help="stay in the graph until killed")
-    args = parser.parse_args(argv)
-
-    rclpy.init()
-    try:
-        node = rclpy.create_node("bag_test_publisher")
-        qos = QoSProfile(depth=max(args.n, 10), reliability=ReliabilityPolicy.RELIABLE)
-        pubs = []
-        for entry in args.topics:
-            name, _, contract = entry.partition("=")
-            contract = contract or name
-            pubs.append((node.create_publisher(message_class(CONTRACT_TOPICS[contract]), name,
-                                               qos), contract))
-        deadline = time.monotonic() + 20
-        while any(p.get_subscription_count() < 1 for p, _ in pubs):
-            if time.monotonic() > deadline:
-                print("no subscriber", flush=True)
-                return 1
-            time.sleep(0.02)
-        for i in range(args.n):
-            for pub, contract in pubs:
-                pub.publish(sup.contract_message(contract, i))
-            if args.period:
-                time.sleep(args.period)
-        for pub, _ in pubs:
-            if not pub.wait_for_all_acked(Duration(seconds=15)):
-                print("not acknowledged", flush=True)
-                return 1
-        print(f"published {args.n}", flush=True)
-        while args.linger:
-            time.sleep(0.1)
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
-    return 0
-
-
-if __name__ == "__main__":
-    if len(sys.argv) > 1 and sys.argv[1] == "publish":
-        sys.exit(publish_main(sys.argv[2:]))

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import test_bag_writer as SUP
+import support_bags as SUP
 import yaml
 from mcap.reader import make_reader
 

@@ -12,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from support_campaigns import SHORT, tables_equal, write
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.base_state import base_pose
@@ -27,30 +28,6 @@ from spacemanip_ros.core.lie import log_so3
 from spacemanip_ros.core.measurement import SensorActuator, SensorActuatorModel
 from spacemanip_ros.core.robot import load_robot
 from spacemanip_ros.tools import campaign, campaign_report
-
-SHORT = 0.3  # simulated seconds of the short test campaigns
-
-
-def tables_equal(a: list[dict], b: list[dict]) -> bool:
-    """Rows equal value by value (NaN equal to NaN), same count, same columns."""
-    if len(a) != len(b):
-        return False
-    for x, y in zip(a, b, strict=True):
-        if list(x) != list(y):
-            return False
-        for k in x:
-            same = x[k] == y[k] or (isinstance(x[k], float) and math.isnan(x[k])
-                                    and math.isnan(y[k]))
-            if not same:
-                return False
-    return True
-
-
-def write(tmp_path, name: str, text: str) -> str:
-    path = os.path.join(tmp_path, name)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text)
-    return path
 
 
 @pytest.fixture(scope="module")

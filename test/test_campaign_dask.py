@@ -12,7 +12,7 @@ import subprocess
 import sys
 
 import pytest
-from test_campaign import SHORT, tables_equal
+from support_campaigns import SHORT, tables_equal
 
 from spacemanip_ros.tools import campaign
 

@@ -16,7 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_pinocchio import pinocchio_model
+from support_robots import pinocchio_model
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import dispersion

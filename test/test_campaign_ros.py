@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 import pytest
-from test_campaign import write
+from support_campaigns import write
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dispersion_file import load_dispersions

@@ -20,7 +20,7 @@ from types import ModuleType
 
 import numpy as np
 import pytest
-from test_nodes_support import PY, ROOT, Probe, Proc, log_dir, node
+from support_nodes import PY, ROOT, Probe, Proc, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import rot_from_quat

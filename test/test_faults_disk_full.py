@@ -24,9 +24,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import test_bag_recorder as rec_mod
-import test_bag_writer as SUP
-import test_nodes_support as support
+import support_bags as SUP
+import support_nodes as support
+from support_bag_peers import publisher
 
 from spacemanip_ros.bag.qos import make_profile
 from spacemanip_ros.bag.reader import read_bag
@@ -123,15 +123,15 @@ def test_writer_stops_cleanly_when_storage_is_full(tmp_path: Path, storage: str)
 
 
 # ------------------------------------------------------------------------------- processes
-def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str):
+def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str) -> support.Proc:
     """Start the recorder process, with RLIMIT_FSIZE set inside it for ``rlimit``."""
     code = ("import resource, sys; "
             + (f"resource.setrlimit(resource.RLIMIT_FSIZE, ({LIMIT}, resource.RLIM_INFINITY)); "
                if storage == "rlimit" else "")
             + "from spacemanip_ros.bag.recorder import main; sys.exit(main(sys.argv[1:]))")
-    proc = rec_mod.Proc([support.PY, "-c", code, "--output", str(bag_dir), *extra], domain_id)
+    proc = support.Proc([support.PY, "-c", code, "--output", str(bag_dir), *extra], domain_id)
     proc.wait_line("recorder ready")
-    return rec_mod, proc
+    return proc
 
 
 @pytest.mark.dds
@@ -143,9 +143,9 @@ def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str)
     with contextlib.ExitStack() as stack:
         if storage == "tmpfs":
             stack.enter_context(small_disk(tmp_path / "disk"))
-        rec_mod, rec = limited_recorder(bag_dir, domain, storage, "--topics", *topics,
-                                        "--compression", "none", "--chunk-size", "8192")
-        pub = rec_mod.publisher(domain, 2000, topics, period=0.0005)
+        rec = limited_recorder(bag_dir, domain, storage, "--topics", *topics,
+                               "--compression", "none", "--chunk-size", "8192")
+        pub = publisher(domain, 2000, topics, period=0.0005)
         try:
             rc = rec.popen.wait(120)  # it stops by itself when the storage is full
         finally:

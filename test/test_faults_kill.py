@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bag_writer import chunk_message_counts
-from test_nodes_goal_and_restart import hold_scenario
-from test_nodes_support import PY, Probe, Proc, log_dir, node
+from support_bags import chunk_message_counts
+from support_nodes import PY, Probe, Proc, log_dir, node
+from support_scenarios import hold_scenario
 
 import spacemanip_ros as sm
 from spacemanip_ros.bag.reader import read_bag

@@ -24,8 +24,8 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from test_nodes_goal_and_restart import hold_scenario
-from test_nodes_support import ROOT, dds_env, log_dir
+from support_nodes import ROOT, dds_env, log_dir
+from support_scenarios import hold_scenario
 
 import spacemanip_ros as sm
 from spacemanip_ros.bag.reader import read_bag

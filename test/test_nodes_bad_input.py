@@ -8,18 +8,14 @@ message gives a log line naming the problem, an ERROR diagnostic and a zero-torq
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-from test_nodes_support import Probe, log_dir, node
+from support_controller_io import CMD, DT_NS, command_for, controller_error, good_messages
+from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
 
 pytestmark = pytest.mark.dds
-
-DT_NS = 10_000_000
-CMD = "/effort_controller/commands"
 
 
 @pytest.fixture(scope="module")
@@ -39,40 +35,6 @@ def rig():
         if ctrl is not None:
             ctrl.stop()
         probe.stop()
-
-
-def good_messages(scen: sm.Scenario, robot, k: int) -> dict:
-    phi, dphi = scen.phi0, scen.dphi0
-    g = sm.base_pose(robot, phi[:6])
-    V = sm.base_body_twist(robot, phi[:6], dphi[:6])
-    q = sm.core.lie.quat_from_rot(g[:3, :3])
-    ref = scen.make_trajectory(sm.forward_kinematics(robot, phi)).sample(k * 0.01)
-    stamp = k * DT_NS
-    return {
-        "js": {"op": "js", "stamp": stamp, "name": list(robot.arm_joint_names),
-               "position": list(phi[6:]), "velocity": list(dphi[6:])},
-        "odom": {"op": "odom", "stamp": stamp, "p": list(g[:3, 3]), "q": list(q),
-                 "v": list(V)},
-        "ref": {"op": "ref", "stamp": stamp, "p": list(ref.pose[:3, 3]),
-                "q": list(sm.core.lie.quat_from_rot(ref.pose[:3, :3])),
-                "v": list(ref.twist), "a": list(ref.accel)},
-    }
-
-
-def command_for(probe: Probe, stamp: int, since: int, timeout: float = 20.0) -> list:
-    ev = probe.wait_for(lambda e: e.get("topic") == CMD and e.get("stamp") == stamp, timeout,
-                        f"the command for stamp {stamp}", since)
-    assert all(math.isfinite(v) for v in ev["data"]), "a command must never carry NaN/Inf"
-    return ev["data"]
-
-
-def controller_error(probe: Probe, words: list[str], since: int) -> None:
-    probe.wait_for(lambda e: e.get("topic") == "/diagnostics" and any(
-        s["level"] == 2 and s["name"].endswith("controller") for s in e["status"]), 20.0,
-        "an ERROR diagnostic of the controller", since)
-    probe.wait_for(lambda e: e.get("topic") == "/rosout" and e["name"] == "controller"
-                   and all(w in e["msg"] for w in words), 20.0,
-                   f"a controller log naming {words}", since)
 
 
 def corrupt_js(name: str, msg: dict) -> dict:

@@ -13,14 +13,13 @@ The cases are as follows.
 from __future__ import annotations
 
 import math
-import os
 import re
 import signal
 
 import numpy as np
 import pytest
-import yaml
-from test_nodes_support import ROOT, Probe, log_dir, node
+from support_nodes import Probe, log_dir, node
+from support_scenarios import hold_scenario
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
@@ -29,28 +28,6 @@ pytestmark = pytest.mark.dds
 
 #: Simulated seconds after the end of a goal move at which the output must be at the goal.
 SETTLE = 2.5
-
-
-def hold_scenario(folder: str, duration: float, spin: bool, hold: bool = True) -> str:
-    """
-    Write the 10.2.1 set-up holding its initial output pose.
-
-    ``spin=False`` starts at rest, ``hold=False`` keeps the trapezoid (then holds its end
-    pose). With the base spinning (mu != 0) no inertial pose can be held for ever: the arm winds up
-    within seconds (even the trapezoid ends out of reach by 6 s), so the goal test starts at
-    rest.
-    """
-    with open(os.path.join(ROOT, "config", "scenarios", "trapezoid.yaml"), encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
-    doc.update(name="hold" if hold else "trapezoid_at_rest", duration=duration)
-    if hold:
-        doc["trajectory"] = {"type": "hold"}
-    if not spin:
-        doc["initial_state"]["base_rotation_rate"] = [0.0, 0.0, 0.0]
-    path = os.path.join(folder, f"{doc['name']}.yaml")
-    with open(path, "w", encoding="utf-8") as f:
-        yaml.safe_dump(doc, f)
-    return path
 
 
 def _pose(ev: dict) -> np.ndarray:

@@ -20,8 +20,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_nodes_bad_input import DT_NS, command_for, good_messages
-from test_nodes_support import Probe, log_dir, node
+from support_controller_io import CMD, DT_NS, command_for, good_messages
+from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.nodes.setup_model import initial_state
@@ -29,7 +29,6 @@ from spacemanip_ros.nodes.setup_model import initial_state
 pytestmark = pytest.mark.dds
 
 DOMAIN = 111
-CMD = "/effort_controller/commands"
 
 
 @pytest.fixture(scope="module")

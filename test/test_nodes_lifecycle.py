@@ -29,7 +29,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-from test_nodes_support import PY, ROOT, Proc, dds_env, log_dir, node
+from support_nodes import PY, ROOT, Proc, dds_env, log_dir, node
 
 from spacemanip_ros.nodes.qos import QOS_STREAM
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import os
 
 import pytest
-from test_nodes_support import ROOT, Probe, log_dir, node
+from support_controller_io import CMD
+from support_nodes import ROOT, Probe, log_dir, node
 
 import spacemanip_ros as sm
 
@@ -20,7 +21,6 @@ pytestmark = pytest.mark.dds
 
 LIVE = os.path.join(ROOT, "config", "params", "live.yaml")
 DOMAIN = 124
-CMD = "/effort_controller/commands"
 
 
 def test_live_params_run_past_the_scenario_duration_and_stale_input_is_said_once() -> None:

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from test_nodes_support import Probe, log_dir, node
+from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_nodes_goal_and_restart import hold_scenario
-from test_nodes_support import Probe, log_dir, node
+from support_nodes import Probe, log_dir, node
+from support_scenarios import hold_scenario
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat

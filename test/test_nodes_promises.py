@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 import pytest
-from test_nodes_bad_input import command_for, controller_error, good_messages
-from test_nodes_support import Probe, log_dir, node
+from support_controller_io import CMD, DT_NS, command_for, controller_error, good_messages
+from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.input_assembly import reference_at
@@ -22,8 +22,6 @@ from spacemanip_ros.core.lie import quat_from_rot
 
 pytestmark = pytest.mark.dds
 
-CMD = "/effort_controller/commands"
-DT_NS = 10_000_000
 #: A total momentum unlike the scenario's estimate (the controller must use it as given).
 MU = np.array([0.5, -0.3, 0.2, 1.0, -2.0, 0.5])
 DEACTIVATE = 4  # lifecycle_msgs/msg/Transition.TRANSITION_DEACTIVATE

@@ -10,7 +10,7 @@ from __future__ import annotations
 import textwrap
 
 import pytest
-from test_nodes_support import PY, Proc, log_dir, node
+from support_nodes import PY, Proc, log_dir, node
 
 pytestmark = pytest.mark.dds
 

@@ -12,7 +12,7 @@ import subprocess
 import numpy as np
 import pytest
 import yaml
-from test_nodes_support import PY, ROOT, dds_env, log_dir
+from support_nodes import PY, ROOT, dds_env, log_dir
 
 from spacemanip_ros.bag.reader import read_bag
 from spacemanip_ros.tools.bag_run import run_from_bag

@@ -19,8 +19,8 @@ import os
 import time
 
 import pytest
-from test_nodes_goal_and_restart import hold_scenario
-from test_nodes_support import ROOT, Probe, log_dir, node
+from support_nodes import ROOT, Probe, log_dir, node
+from support_scenarios import hold_scenario
 
 pytestmark = pytest.mark.dds
 

@@ -14,14 +14,13 @@ import math
 
 import numpy as np
 import pytest
-from test_nodes_support import Probe, log_dir, node
+from support_controller_io import CMD, DT_NS
+from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import quat_from_rot
 
 DOMAIN = 126
-DT_NS = 10_000_000
-CMD = "/effort_controller/commands"
 
 
 @pytest.mark.dds

@@ -9,39 +9,13 @@ stack-of-tasks/pinocchio#2053).
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from support_robots import BASE_CHAIN, pinocchio_model
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.fast import FastModel
-
-BASE_CHAIN = (("tz", "prismatic", "0 0 1"), ("ty", "prismatic", "0 1 0"),
-              ("tx", "prismatic", "1 0 0"), ("rz", "revolute", "0 0 1"),
-              ("ry", "revolute", "0 1 0"), ("rx", "revolute", "1 0 0"))
-
-
-def pinocchio_model(robot):
-    """Pinocchio model of the same URDF with the six base screws as explicit joints."""
-    root = ET.parse(robot.urdf_path).getroot()
-    parent = "world"
-    ET.SubElement(root, "link", name="world")
-    for i, (name, kind, axis) in enumerate(BASE_CHAIN):
-        child = "base_link" if i == 5 else f"base_{name}_link"
-        if i < 5:
-            ET.SubElement(root, "link", name=child)
-        j = ET.SubElement(root, "joint", name=f"base_{name}", type=kind)
-        ET.SubElement(j, "parent", link=parent)
-        ET.SubElement(j, "child", link=child)
-        ET.SubElement(j, "origin", xyz="0 0 0", rpy="0 0 0")
-        ET.SubElement(j, "axis", xyz=axis)
-        ET.SubElement(j, "limit", lower="-1e3", upper="1e3", effort="1e3", velocity="1e3")
-        parent = child
-    model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
-    model.gravity.setZero()
-    return model
 
 
 @pytest.fixture(scope="module")

@@ -7,39 +7,22 @@ raw exception.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
-from test_armature import ARMATURE
+from support_robots import ARMATURE, DAMPING, FRICTION, robot_with_dynamics
 
 from spacemanip_ros.core.errors import PlantDivergedError, SpacemanipError
 from spacemanip_ros.core.fast import FastModel
 from spacemanip_ros.core.momentum import kinetic_energy, spatial_momentum
 from spacemanip_ros.core.paper import PaperModel
 from spacemanip_ros.core.plant import Plant
-from spacemanip_ros.core.robot import config_path, load_robot
+from spacemanip_ros.core.robot import load_robot
 from spacemanip_ros.core.terms import DYNAMICS
-
-#: Per arm joint: URDF damping (N m s/rad) and Coulomb friction (N m); the wrist bodies weigh
-#: 0.1 kg, so their values are small enough for RK4 at the test's sub-step (see plant.py).
-DAMPING = (0.4, 0.3, 0.2, 0.1, 2e-4, 2e-4, 1e-4)
-FRICTION = (0.2, 0.1, 0.1, 0.05, 1e-4, 1e-4, 5e-5)
 
 
 @pytest.fixture(scope="module")
 def robot():
     return load_robot(masses="table3")
-
-
-def robot_with_dynamics(damping, friction, armature=None):
-    """Return the paper's plant with a ``<dynamics>`` element in each arm joint (and armature)."""
-    with open(config_path("robots/paper_arm.urdf"), encoding="utf-8") as f:
-        xml = f.read()
-    values = zip(damping, friction, strict=True)
-    tag = '<dynamics damping="{}" friction="{}"/>'
-    xml = re.sub(r"(<limit [^>]*/>)", lambda m: m.group(1) + tag.format(*next(values)), xml)
-    return load_robot(urdf_xml=xml, masses="table3", armature=armature)
 
 
 def _initial(robot, seed=0):

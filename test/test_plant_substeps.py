@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_armature import ARMATURE
-from test_plant_routes import DAMPING, FRICTION, robot_with_dynamics
+from support_robots import ARMATURE, DAMPING, FRICTION, robot_with_dynamics
 
 from spacemanip_ros.core import fast
 from spacemanip_ros.core.momentum import spatial_momentum_of_bodies

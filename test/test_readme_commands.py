@@ -16,7 +16,7 @@ import signal
 import pytest
 import yaml
 from console_scripts import ROOT, console_scripts, entry_point_command
-from test_nodes_support import PY, Proc, log_dir
+from support_nodes import PY, Proc, log_dir
 
 NODES = ("controller", "trajectory", "simulator")
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.highlevel import AnyReader
-from test_nodes_support import PY, ROOT, dds_env, log_dir
+from support_nodes import PY, ROOT, dds_env, log_dir
 
 import spacemanip_ros as sm
 from spacemanip_ros.tools.bag_run import run_from_bag

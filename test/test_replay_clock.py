@@ -8,33 +8,23 @@ log time.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
+import support_bags as sup
+from support_bag_peers import run_replay
 
 from spacemanip_ros.bag.qos import make_profile
 from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 from spacemanip_ros.bag.writer import BagWriter
 
-HERE = Path(__file__).resolve().parent
 T0 = 1_797_000_000_000_000_000  # log time: the recorder's wall clock
 PERIOD = 40_000_000
 N = 20
 
 
-def _load(name: str, file: str):  # returns a module
-    spec = importlib.util.spec_from_file_location(name, HERE / file)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.dds
 def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path) -> None:
-    sup = _load("_bag_test_support", "test_bag_writer.py")
-    replay_test = _load("_bag_test_replay", "test_bag_replay.py")
-
     bag_dir = tmp_path / "simtime"
     sim_ns = []
     with BagWriter(bag_dir, chunk_size=4096) as bag:
@@ -47,7 +37,7 @@ def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path) -> None:
             bag.write("/joint_states", sup.encode("/joint_states",
                                                    sup.contract_message("/joint_states", i)),
                       T0 + i * PERIOD + 1000)
-    got = replay_test.run_replay(bag_dir, 163, 2 * N, ["/joint_states", "/clock"],
+    got = run_replay(bag_dir, 163, 2 * N, ["/joint_states", "/clock"],
                                  ["--topics", "/joint_states"], tmp_path / "rx.json")
     clock = [r["clock_ns"] for r in got if r["topic"] == "/clock"]
     assert clock == sim_ns, f"/clock must be the recorded sim time, got {clock[:3]}"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from test_nodes_support import log_dir, node
+from support_nodes import log_dir, node
 
 pytestmark = pytest.mark.dds
 

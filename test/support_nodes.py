@@ -1,12 +1,14 @@
 """
-Support for the node tests (no tests here): node processes over real DDS and a probe process.
+Child processes over real DDS for the DDS tests (a support module, not a test module).
+
+Nodes, the probe and any other child process start through :class:`Proc`.
 
 Every child process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the test's own
 ``ROS_DOMAIN_ID`` in its environment, so rclpy sees them at import. The test process imports
 rclpy (this module does, for the probe) but never initializes it; test/conftest.py keeps its DDS
 environment local all the same.
 
-Run as ``python test_nodes_support.py`` this file is the probe: it prints every message of the
+Run as ``python support_nodes.py`` this file is the probe: it prints every message of the
 contract topics as one JSON line on stdout and publishes what JSON lines on stdin ask for.
 """
 

@@ -1,0 +1,77 @@
+"""
+Layout of the test suite: helpers live in support modules, never in test modules.
+
+A test module (``test_*.py``) is imported by pytest only; what two test modules share lives in a
+support module (``support_*.py``, ``conftest.py``, ``console_scripts.py``, ``faulty_nodes.py``)
+that both import. Checked on the source with ``ast``: an ``import``, a ``from ... import``, or an
+``importlib`` load of a file ``test_*.py`` from any module of ``test/``.
+"""
+
+from __future__ import annotations
+
+import ast
+import glob
+import os
+import re
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+MODULES = sorted(glob.glob(os.path.join(HERE, "*.py")))
+TEST_MODULE = re.compile(r"test_\w+$")
+TEST_FILE = re.compile(r"(^|/)test_\w+\.py$")
+
+
+def imported_test_modules(path: str) -> list[str]:
+    """Return ``line: what`` for each import of a test module in the file at ``path``."""
+    with open(path, encoding="utf-8") as f:
+        tree = ast.parse(f.read(), filename=path)
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            names = [node.module or ""] if node.level == 0 else []
+        elif isinstance(node, ast.Call):  # importlib.import_module / spec_from_file_location
+            func = node.func
+            name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+            if name not in ("import_module", "spec_from_file_location", "run_path"):
+                continue
+            names = [a.value for a in node.args if isinstance(a, ast.Constant)
+                     and isinstance(a.value, str)
+                     and (TEST_MODULE.match(a.value) or TEST_FILE.search(a.value))]
+        else:
+            continue
+        found += [f"{node.lineno}: {n}" for n in names
+                  if TEST_MODULE.match(n.split(".")[0]) or TEST_FILE.search(n)]
+    return sorted(found, key=lambda s: int(s.split(":")[0]))
+
+
+def test_the_check_sees_each_kind_of_import(tmp_path) -> None:
+    path = tmp_path / "sample.py"
+    path.write_text("import test_a as sup\nfrom test_b import x\nimport support_c\n"
+                    "from support_d import test_e\nimport importlib\n"
+                    "importlib.import_module('test_f')\n"
+                    "importlib.util.spec_from_file_location('m', 'test/test_g.py')\n")
+    assert imported_test_modules(str(path)) == [
+        "1: test_a", "2: test_b", "6: test_f", "7: test/test_g.py"]
+
+
+@pytest.mark.parametrize("path", MODULES, ids=os.path.basename)
+def test_no_module_imports_a_test_module(path: str) -> None:
+    found = imported_test_modules(path)
+    assert not found, (f"{os.path.basename(path)} imports test modules (move what they share "
+                       f"into a support_*.py module): {found}")
+
+
+def test_support_modules_hold_no_tests() -> None:
+    # pytest collects test_*.py only: a test function in a support module would never run.
+    for path in MODULES:
+        if not os.path.basename(path).startswith("support_"):
+            continue
+        with open(path, encoding="utf-8") as f:
+            tree = ast.parse(f.read(), filename=path)
+        tests = [n.name for n in tree.body
+                 if isinstance(n, ast.FunctionDef | ast.ClassDef)
+                 and n.name.lower().startswith("test")]
+        assert not tests, f"{os.path.basename(path)} defines tests pytest never runs: {tests}"
