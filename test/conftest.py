@@ -31,6 +31,8 @@ for _path in (ROOT, HERE):
     if _path not in sys.path:
         sys.path.insert(0, _path)
 
+from support_domains import ASSIGNED, SPAN, new_domain  # noqa: E402
+
 import spacemanip_ros as sm  # noqa: E402
 
 
@@ -88,6 +90,18 @@ def robot_true():
     return sm.load_robot(masses="table3")
 
 
+@pytest.fixture
+def domain() -> int:
+    """Return a DDS domain id of this test's own (``support_domains``: assigned, not picked)."""
+    return new_domain()
+
+
+@pytest.fixture(scope="module")
+def module_domain() -> int:
+    """Return one DDS domain id for a module's shared rig (module-scoped fixtures)."""
+    return new_domain()
+
+
 @pytest.fixture(scope="session")
 def compiled_kernels() -> None:
     """
@@ -121,3 +135,11 @@ def pytest_collection_modifyitems(items) -> None:
             item.fixturenames.append("compiled_kernels")  # resolved by name at setup
         if DDS_RERUNS:
             item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Say when a run used more DDS domain ids than the range holds (ids then repeat)."""
+    if len(ASSIGNED) > SPAN:
+        terminalreporter.write_line(
+            f"note: {len(ASSIGNED)} DDS domain ids assigned, more than the {SPAN} of the range: "
+            "ids were reused (support_domains.py)", yellow=True)

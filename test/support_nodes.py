@@ -35,6 +35,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+from support_domains import HIGH, LOW
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from spacemanip_ros.core.lie import rot_from_quat
@@ -59,8 +60,14 @@ def log_dir(name: str) -> str:
 
 
 def dds_env(domain_id: int) -> dict:
-    """Return the environment of a child process on DDS domain ``domain_id`` (localhost)."""
-    assert 100 <= domain_id <= 199, "tests use ROS_DOMAIN_ID 100-149 (nodes), 150-199 (bags)"
+    """
+    Return the environment of a child process on DDS domain ``domain_id`` (localhost).
+
+    ``domain_id`` is an assigned one (the ``domain``/``module_domain`` fixtures or
+    :func:`support_domains.new_domain`), never a literal.
+    """
+    assert LOW <= domain_id <= HIGH, (
+        f"ROS_DOMAIN_ID {domain_id}: tests use assigned ids {LOW}-{HIGH} (support_domains.py)")
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),

@@ -35,11 +35,11 @@ def recorder(bag_dir: Path, domain_id: int, *extra: str) -> Proc:
 
 # ------------------------------------------------------------------------------------ tests
 @pytest.mark.dds
-def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path) -> None:
+def test_sigint_bag_holds_exactly_what_was_published(tmp_path: Path, domain: int) -> None:
     n = 80
     bag_dir = tmp_path / "run1"
-    rec = recorder(bag_dir, 151)  # default topics: the contract table and /clock
-    pub = publisher(151, n, list(sup.TEST_TOPICS))
+    rec = recorder(bag_dir, domain)  # default topics: the contract table and /clock
+    pub = publisher(domain, n, list(sup.TEST_TOPICS))
     try:
         pub.wait_line(f"published {n}", timeout=40)
         assert pub.popen.wait(10) == 0
@@ -100,11 +100,11 @@ def offered_by_topic(bag_dir: Path) -> dict[str, list[tuple[str, str]]]:
 @pytest.mark.parametrize("lag, offered", [(0.5, [("reliable", "volatile")]), (1e9, [])],
                          ids=["graph_half_a_second_late", "graph_never_shows_them"])
 def test_first_messages_wait_for_the_graph_to_show_their_publishers(
-        tmp_path: Path, lag: float, offered: list) -> None:
+        tmp_path: Path, lag: float, offered: list, domain: int) -> None:
     # The recorder's graph hides every publisher until `lag` s after its first message
     # (faulty_nodes.py graph-lag). Within OFFER_WAIT the channels still get the offered QoS;
     # past it they are registered without, each named in a WARN line.
-    output = record_with_faulty_recorder(tmp_path / "lag", 156, ["graph-lag", str(lag)],
+    output = record_with_faulty_recorder(tmp_path / "lag", domain, ["graph-lag", str(lag)],
                                          linger=True)
     assert offered_by_topic(tmp_path / "lag") == dict.fromkeys(FAULTY_TOPICS, offered), output
     warned = [line for line in output if "no publisher in the graph" in line]
@@ -114,11 +114,11 @@ def test_first_messages_wait_for_the_graph_to_show_their_publishers(
 
 @pytest.mark.dds
 def test_a_publisher_gone_before_its_first_message_is_taken_keeps_its_qos(
-        tmp_path: Path) -> None:
+        tmp_path: Path, domain: int) -> None:
     # The recorder stalls after its first message until the publisher (done, acknowledged) has
     # left the graph (faulty_nodes.py behind-its-queue): the other topics' first messages are
     # taken with no publisher in the graph, and get the QoS seen with the first one.
-    output = record_with_faulty_recorder(tmp_path / "behind", 157, ["behind-its-queue"],
+    output = record_with_faulty_recorder(tmp_path / "behind", domain, ["behind-its-queue"],
                                          linger=False)
     assert offered_by_topic(tmp_path / "behind") == dict.fromkeys(
         FAULTY_TOPICS, [("reliable", "volatile")]), output
@@ -126,12 +126,12 @@ def test_a_publisher_gone_before_its_first_message_is_taken_keeps_its_qos(
 
 
 @pytest.mark.dds
-def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
+def test_sigterm_and_topic_of_unknown_type(tmp_path: Path, domain: int) -> None:
     n = 40
     bag_dir = tmp_path / "run2"
     # /ee/goal is a contract topic (type known); /elsewhere/odom must be discovered.
-    rec = recorder(bag_dir, 152, "--topics", "/ee/goal", "/elsewhere/odom")
-    pub = publisher(152, n, ["/ee/goal", "/elsewhere/odom=/base/odom"])
+    rec = recorder(bag_dir, domain, "--topics", "/ee/goal", "/elsewhere/odom")
+    pub = publisher(domain, n, ["/ee/goal", "/elsewhere/odom=/base/odom"])
     try:
         pub.wait_line(f"published {n}", timeout=40)
         assert rec.stop(signal.SIGTERM) == 0
@@ -146,21 +146,20 @@ def test_sigterm_and_topic_of_unknown_type(tmp_path: Path) -> None:
 
 @pytest.mark.dds
 @pytest.mark.skipif(tf_message_type() is None, reason="tf2_msgs not importable: no /tf")
-@pytest.mark.parametrize("extra, domain_id", [((), 164), (("--all",), 165)],
-                         ids=["default_topics", "all_topics"])
+@pytest.mark.parametrize("extra", [(), ("--all",)], ids=["default_topics", "all_topics"])
 def test_latched_topics_recorded_with_their_durability(tmp_path: Path, extra: tuple,
-                                                       domain_id: int) -> None:
+                                                       domain: int) -> None:
     # What RViz/Foxglove need on replay. The simulator publishes /tf_static and
     # robot_description once, at configure, before the recorder exists: only a transient-local
     # reader gets them. Read back with mcap + mcap_ros2 (not the package's reader).
     bag_dir = tmp_path / "latched"
     logs = log_dir("recorder_latched")
-    sim = node("simulator", domain_id, logs, scenario="trapezoid")
+    sim = node("simulator", domain, logs, scenario="trapezoid")
     rec = None
     try:
         assert sim.wait_log("configured:", 120.0), sim.log()
         rec = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir), *extra],
-                   domain_id, str(Path(logs) / "recorder.log"))
+                   domain, str(Path(logs) / "recorder.log"))
         rec.wait_line("recorder ready")
         for topic in ("/tf_static", "/robot_description", "/tf"):
             assert rec.wait_log(f"{topic}: first message", 60.0), rec.log()
@@ -194,17 +193,17 @@ def test_latched_topics_recorded_with_their_durability(tmp_path: Path, extra: tu
 
 
 @pytest.mark.dds
-def test_a_node_waiting_for_the_recorder_names_the_topics_it_lacks() -> None:
+def test_a_node_waiting_for_the_recorder_names_the_topics_it_lacks(domain: int) -> None:
     # The recorder records three topics; the simulator's other outputs are never subscribed,
     # so it waits (wait_for_recorder) and its log line must say for which topics.
     logs = log_dir("recorder_wait")
     rec = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output",
                 str(Path(logs) / "bag"), "--topics", "/joint_states", "/tf_static",
-                "/robot_description"], 166)
+                "/robot_description"], domain)
     sim = None
     try:
         rec.wait_line("recorder ready")
-        sim = node("simulator", 166, logs, scenario="trapezoid", wait_for_recorder="recorder")
+        sim = node("simulator", domain, logs, scenario="trapezoid", wait_for_recorder="recorder")
         assert sim.wait_log("waiting for 'recorder' to subscribe to /diagnostics, /clock, "
                             "/base/odom, /robot/markers (wait_for_recorder)", 60.0), sim.log()
     finally:
@@ -214,13 +213,13 @@ def test_a_node_waiting_for_the_recorder_names_the_topics_it_lacks() -> None:
 
 
 @pytest.mark.dds
-def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path) -> None:
+def test_sigkill_then_recover_keeps_complete_chunks(tmp_path: Path, domain: int) -> None:
     n = 150
     topics = ["/joint_states", "/controller/telemetry"]
     bag_dir = tmp_path / "run3"
-    rec = recorder(bag_dir, 153, "--topics", *topics, "--chunk-size", "2048",
+    rec = recorder(bag_dir, domain, "--topics", *topics, "--chunk-size", "2048",
                    "--flush-period", "0")
-    pub = publisher(153, n, topics)
+    pub = publisher(domain, n, topics)
     path = bag_dir / "run3_0.mcap"
     try:
         pub.wait_line(f"published {n}", timeout=40)

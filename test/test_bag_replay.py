@@ -48,11 +48,11 @@ def intervals_ms(received: list[dict], topic: str) -> np.ndarray:
 
 
 @pytest.mark.dds
-def test_replay_every_message_in_order_at_rate(tmp_path: Path) -> None:
+def test_replay_every_message_in_order_at_rate(tmp_path: Path, domain: int) -> None:
     bag_dir = tmp_path / "play1"
     rows = make_bag(bag_dir)
     rate = 2.0
-    got = run_replay(bag_dir, 161, len(rows) * 2, ["/joint_states", "/ee/pose", "/clock"],
+    got = run_replay(bag_dir, domain, len(rows) * 2, ["/joint_states", "/ee/pose", "/clock"],
                      ["--rate", str(rate)], tmp_path / "rx1.json")
     data = [r for r in got if r["topic"] != "/clock"]
     clock = [r for r in got if r["topic"] == "/clock"]
@@ -71,14 +71,14 @@ def test_replay_every_message_in_order_at_rate(tmp_path: Path) -> None:
 
 
 @pytest.mark.dds
-def test_replay_start_offset_topic_filter_no_clock(tmp_path: Path) -> None:
+def test_replay_start_offset_topic_filter_no_clock(tmp_path: Path, domain: int) -> None:
     bag_dir = tmp_path / "play2"
     rows = make_bag(bag_dir)
     offset_s = 0.6
     kept = [(t, lt, d) for t, lt, d in rows
             if t == "/joint_states" and lt >= T0 + int(offset_s * 1e9)]
     assert len(kept) == 15
-    got = run_replay(bag_dir, 162, len(kept), ["/joint_states", "/ee/pose", "/clock"],
+    got = run_replay(bag_dir, domain, len(kept), ["/joint_states", "/ee/pose", "/clock"],
                      ["--start-offset", str(offset_s), "--topics", "/joint_states",
                       "--clock", "none"], tmp_path / "rx2.json")
     assert [r["topic"] for r in got] == ["/joint_states"] * len(kept)  # no /ee/pose, no clock

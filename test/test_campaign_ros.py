@@ -16,8 +16,6 @@ import spacemanip_ros as sm
 from spacemanip_ros.core.dispersion_file import load_dispersions
 from spacemanip_ros.tools import campaign
 
-DOMAIN_ID = 147
-
 EVERYTHING = """
 links:
   '*': {mass_scale: {dist: uniform, low: 0.9, high: 1.1},
@@ -44,9 +42,9 @@ joints:
 
 
 @pytest.mark.dds
-def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch):
+def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch, domain):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("PYTHONPATH", os.path.dirname(os.path.dirname(os.path.abspath(
         __file__))) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     path = write(tmp_path, "everything.yaml", EVERYTHING)

@@ -42,10 +42,10 @@ def colcon_build(ws) -> None:
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
 
 
-def install_env(install) -> dict:
+def install_env(install, domain: int) -> dict:
     """Environment of a process using only the install (what sourcing its setup.bash gives)."""
     site = next(install.glob("lib/python3*/site-packages"))
-    env = dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID="135",
+    env = dict(os.environ, PYTHONPATH=str(site), ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                AMENT_PREFIX_PATH=os.pathsep.join(
                    filter(None, [str(install), os.environ.get("AMENT_PREFIX_PATH")])))
@@ -53,11 +53,11 @@ def install_env(install) -> dict:
 
 
 @pytest.mark.slow
-def test_colcon_build_installs_every_console_script(tmp_path) -> None:
+def test_colcon_build_installs_every_console_script(tmp_path, domain: int) -> None:
     ws = tmp_path / "ws"
     colcon_build(ws)
     install = ws / "install" / "spacemanip_ros"
-    env = install_env(install)
+    env = install_env(install, domain)
     for name in sorted(console_scripts()):
         path = install / "lib" / "spacemanip_ros" / name
         assert path.is_file() and os.access(path, os.X_OK), f"missing executable {path}"

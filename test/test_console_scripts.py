@@ -14,9 +14,6 @@ import pytest
 from console_scripts import ROOT, console_scripts, help_outputs
 
 SCRIPTS = console_scripts()
-#: --help starts no ROS; should a script start it anyway, its DDS stays on this machine.
-ENV = dict(os.environ, PYTHONPATH=ROOT, ROS_DOMAIN_ID="134",
-           ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 NODES = ("simulator", "trajectory", "controller")
 
 
@@ -26,11 +23,14 @@ def test_setup_declares_the_node_executables() -> None:
 
 
 @pytest.fixture(scope="module")
-def helps() -> dict[str, dict]:
+def helps(module_domain: int) -> dict[str, dict]:
     """Run ``--help`` of every console script and of ``python -m`` for each node, in one child."""
+    # --help starts no ROS; should a script start it anyway, its DDS stays on this machine.
+    env = dict(os.environ, PYTHONPATH=ROOT, ROS_DOMAIN_ID=str(module_domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     commands = {name: (name, spec) for name, spec in SCRIPTS.items()}
     commands.update({f"-m {name}": (name, f"spacemanip_ros.nodes.{name}") for name in NODES})
-    return help_outputs(commands, ENV)
+    return help_outputs(commands, env)
 
 
 @pytest.mark.parametrize("name", sorted(SCRIPTS))

@@ -168,8 +168,9 @@ def _first_by_stamp(probe: Probe, topic: str) -> dict:
 
 @pytest.mark.dds
 def test_lockstep_mujoco_plant_reproduces_the_offline_loop(offline: sm.ClosedLoopResult,
-                                                           scenario: sm.Scenario) -> None:
-    summary, probe = _close_loop(143, "lockstep", "exact", TOPICS)
+                                                           scenario: sm.Scenario,
+                                                           domain: int) -> None:
+    summary, probe = _close_loop(domain, "lockstep", "exact", TOPICS)
     K = scenario.n_steps
     assert summary["steps"] == K, summary
     stamps = [round(k * scenario.dt * 1e9) for k in range(K)]
@@ -197,8 +198,8 @@ def test_lockstep_mujoco_plant_reproduces_the_offline_loop(offline: sm.ClosedLoo
 
 @pytest.mark.dds
 def test_realtime_mujoco_plant_ends_on_target(offline: sm.ClosedLoopResult,
-                                              scenario: sm.Scenario) -> None:
-    summary, _ = _close_loop(144, "realtime", "latest", TOPICS[:1])
+                                              scenario: sm.Scenario, domain: int) -> None:
+    summary, _ = _close_loop(domain, "realtime", "latest", TOPICS[:1])
     pos, rot = pose_errors(offline.ref_pose[-1],
                            _pose(summary["ee_rotation"], summary["ee_position"]))
     print(f"MuJoCo realtime (100 Hz wall clock, sync latest): t = {summary['t']:.2f} s, "

@@ -136,8 +136,8 @@ def limited_recorder(bag_dir: Path, domain_id: int, storage: str, *extra: str) -
 
 @pytest.mark.dds
 @pytest.mark.parametrize("storage", ["rlimit", pytest.param("tmpfs", marks=ROOT_ONLY)])
-def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str) -> None:
-    domain = 154 if storage == "rlimit" else 155
+def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str,
+                                                   domain: int) -> None:
     bag_dir = tmp_path / "disk" / "run"
     topics = ["/joint_states", "/controller/telemetry"]
     with contextlib.ExitStack() as stack:
@@ -172,9 +172,9 @@ def test_recorder_disk_full_one_error_nonzero_exit(tmp_path: Path, storage: str)
 @pytest.mark.dds
 @pytest.mark.slow
 @ROOT_ONLY
-def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path) -> None:
+def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path, domain: int) -> None:
     out = tmp_path / "run"
-    env = support.dds_env(107)
+    env = support.dds_env(domain)
     with small_disk(out / "bag"):
         proc = subprocess.run([sys.executable, "-m", "spacemanip_ros.tools.run_scenario",
                                "trapezoid", "--output", str(out), "--duration", "4"],

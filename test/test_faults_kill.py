@@ -31,15 +31,14 @@ from spacemanip_ros.bag.recover import recover_bag
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
-DOMAIN = 109
 SEED = 12
 VICTIMS = ("simulator", "controller", "trajectory", "recorder")
 
 
-def start_recorder(bag_dir: Path, logs: str) -> Proc:
+def start_recorder(bag_dir: Path, logs: str, domain: int) -> Proc:
     """Start the recorder (contract topics, small chunks flushed every 0.2 s); wait until ready."""
     proc = Proc([PY, "-m", "spacemanip_ros.bag.recorder", "--output", str(bag_dir),
-                 "--chunk-size", "4096", "--flush-period", "0.2"], DOMAIN,
+                 "--chunk-size", "4096", "--flush-period", "0.2"], domain,
                 os.path.join(logs, f"recorder-{time.monotonic_ns()}.log"))
     end = time.monotonic() + 60
     while time.monotonic() < end:
@@ -54,12 +53,12 @@ def start_recorder(bag_dir: Path, logs: str) -> Proc:
 
 
 def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
-                                              tmp_path: Path) -> None:
+                                              tmp_path: Path, domain: int) -> None:
     rng = random.Random(SEED)
     d = log_dir("kill")
     scen_path = hold_scenario(d, 1000.0, spin=True)  # spinning base: real torques
     limits = sm.load_scenario(scen_path).controller_robot().effort_limits
-    probe = Probe(DOMAIN, d, ["/joint_states", "/effort_controller/commands",
+    probe = Probe(domain, d, ["/joint_states", "/effort_controller/commands",
                               "/ee/desired_pose"])
     procs: dict[str, Proc] = {}
     request.addfinalizer(lambda: [p.stop() for p in [*procs.values(), probe]])
@@ -74,9 +73,9 @@ def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
 
     def start(name: str) -> None:
         if name == "recorder":
-            procs[name] = start_recorder(bags[-1], d)
+            procs[name] = start_recorder(bags[-1], d, domain)
         else:
-            procs[name] = node(name, DOMAIN, d, **params[name])
+            procs[name] = node(name, domain, d, **params[name])
 
     for name in ("recorder", "controller", "trajectory", "simulator"):
         start(name)

@@ -90,9 +90,9 @@ def levels(out: str, node: str) -> list[int]:
             for s in m.status if s.name.endswith(node)]
 
 
-def test_two_hosts_clean_realtime() -> None:
+def test_two_hosts_clean_realtime(domain: int) -> None:
     scen = hold_scenario(log_dir("two_hosts_clean"), 3.0, spin=False)
-    proc, out = two_hosts(110, scen, "--mode", "realtime")
+    proc, out = two_hosts(domain, scen, "--mode", "realtime")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "finished: 300 steps" in proc.stdout, proc.stdout
     counts = assert_recorder_counts_equal_bag(out)
@@ -133,16 +133,16 @@ def partition_realtime(domain: int, scenario: str, duration: float,
     return proc.stdout, out, timeouts
 
 
-def test_two_hosts_partition_realtime_recovers() -> None:
+def test_two_hosts_partition_realtime_recovers(domain: int) -> None:
     """At rest (no drift while the torque is zero): the reporting and the recovery."""
     scen = hold_scenario(log_dir("two_hosts_hold"), 6.0, spin=False)
-    stdout, out, timeouts = partition_realtime(111, scen, 6.0)
+    stdout, out, timeouts = partition_realtime(domain, scen, 6.0)
     assert "finished: 600 steps" in stdout, stdout
     print(f"two hosts, 1 s partition in realtime (at rest): {timeouts} zero-torque steps "
           f"(command timeouts), simulator and controller back to OK by themselves")
 
 
-def test_two_hosts_partition_realtime_during_motion() -> None:
+def test_two_hosts_partition_realtime_during_motion(domain: int) -> None:
     """
     Cut the link during the trapezoid's motion: the controller brings the arm back.
 
@@ -152,7 +152,7 @@ def test_two_hosts_partition_realtime_during_motion() -> None:
     offline loop shows it).
     """
     scen = hold_scenario(log_dir("two_hosts_motion"), 6.0, spin=False, hold=False)
-    stdout, out, timeouts = partition_realtime(113, scen, 6.0, at=1.0)
+    stdout, out, timeouts = partition_realtime(domain, scen, 6.0, at=1.0)
     assert "finished: 600 steps" in stdout, stdout
     js = read_bag(os.path.join(out, "bag"), ["/joint_states"],
                   keep_messages=False)["/joint_states"]
@@ -167,8 +167,8 @@ def test_two_hosts_partition_realtime_during_motion() -> None:
     assert error < 1e-3
 
 
-def test_two_hosts_partition_lockstep_finishes() -> None:
-    proc, out = two_hosts(112, "--partition", "0.3:1", "trapezoid", "--duration", "2")
+def test_two_hosts_partition_lockstep_finishes(domain: int) -> None:
+    proc, out = two_hosts(domain, "--partition", "0.3:1", "trapezoid", "--duration", "2")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "finished: 200 steps" in proc.stdout and "link was down for 1.0 s" in proc.stdout
     counts = assert_recorder_counts_equal_bag(out)
@@ -183,12 +183,12 @@ def test_two_hosts_partition_lockstep_finishes() -> None:
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_two_hosts_delay_and_loss(mode: str) -> None:
+def test_two_hosts_delay_and_loss(mode: str, domain: int) -> None:
     """20 +- 5 ms and 2 % loss on every datagram (lossy_relay in a routing namespace)."""
     scen = ("trapezoid" if mode == "lockstep"
             else hold_scenario(log_dir("two_hosts_relay"), 4.0, spin=False))
     duration = "1" if mode == "lockstep" else "4"
-    proc, out = two_hosts(114 if mode == "lockstep" else 115, "--relay", "20:5:0.02", scen,
+    proc, out = two_hosts(domain, "--relay", "20:5:0.02", scen,
                           "--mode", mode, "--duration", duration,
                           "-p", "simulator:command_timeout=0.5")
     assert proc.returncode == 0, proc.stdout + proc.stderr

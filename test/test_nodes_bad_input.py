@@ -19,15 +19,15 @@ pytestmark = pytest.mark.dds
 
 
 @pytest.fixture(scope="module")
-def rig():
+def rig(module_domain: int):
     scen = sm.load_scenario("trapezoid")
     robot = scen.controller_robot()
     d = log_dir("bad_input")
-    probe = Probe(104, d, [CMD, "/diagnostics", "/rosout"])
+    probe = Probe(module_domain, d, [CMD, "/diagnostics", "/rosout"])
     ctrl = None
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        ctrl = node("controller", 104, d, scenario="trapezoid", input_timeout=0.5)
+        ctrl = node("controller", module_domain, d, scenario="trapezoid", input_timeout=0.5)
         probe.send({"op": "wait_matched", "pubs": ["js", "odom", "ref"]})
         probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "controller matched")
         yield probe, scen, robot

@@ -37,7 +37,7 @@ def _pose(ev: dict) -> np.ndarray:
     return g
 
 
-def test_goal_reached(request: pytest.FixtureRequest) -> None:
+def test_goal_reached(request: pytest.FixtureRequest, domain: int) -> None:
     d = log_dir("goal")
     # Longer than the test needs (it stops the run): in lockstep the run goes as fast as the
     # machine, so the simulated time at which the goal arrives depends on the load; the check
@@ -48,12 +48,12 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     g_goal = np.eye(4)
     g_goal[:3, :3] = exp_so3(np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), 0.05) @ g0[:3, :3]
     g_goal[:3, 3] = g0[:3, 3] + [0.05, -0.04, 0.03]
-    probe = Probe(103, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
+    probe = Probe(domain, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
     procs = [probe]
     request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-    procs.append(node("controller", 103, d, scenario=scen_path))
-    traj = node("trajectory", 103, d, scenario=scen_path)
+    procs.append(node("controller", domain, d, scenario=scen_path))
+    traj = node("trajectory", domain, d, scenario=scen_path)
     procs.append(traj)
     # Before the run starts: the goal publisher is matched with the trajectory node and the
     # probe hears the controller and the trajectory node (a lockstep run can outpace discovery).
@@ -61,7 +61,7 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
     probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
     probe.send({"op": "wait_subscribed", "topics": ["/ee/pose", "/ee/desired_pose"]})
     probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears the nodes")
-    procs.append(node("simulator", 103, d, scenario=scen_path, wait_for_subscribers=3,
+    procs.append(node("simulator", domain, d, scenario=scen_path, wait_for_subscribers=3,
                       command_timeout=120.0))
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
                    120.0, "t = 0.2 s")
@@ -87,7 +87,8 @@ def test_goal_reached(request: pytest.FixtureRequest) -> None:
 
 @pytest.mark.parametrize("plant_arm_deg", [None, [0.0, 10.0, 50.0, -80.0, 0.0, 0.0, 0.0]])
 def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest,
-                                               plant_arm_deg: list | None) -> None:
+                                               plant_arm_deg: list | None,
+                                               domain: int) -> None:
     """
     ``ros2 run`` of the three nodes with no model, scenario or state parameters.
 
@@ -104,19 +105,19 @@ def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest,
     g0 = sm.forward_kinematics(robot, np.concatenate([np.zeros(6), arm]))
     g_goal = g0.copy()
     g_goal[:3, 3] += [0.02, 0.0, 0.0]
-    probe = Probe(128, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
+    probe = Probe(domain, d, ["/joint_states", "/ee/pose", "/ee/desired_pose"])
     procs = [probe]
     request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-    procs.append(node("controller", 128, d))
-    traj = node("trajectory", 128, d)
+    procs.append(node("controller", domain, d))
+    traj = node("trajectory", domain, d)
     procs.append(traj)
     probe.send({"op": "wait_matched", "pubs": ["goal"]})
     probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "trajectory node on /ee/goal")
     probe.send({"op": "wait_subscribed", "topics": ["/ee/pose", "/ee/desired_pose"]})
     probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0, "probe hears the nodes")
     plant_params = {} if plant_arm_deg is None else {"arm_deg": plant_arm_deg}
-    procs.append(node("simulator", 128, d, wait_for_subscribers=3, command_timeout=120.0,
+    procs.append(node("simulator", domain, d, wait_for_subscribers=3, command_timeout=120.0,
                       **plant_params))
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000,
                    120.0, "t = 0.2 s")
@@ -142,17 +143,18 @@ def test_nodes_without_parameters_reach_a_goal(request: pytest.FixtureRequest,
     assert pos_err < 1e-3 and rot_err < 1e-3
 
 
-def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None:
+def test_controller_killed_and_restarted(request: pytest.FixtureRequest,
+                                        domain: int) -> None:
     d = log_dir("restart")
     scen_path = hold_scenario(d, 20.0, spin=True)
-    probe = Probe(105, d, ["/joint_states", "/effort_controller/commands", "/diagnostics"])
+    probe = Probe(domain, d, ["/joint_states", "/effort_controller/commands", "/diagnostics"])
     procs = [probe]
     request.addfinalizer(lambda: [p.stop() for p in reversed(procs)])
     probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-    ctrl = node("controller", 105, d, scenario=scen_path)
+    ctrl = node("controller", domain, d, scenario=scen_path)
     procs.append(ctrl)
-    procs.append(node("trajectory", 105, d, scenario=scen_path))
-    sim = node("simulator", 105, d, scenario=scen_path, wait_for_subscribers=3,
+    procs.append(node("trajectory", domain, d, scenario=scen_path))
+    sim = node("simulator", domain, d, scenario=scen_path, wait_for_subscribers=3,
                command_timeout=1.0)
     procs.append(sim)
     probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] >= 200_000_000
@@ -173,7 +175,7 @@ def test_controller_killed_and_restarted(request: pytest.FixtureRequest) -> None
                    and e["stamp"] >= stamp_dead + 3 * 10_000_000, 30.0,
                    "the simulator stepping on without a controller")
     mark = probe.mark()
-    procs.append(node("controller", 105, d, scenario=scen_path))
+    procs.append(node("controller", domain, d, scenario=scen_path))
     probe.wait_for(lambda e: e.get("topic") == "/effort_controller/commands"
                    and e.get("stamp") is not None and max(map(abs, e["data"])) > 0.0, 60.0,
                    "commands of the restarted controller", mark)

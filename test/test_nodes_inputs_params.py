@@ -28,22 +28,19 @@ from spacemanip_ros.nodes.setup_model import initial_state
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 111
-
-
 @pytest.fixture(scope="module")
-def rig():
+def rig(module_domain: int):
     scen = sm.load_scenario("trapezoid")
     robot = scen.controller_robot()
     d = log_dir("inputs_params")
-    probe = Probe(DOMAIN, d, [CMD])
+    probe = Probe(module_domain, d, [CMD])
     procs = [probe]
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        ctrl = node("controller", DOMAIN, d, scenario="trapezoid", input_timeout=0.5,
+        ctrl = node("controller", module_domain, d, scenario="trapezoid", input_timeout=0.5,
                     use_sim_time=True, kp=60, kd=[15, 15, 15, 15, 15, 15], ki=10.0)
         # Paced by /clock, which nobody publishes here: it never answers the probe's states.
-        traj = node("trajectory", DOMAIN, d, scenario="trapezoid", time_source="clock")
+        traj = node("trajectory", module_domain, d, scenario="trapezoid", time_source="clock")
         procs += [ctrl, traj]
         probe.send({"op": "wait_matched", "pubs": ["js", "odom", "ref", "goal"]})
         probe.wait_for(lambda e: e.get("event") == "matched", 120.0, "controller matched")

@@ -68,8 +68,9 @@ def run_to_exit(name: str, domain_id: int, *params: str) -> subprocess.Completed
     ("simulator", "output_frame:=tool0", "tool0"),
     ("trajectory", "urdf_path:=/nonexistent.urdf", "/nonexistent.urdf"),
 ])
-def test_failed_configure_exits_1_with_one_line(name: str, param: str, what: str) -> None:
-    proc = run_to_exit(name, 130, param)
+def test_failed_configure_exits_1_with_one_line(name: str, param: str, what: str,
+                                                domain: int) -> None:
+    proc = run_to_exit(name, domain, param)
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 1, proc.stderr
     assert len(lines) == 1, f"expected one line, got:\n{proc.stderr}"
@@ -78,10 +79,10 @@ def test_failed_configure_exits_1_with_one_line(name: str, param: str, what: str
 
 
 @pytest.mark.dds
-def test_failed_configure_without_autostart_stays_unconfigured() -> None:
+def test_failed_configure_without_autostart_stays_unconfigured(domain: int) -> None:
     logs = log_dir("lifecycle_unconfigured")
-    ctrl = node("controller", 131, logs, autostart=False, urdf_path="/nonexistent.urdf")
-    client = Proc([PY, os.path.abspath(__file__), "client", "controller"], 131,
+    ctrl = node("controller", domain, logs, autostart=False, urdf_path="/nonexistent.urdf")
+    client = Proc([PY, os.path.abspath(__file__), "client", "controller"], domain,
                   os.path.join(logs, "client.log"))
     try:
         line = client.lines.get(timeout=60)
@@ -112,11 +113,11 @@ def _start_three(domain_id: int, logs: str, cycle: int) -> dict[str, Proc]:
 
 @pytest.mark.dds
 @pytest.mark.slow
-def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
+def test_ten_start_stop_cycles_exit_0_with_clean_stderr(domain: int) -> None:
     logs = log_dir("lifecycle_cycles")
     for cycle in range(10):
         sig = signal.SIGINT if cycle % 2 == 0 else signal.SIGTERM
-        procs = _start_three(132, logs, cycle)
+        procs = _start_three(domain, logs, cycle)
         try:
             for name, proc in procs.items():
                 assert proc.wait_log(READY[name], 120.0), f"cycle {cycle}: {name} not up:\n" \
@@ -143,11 +144,11 @@ def test_ten_start_stop_cycles_exit_0_with_clean_stderr() -> None:
 
 @pytest.mark.dds
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig) -> None:
+def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig, domain: int) -> None:
     # Configure has succeeded: the stop waits for the (short) activation, then the node shuts
     # down from active: its last zero torque is published and counted (main ended at once
     # without either: cycle 4 of the ten cycles, once, under load).
-    ctrl = Proc(_faulty("signal-in-activate", sig.name), 137,
+    ctrl = Proc(_faulty("signal-in-activate", sig.name), domain,
                 os.path.join(log_dir("lifecycle_activate"), "controller.log"))
     with contextlib.suppress(subprocess.TimeoutExpired):
         ctrl.popen.wait(120.0)  # it ends by itself: the signal came from within
@@ -161,10 +162,10 @@ def test_signal_during_activation_completes_it_then_shuts_down_in_order(sig) -> 
 
 
 @pytest.mark.dds
-def test_a_hung_middleware_teardown_is_cut_after_the_ordered_shutdown() -> None:
+def test_a_hung_middleware_teardown_is_cut_after_the_ordered_shutdown(domain: int) -> None:
     # destroy_node hangs for 60 s: the process still ends with status 0 well before, with its
     # published: line and one WARN saying the teardown was cut (main: killed after 20 s).
-    traj = Proc(_faulty("hang-in-destroy"), 138,
+    traj = Proc(_faulty("hang-in-destroy"), domain,
                 os.path.join(log_dir("lifecycle_teardown"), "trajectory.log"))
     assert traj.wait_log("ready:", 120.0), traj.log()
     os.killpg(traj.popen.pid, signal.SIGINT)
@@ -188,12 +189,12 @@ def _faulty(*args: str) -> list[str]:
 @pytest.mark.dds
 @pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="needs numba")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_signal_while_compiling_during_configure(sig, tmp_path, monkeypatch) -> None:
+def test_signal_while_compiling_during_configure(sig, tmp_path, monkeypatch, domain: int) -> None:
     # An empty numba cache: configure compiles the kernels (tens of seconds); the first saved
     # kernel (NUMBA_DEBUG_CACHE on stdout) says the compile is under way.
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
     monkeypatch.setenv("NUMBA_DEBUG_CACHE", "1")
-    ctrl = node("controller", 133, log_dir("lifecycle_compile"), scenario="trapezoid")
+    ctrl = node("controller", domain, log_dir("lifecycle_compile"), scenario="trapezoid")
     end = time.monotonic() + 120.0
     while time.monotonic() < end:
         line = ctrl.lines.get(timeout=120.0)

@@ -20,19 +20,19 @@ import spacemanip_ros as sm
 pytestmark = pytest.mark.dds
 
 LIVE = os.path.join(ROOT, "config", "params", "live.yaml")
-DOMAIN = 124
 
 
-def test_live_params_run_past_the_scenario_duration_and_stale_input_is_said_once() -> None:
+def test_live_params_run_past_the_scenario_duration_and_stale_input_is_said_once(
+        domain: int) -> None:
     past_ns = int((sm.load_scenario("trapezoid").duration + 0.5) * 1e9)
     d = log_dir("live")
-    probe = Probe(DOMAIN, d, ["/joint_states", CMD, "/diagnostics"])
+    probe = Probe(domain, d, ["/joint_states", CMD, "/diagnostics"])
     procs = []
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        procs += [node(n, DOMAIN, d, params_file=LIVE, **extra) for n, extra in (
+        procs += [node(n, domain, d, params_file=LIVE, **extra) for n, extra in (
             ("controller", {"input_timeout": 0.3}), ("trajectory", {}))]
-        sim = node("simulator", DOMAIN, d, params_file=LIVE)
+        sim = node("simulator", domain, d, params_file=LIVE)
         procs.append(sim)
         probe.wait_for(lambda e: e.get("topic") == "/joint_states" and e["stamp"] > past_ns,
                        120.0, f"a joint state past t = {past_ns * 1e-9} s")

@@ -96,8 +96,8 @@ def offline(scenario: sm.Scenario) -> sm.ClosedLoopResult:
 
 
 @pytest.fixture(scope="module")
-def first_run(scenario: sm.Scenario) -> dict:
-    return run_lockstep(101, log_dir("lockstep1"), scenario.n_steps)
+def first_run(scenario: sm.Scenario, module_domain: int) -> dict:
+    return run_lockstep(module_domain, log_dir("lockstep1"), scenario.n_steps)
 
 
 def test_lockstep_equals_offline(first_run: dict, offline: sm.ClosedLoopResult,
@@ -130,9 +130,10 @@ def test_lockstep_equals_offline(first_run: dict, offline: sm.ClosedLoopResult,
     assert np.max(np.abs(offline.tau)) > 1.0, "the run must actually move the arm"
 
 
-def test_two_lockstep_runs_identical(first_run: dict, scenario: sm.Scenario) -> None:
+def test_two_lockstep_runs_identical(first_run: dict, scenario: sm.Scenario,
+                                     domain: int) -> None:
     K = 60
-    second = run_lockstep(102, log_dir("lockstep2"), K, duration=K * scenario.dt)
+    second = run_lockstep(domain, log_dir("lockstep2"), K, duration=K * scenario.dt)
     dt_ns = round(scenario.dt * 1e9)
     a, b = _arrays(first_run, K, dt_ns), _arrays(second, K, dt_ns)
     for key in ("q", "dq", "tau", "p_base", "q_base", "V_base", "p_ee", "q_ee"):

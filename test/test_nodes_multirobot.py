@@ -24,7 +24,6 @@ from spacemanip_ros.core.lie import exp_so3, quat_from_rot, rot_from_quat
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
-DOMAIN = 110
 DURATION = 4.0
 #: Robot topics (relative names): none may exist without a namespace.
 ROBOT_TOPICS = ("joint_states", "base/odom", "ee/reference", "ee/goal", "ee/pose",
@@ -46,7 +45,7 @@ def _errors(g: np.ndarray, g_ref: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
-def session():
+def session(module_domain: int):
     d = log_dir("multirobot")
     scen_path = hold_scenario(d, DURATION, spin=False)
     scen = sm.load_scenario(scen_path)
@@ -59,10 +58,11 @@ def session():
         g[:3, 3] = g0[:3, 3] + dp
         goals[ns] = g
     probes = {
-        "/robot1": Probe(DOMAIN, d, ["/robot1/joint_states", "/robot1/ee/pose",
+        "/robot1": Probe(module_domain, d, ["/robot1/joint_states", "/robot1/ee/pose",
                                      "/robot1/ee/desired_pose", "/tf", "/tf_static"],
                          ns="/robot1"),
-        "/robot2": Probe(DOMAIN, d, ["/robot2/joint_states", "/robot2/ee/pose"], ns="/robot2"),
+        "/robot2": Probe(module_domain, d, ["/robot2/joint_states", "/robot2/ee/pose"],
+                         ns="/robot2"),
     }
     procs = list(probes.values())
     ctrls, trajs, sims = {}, {}, {}
@@ -70,8 +70,8 @@ def session():
         for p in procs:
             p.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         for ns in probes:
-            ctrls[ns] = node("controller", DOMAIN, d, ns=ns, scenario=scen_path)
-            trajs[ns] = node("trajectory", DOMAIN, d, ns=ns, scenario=scen_path)
+            ctrls[ns] = node("controller", module_domain, d, ns=ns, scenario=scen_path)
+            trajs[ns] = node("trajectory", module_domain, d, ns=ns, scenario=scen_path)
             procs += [ctrls[ns], trajs[ns]]
         for ns, probe in probes.items():
             probe.send({"op": "wait_matched", "pubs": ["goal"]})
@@ -89,7 +89,7 @@ def session():
             probe.wait_for(lambda e: e.get("event") == "subscribed", 60.0,
                            f"{ns} probe hears its controller")
         for ns in probes:
-            sims[ns] = node("simulator", DOMAIN, d, ns=ns, scenario=scen_path,
+            sims[ns] = node("simulator", module_domain, d, ns=ns, scenario=scen_path,
                             wait_for_subscribers=3, command_timeout=120.0,  # + the probe
                             publish_clock=ns == "/robot1", exit_at_end=False)
             procs.append(sims[ns])
@@ -100,7 +100,7 @@ def session():
         probes["/robot1"].send({"op": "graph", "expect": [
             f"{ns}/{rel}" for ns in probes for rel in ROBOT_TOPICS]})
         graph = probes["/robot1"].wait_for(lambda e: e.get("event") == "graph", 60.0, "graph")
-        late = Probe(DOMAIN, d, ["/robot1/robot_description"])  # long after its publication
+        late = Probe(module_domain, d, ["/robot1/robot_description"])  # long after its publication
         procs.append(late)
         description = late.wait_for(lambda e: e.get("topic") == "/robot1/robot_description",
                                     60.0, "robot_description for a late subscriber")

@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 from support_controller_io import CMD, DT_NS, command_for, controller_error, good_messages
+from support_domains import new_domain
 from support_nodes import Probe, log_dir, node
 
 import spacemanip_ros as sm
@@ -45,13 +46,13 @@ def _rig(domain: int, name: str, **params: object):
 
 
 @pytest.fixture(scope="module")
-def rig():
-    yield from _rig(121, "promises")
+def rig(module_domain: int):
+    yield from _rig(module_domain, "promises")
 
 
 @pytest.fixture(scope="module")
 def rig_latest():
-    yield from _rig(122, "promises_latest", sync="latest", momentum=MU.tolist())
+    yield from _rig(new_domain(), "promises_latest", sync="latest", momentum=MU.tolist())
 
 
 def _send(probe: Probe, msgs: dict, keys=("js", "odom", "ref")) -> None:
@@ -96,9 +97,9 @@ def _offline(scen: sm.Scenario, robot, msgs: dict, stamp: int | None = None,
     return tau
 
 
-def test_bad_parameter_is_refused():
+def test_bad_parameter_is_refused(domain: int):
     d = log_dir("bad_param")
-    proc = node("controller", 123, d, scenario="trapezoid", input_timeout=-1.0)
+    proc = node("controller", domain, d, scenario="trapezoid", input_timeout=-1.0)
     try:
         rc = proc.popen.wait(60)
     finally:
@@ -108,16 +109,16 @@ def test_bad_parameter_is_refused():
     assert "input_timeout" in log and "-1.0" in log, log
 
 
-def test_unsafe_gains_refused_naming_the_override_and_accepted_with_it():
+def test_unsafe_gains_refused_naming_the_override_and_accepted_with_it(domain: int):
     """Gains against Theorem 1 (Kd - Ki not PD): refused with a hint naming a real parameter."""
     d = log_dir("unsafe_gains")
-    refused = node("controller", 123, d, scenario="trapezoid", ki=[20.0])
+    refused = node("controller", domain, d, scenario="trapezoid", ki=[20.0])
     try:
         assert refused.wait_log("configure failed", 60.0), refused.log()
         assert "Kd - Ki" in refused.log() and "controller node's parameter" in refused.log()
     finally:
         refused.stop()
-    accepted = node("controller", 123, d, scenario="trapezoid", ki=[20.0],
+    accepted = node("controller", domain, d, scenario="trapezoid", ki=[20.0],
                     allow_unsafe_gains=True)
     try:
         assert accepted.wait_log("configured", 60.0), accepted.log()
@@ -126,10 +127,10 @@ def test_unsafe_gains_refused_naming_the_override_and_accepted_with_it():
         accepted.stop()
 
 
-def test_posture_parameter_reaches_the_law_and_is_checked():
+def test_posture_parameter_reaches_the_law_and_is_checked(domain: int):
     """The node's ``posture`` (R1's q_c): a wrong length is refused at configure, naming it."""
     d = log_dir("posture_param")
-    bad = node("controller", 123, d, scenario="trapezoid", posture=[0.0, 0.5])
+    bad = node("controller", domain, d, scenario="trapezoid", posture=[0.0, 0.5])
     try:
         assert bad.wait_log("configure failed", 60.0), bad.log()
         assert "posture must be 7 finite joint angles" in bad.log(), bad.log()

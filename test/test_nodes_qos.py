@@ -16,7 +16,6 @@ from support_nodes import PY, Proc, log_dir, node
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 125
 
 BEST_EFFORT_PLANT = textwrap.dedent("""
     import time
@@ -35,13 +34,13 @@ BEST_EFFORT_PLANT = textwrap.dedent("""
 """)
 
 
-def test_best_effort_state_publisher_is_named_with_the_policy() -> None:
+def test_best_effort_state_publisher_is_named_with_the_policy(domain: int) -> None:
     d = log_dir("qos")
-    ctrl = node("controller", DOMAIN, d, scenario="trapezoid")  # sync exact: reliable
+    ctrl = node("controller", domain, d, scenario="trapezoid")  # sync exact: reliable
     plant = None
     try:
         assert ctrl.wait_log("configured", 60.0), ctrl.log()
-        plant = Proc([PY, "-c", BEST_EFFORT_PLANT], DOMAIN)
+        plant = Proc([PY, "-c", BEST_EFFORT_PLANT], domain)
         assert ctrl.wait_log("incompatible (RELIABILITY)", 60.0), ctrl.log()
         line = next(ln for ln in ctrl.log().splitlines() if "incompatible (RELIABILITY)" in ln)
         assert "/joint_states" in line and "sync:=latest" in line, line

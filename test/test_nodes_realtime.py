@@ -66,7 +66,7 @@ CLIENT = textwrap.dedent("""
 """)
 
 
-def test_realtime_zero_torque_markers_and_reset():
+def test_realtime_zero_torque_markers_and_reset(domain: int):
     """
     Zero torque, markers and reset as seen by a client that subscribed before the start.
 
@@ -75,11 +75,11 @@ def test_realtime_zero_torque_markers_and_reset():
     (run with ``-s``), not asserted.
     """
     logs = log_dir("realtime")
-    client = Proc([PY, "-c", CLIENT], 108, os.path.join(logs, "client.log"))
+    client = Proc([PY, "-c", CLIENT], domain, os.path.join(logs, "client.log"))
     sim = None
     try:
         client.wait_line("client ready", timeout=60)
-        sim = node("simulator", 108, logs, scenario="trapezoid", mode="realtime",
+        sim = node("simulator", domain, logs, scenario="trapezoid", mode="realtime",
                    duration=1000.0, command_timeout=0.2, wait_for_subscribers=0,
                    marker_period=0.1)
         assert client.popen.wait(120) == 0, "\n".join(client.output) + client.log() + sim.log()

@@ -14,7 +14,6 @@ from support_nodes import PY, Proc, log_dir, node
 
 pytestmark = pytest.mark.dds
 
-DOMAIN = 129
 
 WRONG_CONTROLLER = textwrap.dedent("""
     import rclpy
@@ -31,13 +30,13 @@ WRONG_CONTROLLER = textwrap.dedent("""
 """)
 
 
-def test_run_on_refused_commands_only_exits_with_status_1() -> None:
+def test_run_on_refused_commands_only_exits_with_status_1(domain: int) -> None:
     d = log_dir("refused_commands")
-    ctrl = Proc([PY, "-c", WRONG_CONTROLLER], DOMAIN)
+    ctrl = Proc([PY, "-c", WRONG_CONTROLLER], domain)
     sim = None
     try:
         assert ctrl.next_line(60.0).strip() == "controller ready"
-        sim = node("simulator", DOMAIN, d, scenario="trapezoid", duration=0.05,
+        sim = node("simulator", domain, d, scenario="trapezoid", duration=0.05,
                    wait_for_subscribers=1)
         rc = sim.popen.wait(120)
         log = sim.log()

@@ -21,10 +21,10 @@ from spacemanip_ros.tools.campaign_report import pose_errors
 pytestmark = pytest.mark.dds
 
 
-def test_run_scenario_records_a_lockstep_run() -> None:
+def test_run_scenario_records_a_lockstep_run(domain: int) -> None:
     out = os.path.join(log_dir("run_scenario"), "run")
     proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", "trapezoid",
-                           "--output", out, "--duration", "0.3"], cwd=ROOT, env=dds_env(106),
+                           "--output", out, "--duration", "0.3"], cwd=ROOT, env=dds_env(domain),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == out
@@ -63,7 +63,7 @@ def test_run_scenario_records_a_lockstep_run() -> None:
     assert counts["/tf"] > 0 and counts["/tf_static"] == counts["/robot_description"] == 1
 
 
-def test_realtime_run_ends_on_target_without_mixing_instants() -> None:
+def test_realtime_run_ends_on_target_without_mixing_instants(domain: int) -> None:
     """
     10.2.1 with the simulator at its own 100 Hz wall-clock rate (realtime, sync latest).
 
@@ -74,7 +74,7 @@ def test_realtime_run_ends_on_target_without_mixing_instants() -> None:
     """
     out = os.path.join(log_dir("run_scenario_realtime"), "run")
     proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", "trapezoid",
-                           "--output", out, "--mode", "realtime"], cwd=ROOT, env=dds_env(122),
+                           "--output", out, "--mode", "realtime"], cwd=ROOT, env=dds_env(domain),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     line = next(ln for ln in proc.stdout.splitlines() if "controller inputs: " in ln)

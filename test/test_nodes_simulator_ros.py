@@ -33,16 +33,16 @@ def _sim_status(ev: dict) -> dict | None:
     return next((s for s in ev["status"] if s["name"].endswith("simulator")), None)
 
 
-def test_readme_commands_with_shipped_params_under_a_namespace() -> None:
+def test_readme_commands_with_shipped_params_under_a_namespace(domain: int) -> None:
     d = log_dir("readme_params")
     procs = []
     try:
-        sim = node("simulator", 112, d, ns="/robot1", params_file=PARAMS)
+        sim = node("simulator", domain, d, ns="/robot1", params_file=PARAMS)
         procs.append(sim)
         assert sim.wait_log("waiting for 2 subscriber nodes on /robot1/joint_states", 120.0), \
             sim.log()
         for name in ("controller", "trajectory"):
-            procs.append(node(name, 112, d, ns="/robot1", params_file=PARAMS))
+            procs.append(node(name, domain, d, ns="/robot1", params_file=PARAMS))
         assert sim.popen.wait(600.0) == 0, sim.log()
         assert "finished: 345 steps" in sim.log(), sim.log()  # the trapezoid scenario's
     finally:
@@ -50,13 +50,13 @@ def test_readme_commands_with_shipped_params_under_a_namespace() -> None:
             p.stop()
 
 
-def test_simulator_ignores_use_sim_time_and_says_it_waits_for_a_command() -> None:
+def test_simulator_ignores_use_sim_time_and_says_it_waits_for_a_command(domain: int) -> None:
     d = log_dir("sim_alone")
-    probe = Probe(113, d, ["/joint_states", "/diagnostics"])
+    probe = Probe(domain, d, ["/joint_states", "/diagnostics"])
     procs = [probe]
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        sim = node("simulator", 113, d, scenario="trapezoid", use_sim_time=True,
+        sim = node("simulator", domain, d, scenario="trapezoid", use_sim_time=True,
                    resend_period=0.1)
         procs.append(sim)
         probe.wait_for(lambda e: e.get("topic") == "/joint_states", 120.0, "a state")
@@ -69,16 +69,16 @@ def test_simulator_ignores_use_sim_time_and_says_it_waits_for_a_command() -> Non
             p.stop()
 
 
-def test_realtime_diagnostics_tell_the_truth() -> None:
+def test_realtime_diagnostics_tell_the_truth(domain: int) -> None:
     d = log_dir("rt_diag")
-    probe = Probe(114, d, ["/diagnostics", "/effort_controller/commands"])
+    probe = Probe(domain, d, ["/diagnostics", "/effort_controller/commands"])
     procs = [probe]
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         hold = hold_scenario(d, 1000.0, spin=False)  # at rest: no fast motion in real time
-        procs.append(node("controller", 114, d, scenario=hold, sync="latest"))
-        procs.append(node("trajectory", 114, d, scenario=hold))
-        procs.append(node("simulator", 114, d, scenario=hold, mode="realtime",
+        procs.append(node("controller", domain, d, scenario=hold, sync="latest"))
+        procs.append(node("trajectory", domain, d, scenario=hold))
+        procs.append(node("simulator", domain, d, scenario=hold, mode="realtime",
                           wait_for_subscribers=2))
         probe.wait_for(lambda e: e.get("topic") == "/effort_controller/commands", 180.0,
                        "commands")
@@ -101,7 +101,7 @@ def test_realtime_diagnostics_tell_the_truth() -> None:
             p.stop()
 
 
-def test_realtime_clock_starts_at_the_first_command() -> None:
+def test_realtime_clock_starts_at_the_first_command(domain: int) -> None:
     """
     Re-send the state at t = 0 until the controller answers it, then step in real time.
 
@@ -109,22 +109,22 @@ def test_realtime_clock_starts_at_the_first_command() -> None:
     outputs (``wait_for_recorder``); that probe starts only once the simulator waits.
     """
     d = log_dir("rt_first")
-    listener = Probe(116, d, ["/joint_states"])  # named probe, but not on the outputs
+    listener = Probe(domain, d, ["/joint_states"])  # named probe, but not on the outputs
     procs = [listener]
     try:
         listener.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         hold = hold_scenario(d, 1000.0, spin=False)
-        procs.append(node("controller", 116, d, scenario=hold, sync="latest",
+        procs.append(node("controller", domain, d, scenario=hold, sync="latest",
                           wait_for_recorder="probe"))
-        procs.append(node("trajectory", 116, d, scenario=hold))
-        sim = node("simulator", 116, d, scenario=hold, mode="realtime", wait_for_subscribers=2,
+        procs.append(node("trajectory", domain, d, scenario=hold))
+        sim = node("simulator", domain, d, scenario=hold, mode="realtime", wait_for_subscribers=2,
                    resend_period=0.1)
         procs.append(sim)
         assert sim.wait_log("the clock starts at the first command", 120.0), sim.log()
         for _ in range(2):  # re-sent, still at t = 0
             listener.wait_for(lambda e: e.get("topic") == "/joint_states", 60.0, "a state")
         assert {e["stamp"] for e in listener.seen if "stamp" in e} == {0}
-        procs.append(Probe(116, d, ["/effort_controller/commands", "/ee/pose",
+        procs.append(Probe(domain, d, ["/effort_controller/commands", "/ee/pose",
                                     "/controller/telemetry", "/diagnostics"]))
         first = listener.wait_for(lambda e: e.get("topic") == "/joint_states"
                                   and e["stamp"] > 0, 120.0, "a step")
@@ -137,14 +137,14 @@ def test_realtime_clock_starts_at_the_first_command() -> None:
 
 
 @pytest.mark.parametrize("action", ["", "stop"])
-def test_velocity_limit_brakes_unbounded_runs(action: str) -> None:
+def test_velocity_limit_brakes_unbounded_runs(action: str, domain: int) -> None:
     d = log_dir("limit_" + (action or "default"))
-    probe = Probe(115, d, ["/joint_states", "/diagnostics"])
+    probe = Probe(domain, d, ["/joint_states", "/diagnostics"])
     procs = [probe]
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
         extra = {"limit_action": action} if action else {}
-        sim = node("simulator", 115, d, mode="realtime",
+        sim = node("simulator", domain, d, mode="realtime",
                    arm_rate=[11.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], **extra)
         procs.append(sim)
         if action == "stop":

@@ -20,11 +20,9 @@ from support_nodes import Probe, log_dir, node
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import quat_from_rot
 
-DOMAIN = 126
-
 
 @pytest.mark.dds
-def test_stray_joint_state_resets_neither_controller_nor_goal() -> None:
+def test_stray_joint_state_resets_neither_controller_nor_goal(domain: int) -> None:
     scen = sm.load_scenario("trapezoid")
     robot = scen.controller_robot()
     phi, dphi = scen.phi0, scen.dphi0
@@ -34,12 +32,12 @@ def test_stray_joint_state_resets_neither_controller_nor_goal() -> None:
     js = {"op": "js", "name": list(robot.arm_joint_names), "position": list(phi[6:]),
           "velocity": list(dphi[6:])}
     d = log_dir("stray_input")
-    probe = Probe(DOMAIN, d, [CMD, "/rosout"])
+    probe = Probe(domain, d, [CMD, "/rosout"])
     procs = []
     try:
         probe.wait_for(lambda e: e.get("event") == "ready", 60.0, "probe ready")
-        procs = [node("trajectory", DOMAIN, d, scenario="trapezoid"),
-                 node("controller", DOMAIN, d, scenario="trapezoid")]
+        procs = [node("trajectory", domain, d, scenario="trapezoid"),
+                 node("controller", domain, d, scenario="trapezoid")]
         probe.send({"op": "wait_matched", "pubs": ["js", "odom", "goal"]})
         probe.wait_for(lambda e: e.get("event") == "matched", 60.0, "nodes matched")
 

@@ -66,13 +66,13 @@ def test_readme_prints_the_three_node_commands() -> None:
 @pytest.mark.xfail(params_wait_for_a_recorder(), run=False, reason=(
     "issue 10 item 2 (branch i10a): config/params/*.yaml set wait_for_subscribers: 3, so the "
     "README commands wait for a recorder they never start; passes once i10a is merged"))
-def test_readme_node_commands_finish_a_run() -> None:
+def test_readme_node_commands_finish_a_run(domain: int) -> None:
     scripts = console_scripts()
     logs = log_dir("readme_commands")
     procs: dict[str, Proc] = {}
     try:
         for name, *args in readme_node_commands():
-            procs[name] = Proc([PY, *entry_point_command(scripts[name], name), *args], 136,
+            procs[name] = Proc([PY, *entry_point_command(scripts[name], name), *args], domain,
                                os.path.join(logs, f"{name}.log"))
         sim = procs["simulator"]
         assert sim.wait_log("finished:", 300.0), "no finished run:\n" + sim.log()

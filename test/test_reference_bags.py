@@ -85,8 +85,8 @@ def _fresh_run(scenario: str, domain_id: int):
 
 
 @pytest.mark.dds
-def test_fresh_lockstep_run_matches_the_reference_bag():
-    fresh = _fresh_run("trapezoid", 107)
+def test_fresh_lockstep_run_matches_the_reference_bag(domain: int):
+    fresh = _fresh_run("trapezoid", domain)
     ref = run_from_bag(os.path.join(BAGS, "trapezoid"), "reference")
     assert len(fresh.t) == len(ref.t) == sm.load_scenario("trapezoid").n_steps
     assert np.abs(fresh.tau - ref.tau).max() < 1e-9
@@ -96,9 +96,9 @@ def test_fresh_lockstep_run_matches_the_reference_bag():
 
 
 @pytest.mark.dds
-def test_singularity_return_through_the_nodes_equals_the_offline_run():
+def test_singularity_return_through_the_nodes_equals_the_offline_run(domain: int):
     """Out of reach and back through the three nodes over DDS, safe law, = offline."""
-    fresh = _fresh_run("singularity_return", 117)
+    fresh = _fresh_run("singularity_return", domain)
     offline = sm.run_scenario(sm.load_scenario("singularity_return"))
     assert len(fresh.t) == len(offline.t) == 800 and offline.stopped == ""
     assert np.abs(fresh.tau - offline.tau).max() < 1e-9

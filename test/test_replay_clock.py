@@ -24,7 +24,7 @@ N = 20
 
 
 @pytest.mark.dds
-def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path) -> None:
+def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path, domain: int) -> None:
     bag_dir = tmp_path / "simtime"
     sim_ns = []
     with BagWriter(bag_dir, chunk_size=4096) as bag:
@@ -37,7 +37,7 @@ def test_filtered_replay_keeps_the_sim_time_clock(tmp_path: Path) -> None:
             bag.write("/joint_states", sup.encode("/joint_states",
                                                    sup.contract_message("/joint_states", i)),
                       T0 + i * PERIOD + 1000)
-    got = run_replay(bag_dir, 163, 2 * N, ["/joint_states", "/clock"],
+    got = run_replay(bag_dir, domain, 2 * N, ["/joint_states", "/clock"],
                                  ["--topics", "/joint_states"], tmp_path / "rx.json")
     clock = [r["clock_ns"] for r in got if r["topic"] == "/clock"]
     assert clock == sim_ns, f"/clock must be the recorded sim time, got {clock[:3]}"

@@ -19,12 +19,12 @@ def _configure_log(domain_id: int, **params: object) -> str:
         proc.stop()
 
 
-def test_safety_parameter_selects_the_law():
-    assert "safety=on" in _configure_log(118)  # the scenario's (and the default)
+def test_safety_parameter_selects_the_law(domain: int):
+    assert "safety=on" in _configure_log(domain)  # the scenario's (and the default)
     # YAML reads a bare off as a boolean: a string parameter needs the quotes on the command line
-    assert "safety=off" in _configure_log(118, safety="'off'")
+    assert "safety=off" in _configure_log(domain, safety="'off'")
 
 
-def test_bad_guard_parameter_is_refused_naming_it():
-    log = _configure_log(119, **{"guards.joint_damping_max": 0.1})
+def test_bad_guard_parameter_is_refused_naming_it(domain: int):
+    log = _configure_log(domain, **{"guards.joint_damping_max": 0.1})
     assert "configure failed" in log and "joint_damping_max" in log
