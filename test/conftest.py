@@ -31,6 +31,7 @@ for _path in (ROOT, HERE):
     if _path not in sys.path:
         sys.path.insert(0, _path)
 
+import support_domains  # noqa: E402
 from support_domains import ASSIGNED, SPAN, new_domain  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
@@ -135,6 +136,12 @@ def pytest_collection_modifyitems(items) -> None:
             item.fixturenames.append("compiled_kernels")  # resolved by name at setup
         if DDS_RERUNS:
             item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item) -> None:
+    """Tell ``support_domains`` the tier of the test about to run (before its fixtures)."""
+    support_domains.RUNNING_DDS_TEST = item.get_closest_marker("dds") is not None
 
 
 def pytest_terminal_summary(terminalreporter) -> None:

@@ -3,14 +3,14 @@ DDS domain ids of the tests: assigned, never hand-picked (a support module, not 
 
 Each test that starts ROS 2 processes asks for its own ``ROS_DOMAIN_ID``: the ``domain``
 fixture (one id per test, a rerun gets a fresh one), the ``module_domain`` fixture (one id per
-module, for module-scoped rigs) or :func:`new_domain` (where a fixture cannot reach, e.g. a
-helper started several times in one test). The rule:
+module, for a module-scoped rig) or :func:`new_domain` (a second rig alive beside the module's
+first, where one fixture cannot give two ids). The rule:
 
 - ids come from :data:`LOW`..:data:`HIGH` (101–199: ROS allows 0–232 on Linux; 0 is the default
   domain and ``scripts/ros_env.sh`` gives a shell one of 101–200 for the pytest process, which
   itself never joins DDS);
 - within one run ids are handed out in turn, so no two tests share a domain until a run has
-  used all 99 (a run of the whole suite uses fewer, checked by ``test_suite_layout.py``);
+  used all 99 (the whole suite uses about 70; conftest.py's summary says when a run used more);
 - a run starts at an offset derived from its process id (with pytest-xdist: from the run's
   uid, and each worker takes its own block of the range), so two concurrent runs (two clones
   on one machine) start apart and are unlikely to meet on one id at the same time.
@@ -55,6 +55,9 @@ class DomainPool:
 POOL = DomainPool(*_block())
 #: The ids handed out in this run so far, in order.
 ASSIGNED: list[int] = []
+#: Whether the test being set up or run is marked ``dds`` (conftest.py sets it per test; None
+#: outside a test). ``support_nodes.dds_env`` refuses a DDS child to a test of another tier.
+RUNNING_DDS_TEST: bool | None = None
 
 
 def new_domain() -> int:

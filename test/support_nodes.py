@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 import rclpy
+import support_domains
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from lifecycle_msgs.srv import ChangeState
@@ -68,6 +69,8 @@ def dds_env(domain_id: int) -> dict:
     """
     assert LOW <= domain_id <= HIGH, (
         f"ROS_DOMAIN_ID {domain_id}: tests use assigned ids {LOW}-{HIGH} (support_domains.py)")
+    assert support_domains.RUNNING_DDS_TEST is not False, (
+        "a test that starts DDS child processes is marked dds (CONTRIBUTING.md, Tests)")
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),

@@ -17,6 +17,7 @@ import re
 
 import pytest
 import support_domains
+import support_nodes
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MODULES = sorted(glob.glob(os.path.join(HERE, "*.py")))
@@ -134,3 +135,10 @@ def test_assigned_domains_are_distinct_and_in_range(monkeypatch) -> None:
         blocks.append({(start + i) % support_domains.SPAN for i in range(length)})
     assert all(len(b) == support_domains.SPAN // 3 for b in blocks)
     assert not (blocks[0] & blocks[1] or blocks[1] & blocks[2] or blocks[0] & blocks[2])
+
+
+def test_a_dds_child_needs_the_dds_marker() -> None:
+    # This test is in the in-process tier: dds_env refuses it a DDS environment.
+    assert support_domains.RUNNING_DDS_TEST is False
+    with pytest.raises(AssertionError, match="marked dds"):
+        support_nodes.dds_env(support_domains.LOW)
