@@ -5,9 +5,10 @@ There is one central-difference helper; the numba kernels are compiled once per 
 the first DDS test starts node processes.
 
 ``test/`` is on ``sys.path`` (pytest's rootdir-relative import, made explicit here), so tests
-import their helpers by module name: ``from test_nodes_support import node, Probe``. The DDS
-environment of the pytest process (localhost only) is set here too, before any test module
-imports rclpy.
+import their helpers by module name from the support modules (``support_*.py``; a test module is
+never imported by another, test_suite_layout.py checks it): ``from support_nodes import node,
+Probe``. The DDS environment of the pytest process (localhost only) is set here too, before any
+test module imports rclpy.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import os
 import sys
 
 # Test modules import rclpy and message packages at top level (the pytest process never starts
-# DDS itself; its child processes get their own environment from test_nodes_support.dds_env):
+# DDS itself; its child processes get their own environment from support_nodes.dds_env):
 # keep DDS on this machine anyway, set before pytest imports any test module.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "150")
@@ -29,6 +30,9 @@ ROOT = os.path.dirname(HERE)
 for _path in (ROOT, HERE):
     if _path not in sys.path:
         sys.path.insert(0, _path)
+
+import support_domains  # noqa: E402
+from support_domains import ASSIGNED, SPAN, new_domain  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
 
@@ -87,6 +91,18 @@ def robot_true():
     return sm.load_robot(masses="table3")
 
 
+@pytest.fixture
+def domain() -> int:
+    """Return a DDS domain id of this test's own (``support_domains``: assigned, not picked)."""
+    return new_domain()
+
+
+@pytest.fixture(scope="module")
+def module_domain() -> int:
+    """Return one DDS domain id for a module's shared rig (module-scoped fixtures)."""
+    return new_domain()
+
+
 @pytest.fixture(scope="session")
 def compiled_kernels() -> None:
     """
@@ -120,3 +136,17 @@ def pytest_collection_modifyitems(items) -> None:
             item.fixturenames.append("compiled_kernels")  # resolved by name at setup
         if DDS_RERUNS:
             item.add_marker(pytest.mark.flaky(reruns=DDS_RERUNS, reruns_delay=1))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item) -> None:
+    """Tell ``support_domains`` the tier of the test about to run (before its fixtures)."""
+    support_domains.RUNNING_DDS_TEST = item.get_closest_marker("dds") is not None
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Say when a run used more DDS domain ids than the range holds (ids then repeat)."""
+    if len(ASSIGNED) > SPAN:
+        terminalreporter.write_line(
+            f"note: {len(ASSIGNED)} DDS domain ids assigned, more than the {SPAN} of the range: "
+            "ids were reused (support_domains.py)", yellow=True)

@@ -10,13 +10,11 @@ import os
 
 import numpy as np
 import pytest
-from test_campaign import write
+from support_campaigns import write
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dispersion_file import load_dispersions
 from spacemanip_ros.tools import campaign
-
-DOMAIN_ID = 147
 
 EVERYTHING = """
 links:
@@ -44,9 +42,9 @@ joints:
 
 
 @pytest.mark.dds
-def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch):
+def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch, domain):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("PYTHONPATH", os.path.dirname(os.path.dirname(os.path.abspath(
         __file__))) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     path = write(tmp_path, "everything.yaml", EVERYTHING)

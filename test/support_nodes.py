@@ -1,12 +1,14 @@
 """
-Support for the node tests (no tests here): node processes over real DDS and a probe process.
+Child processes over real DDS for the DDS tests (a support module, not a test module).
+
+Nodes, the probe and any other child process start through :class:`Proc`.
 
 Every child process gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the test's own
 ``ROS_DOMAIN_ID`` in its environment, so rclpy sees them at import. The test process imports
 rclpy (this module does, for the probe) but never initializes it; test/conftest.py keeps its DDS
 environment local all the same.
 
-Run as ``python test_nodes_support.py`` this file is the probe: it prints every message of the
+Run as ``python support_nodes.py`` this file is the probe: it prints every message of the
 contract topics as one JSON line on stdout and publishes what JSON lines on stdin ask for.
 """
 
@@ -24,6 +26,7 @@ import time
 
 import numpy as np
 import rclpy
+import support_domains
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from lifecycle_msgs.srv import ChangeState
@@ -33,6 +36,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+from support_domains import HIGH, LOW
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from spacemanip_ros.core.lie import rot_from_quat
@@ -57,8 +61,16 @@ def log_dir(name: str) -> str:
 
 
 def dds_env(domain_id: int) -> dict:
-    """Return the environment of a child process on DDS domain ``domain_id`` (localhost)."""
-    assert 100 <= domain_id <= 199, "tests use ROS_DOMAIN_ID 100-149 (nodes), 150-199 (bags)"
+    """
+    Return the environment of a child process on DDS domain ``domain_id`` (localhost).
+
+    ``domain_id`` is an assigned one (the ``domain``/``module_domain`` fixtures or
+    :func:`support_domains.new_domain`), never a literal.
+    """
+    assert LOW <= domain_id <= HIGH, (
+        f"ROS_DOMAIN_ID {domain_id}: tests use assigned ids {LOW}-{HIGH} (support_domains.py)")
+    assert support_domains.RUNNING_DDS_TEST is not False, (
+        "a test that starts DDS child processes is marked dds (CONTRIBUTING.md, Tests)")
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
