@@ -6,7 +6,8 @@ laws (``safety="off"``: the paper's; ``"on"``: the safe law), in a generic and i
 state (median and p99 of single calls), and the allocations of one compiled law call; one RK4
 plant sub-step; the real-time factor of the offline
 10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
-sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56).
+sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56);
+the default law's step against the safe law alone (the cost of R1 + R2).
 
 Run: ``.venv/bin/python benchmarks/bench_controller.py [--budget SECONDS]``.
 """
@@ -111,6 +112,35 @@ def controller_table() -> None:
               f"{law_allocations(robot, safety)}")
 
 
+def robust_terms_cost(rounds: int = 15, n: int = 300) -> None:
+    """
+    Print the default law's step (safe + posture R1 + observer R2) against the safe law alone.
+
+    Interleaved rounds of ``n`` steps each, the ratio the median of the rounds' ratios (the
+    machine's speed drifts between rounds; a ratio within a round does not).
+    """
+    robot = sm.load_robot()
+    phi, dphi, ref = start_state(robot)
+    laws = {"default": sm.WorkspaceController(robot, D.KP, D.KD, D.KI),
+            "safe": sm.WorkspaceController(robot, D.KP, D.KD, D.KI,
+                                           guards={**D.Guards().as_dict(),
+                                                   **D.ROBUST_TERMS_OFF})}
+    for ctrl in laws.values():
+        for _ in range(50):
+            ctrl.step(phi, dphi, ref)
+    times = {k: [] for k in laws}
+    for _ in range(rounds):
+        for name, ctrl in laws.items():
+            t0 = time.perf_counter()
+            for _ in range(n):
+                ctrl.step(phi, dphi, ref)
+            times[name].append((time.perf_counter() - t0) / n)
+    ratio = np.median(np.array(times["default"]) / np.array(times["safe"]))
+    print(f"\nDefault law (R1 + R2) vs the safe law alone, one step: "
+          f"{us(np.median(times['default']))} vs {us(np.median(times['safe']))}, ratio "
+          f"{ratio:.2f} (median of {rounds} interleaved rounds)")
+
+
 def public_api_table(budget: float) -> None:
     """Medians of the public functions (the paper's route) on the paper's robot."""
     robot = sm.load_robot()
@@ -175,6 +205,7 @@ def main() -> None:
     args = ap.parse_args()
     print(machine())
     controller_table()
+    robust_terms_cost()
     public_api_table(args.budget)
     closed_loop_table()
     chain_table(args.budget)
