@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -150,7 +152,7 @@ def test_a_5ms_plant_with_the_default_dt_equals_a_5ms_loop():
         a.add_reference(stamp, traj.sample(k * 0.005))  # the offline loop's instants
         got = a.next()
         if k == 0:  # the first state's period is dt: the 5 ms loop's first period is 5 ms
-            got = type(got)(**{**got.__dict__, "period": 0.005})
+            got = dataclasses.replace(got, period=0.005)
         tau, _ = ctrl.step(got.phi, got.dphi, got.ref, got.period)
         a.mark_answered(got.stamp, got)
         np.testing.assert_array_equal(tau, offline.tau[k])

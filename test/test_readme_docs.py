@@ -58,12 +58,13 @@ def test_referenced_documents_exist() -> None:
 
 
 def test_layout_map_lists_every_module() -> None:
-    """The README's layout map names every module of the package's four layers."""
-    text = _readme()
+    """The layout map (docs/layout.md, linked from the README) names every module."""
+    with open(os.path.join(ROOT, "docs", "layout.md"), encoding="utf-8") as f:
+        text = f.read()
     missing = []
     for layer in ("core", "nodes", "bag", "tools"):
         folder = os.path.join(ROOT, "spacemanip_ros", layer)
         missing += [f"{layer}/{f}" for f in sorted(os.listdir(folder))
                     if f.endswith(".py") and f != "__init__.py"
                     and not re.search(rf"^\s+{re.escape(f)}\s", text, re.M)]
-    assert not missing, f"README layout map lacks {missing}"
+    assert not missing, f"docs/layout.md lacks {missing}"

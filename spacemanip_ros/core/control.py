@@ -406,6 +406,7 @@ class WorkspaceController:
         g = self.guards
         self.posture_on = g is not None and (g.posture_gain > 0.0 or g.posture_damping > 0.0)
         self._z_posture = np.zeros(robot.n_arm)
+        self._q_error = np.zeros(robot.n_arm)
         self.observer = (TorqueObserver(robot.n_arm, self.dt, g.observer_time_constant)
                          if g is not None and g.observer_time_constant > 0.0 else None)
         self.reset()
@@ -514,10 +515,10 @@ class WorkspaceController:
         if self.posture_on:
             if self.posture is None:
                 self.posture = q.copy()
-            q_error = q - self.posture
+            q_error = np.subtract(q, self.posture, out=self._q_error)
             z_posture = self._z_posture
             posture_acceleration(q_error, dq, self.guards, z_posture)
-            posture_error = float(np.linalg.norm(q_error))
+            posture_error = math.sqrt(float(q_error @ q_error))
         try:
             self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
                      self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)

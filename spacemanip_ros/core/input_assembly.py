@@ -60,7 +60,8 @@ class AlignedInputs:
         return self.base_gap != 0 or self.ref_gap != 0
 
 
-def _store(buf: dict, stamp: int, item: object) -> None:
+def keep_newest(buf: dict, stamp: int, item: object) -> None:
+    """Store ``item`` at ``stamp`` in ``buf``, dropping the oldest beyond :data:`BUFFER`."""
     buf[stamp] = item
     while len(buf) > BUFFER:
         del buf[min(buf)]
@@ -162,15 +163,15 @@ class InputAssembler:
             self.skipped += 1
         if self.answered is None or stamp > self.answered:
             self._candidate = stamp if self._candidate is None else max(stamp, self._candidate)
-        _store(self.joints, stamp, (q, dq))
+        keep_newest(self.joints, stamp, (q, dq))
 
     def add_base(self, stamp: int, theta: np.ndarray, dtheta: np.ndarray) -> None:
         """Keep a validated base state (coordinates and their rates)."""
-        _store(self.base, stamp, (theta, dtheta))
+        keep_newest(self.base, stamp, (theta, dtheta))
 
     def add_reference(self, stamp: int, ref: Reference) -> None:
         """Keep a validated reference."""
-        _store(self.refs, stamp, ref)
+        keep_newest(self.refs, stamp, ref)
 
     def next(self) -> AlignedInputs | None:
         """Return the inputs of the state to answer now, or None (nothing complete)."""

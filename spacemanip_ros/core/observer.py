@@ -94,7 +94,7 @@ class TorqueObserver:
         self._have_previous = False
         if compiled and TorqueObserver._compiled is None:
             TorqueObserver._compiled = _compiled_step() or observer_step
-        self._step = (TorqueObserver._compiled or observer_step) if compiled else observer_step
+        self._step = TorqueObserver._compiled if compiled else observer_step
 
     def reset(self) -> None:
         """Forget the estimate and the previous period (a new run, or a controller reset)."""

@@ -338,16 +338,6 @@ class ControllerNode(LifecycleNode):
         self.steps = 0
 
     @property
-    def odom(self) -> dict:
-        """Base states by stamp (the assembler's)."""
-        return self.inputs.base
-
-    @property
-    def ref(self) -> dict:
-        """References by stamp (the assembler's)."""
-        return self.inputs.refs
-
-    @property
     def answered(self) -> int | None:
         """Stamp of the newest answered state."""
         return self.inputs.answered
@@ -515,14 +505,16 @@ class ControllerNode(LifecycleNode):
             else:
                 exact = self.params["sync"] == "exact"
                 stale = [f"{t} (none for t={ns_to_s(self.last_js_stamp):.3f} s)"
-                         for t, buf in ((self.odom_topic, self.odom), (self.ref_topic, self.ref))
+                         for t, buf in ((self.odom_topic, self.inputs.base),
+                                       (self.ref_topic, self.inputs.refs))
                          if (self.last_js_stamp not in buf if exact else not buf)]
             reason = "stale input: " + (", ".join(stale) or "no usable inputs")
-            if (self.params["sync"] == "exact" and self.ref and not self._sync_hint_logged
-                    and self.last_js_stamp not in self.ref):
+            refs = self.inputs.refs
+            if (self.params["sync"] == "exact" and refs and not self._sync_hint_logged
+                    and self.last_js_stamp not in refs):
                 self._sync_hint_logged = True
                 self.get_logger().warn(
-                    f"{self.ref_topic}: references stamped t={ns_to_s(max(self.ref)):.3f} s "
+                    f"{self.ref_topic}: references stamped t={ns_to_s(max(refs)):.3f} s "
                     f"are ignored: sync is 'exact' and no reference carries the joint state's "
                     f"stamp t={ns_to_s(self.last_js_stamp):.3f} s; for a source that does not "
                     "stamp in step (wall-clock stamps) set sync:=latest")

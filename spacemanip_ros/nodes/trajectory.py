@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.input_assembly import keep_newest
 from spacemanip_ros.core.kinematics import arm_reach
 from spacemanip_ros.core.trajectory import Hold, Reference, Trajectory, plan_pose_move
 
@@ -149,7 +150,7 @@ class TrajectoryNode(Node):
             self.get_logger().warn(f"ignored: {exc}", throttle_duration_sec=1.0)
             return
         if self.base_traj is None:
-            self._seen_q[time_to_ns(msg.header.stamp)] = q
+            keep_newest(self._seen_q, time_to_ns(msg.header.stamp), q)
             if not self._measure_start():
                 return
         if self.params["time_source"] != "clock":
@@ -164,7 +165,7 @@ class TrajectoryNode(Node):
         except (InputError, sm.SingularBaseError) as exc:
             self.get_logger().warn(f"ignored: {exc}", throttle_duration_sec=1.0)
             return
-        self._seen_theta[time_to_ns(msg.header.stamp)] = theta
+        keep_newest(self._seen_theta, time_to_ns(msg.header.stamp), theta)
         if self._measure_start() and self.params["time_source"] != "clock":
             self._on_time(msg.header.stamp)
 
