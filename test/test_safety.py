@@ -152,6 +152,34 @@ def test_damped_step_damps_joint_speed_and_flags_out_of_reach(robot):
                                                                  - gd.joint_damping) * lam / 200.0)
 
 
+@pytest.mark.parametrize("dynamics", ["numba", "numpy"])
+def test_arm_jacobian_evaluated_only_while_damped_changes_nothing(dynamics):
+    """S4 needs the arm's Jacobian only while damped; the step skips it otherwise.
+
+    10.2.2 enters and leaves the damping. A controller forced to evaluate the Jacobian at
+    every step (as before the skip) gives the same torques bit for bit, and the skip is real:
+    the Jacobian is evaluated on fewer steps than there are.
+    """
+    scen = sm.load_scenario("singularity")
+    g0 = sm.forward_kinematics(scen.controller_robot(), scen.phi0)
+    traj = scen.make_trajectory(g0)
+    lazy, eager = (scen.make_controller(dynamics=dynamics) for _ in range(2))
+    calls = []
+    jac = lazy.model.output_jacobian
+    lazy.model.output_jacobian = lambda phi: (calls.append(1), jac(phi))[1]
+    plant = sm.Plant(scen.plant_robot(), scen.phi0, scen.dphi0, scen.substep)
+    damped = 0
+    for k in range(260):
+        ref = traj.sample(k * scen.dt)
+        eager._was_damped = True
+        tau, info = lazy.step(plant.phi, plant.dphi, ref)
+        tau_e, _ = eager.step(plant.phi, plant.dphi, ref)
+        assert np.array_equal(tau, tau_e), k
+        damped += info["damping"] > 0.0
+        plant.step(tau, scen.dt)
+    assert damped > 20 and damped < len(calls) + 20 and len(calls) < 260 - 20
+
+
 @pytest.mark.parametrize("values, pattern", [
     ({"joint_damping": -1.0}, "joint_damping must be >= 0"),
     ({"clamp_position": 0.0}, "clamp_position must be > 0"),

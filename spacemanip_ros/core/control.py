@@ -181,10 +181,13 @@ def manipulability_gradient(J_b: np.ndarray) -> np.ndarray:
     44–46): ``d w_a / d q_i = w_a sum_{j<i} P_j . ad_{J_j} J_i``.
     """
     G = J_b @ J_b.T
-    P = np.linalg.solve(G, J_b)
-    w_a = np.sqrt(max(np.linalg.det(G), 0.0))
     n = J_b.shape[1]
     out = np.zeros(n)
+    det = np.linalg.det(G)
+    if not det > 0.0:  # the arm itself singular (or no Jacobian given): no ascent direction
+        return out
+    P = np.linalg.solve(G, J_b)
+    w_a = np.sqrt(det)
     for i in range(n):
         for j in range(i):
             out[i] += P[:, j] @ (ad(J_b[:, j]) @ J_b[:, i])
@@ -273,7 +276,7 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
         z = -k_q * dq
         if z_posture is not None:
             z = z + z_posture
-        if guards.manipulability_gain > 0.0:
+        if guards.manipulability_gain > 0.0 and ramp > 0.0:  # (S4) acts only while damped
             z = z + guards.manipulability_gain * ramp * manipulability_gradient(J_arm)
         ddq = ddq + z - sr_inverse_apply(J, lam, J @ z)
     R_e = g_e[:3, :3]
@@ -467,6 +470,7 @@ class WorkspaceController:
         """
         self.F_i = np.zeros(6)
         self.posture = None if self.fixed_posture is None else self.fixed_posture.copy()
+        self._was_damped = True  # the first step evaluates the arm's Jacobian for S4
         if self.observer is not None:
             self.observer.reset()
 
@@ -507,9 +511,12 @@ class WorkspaceController:
         except (np.linalg.LinAlgError, SingularBaseError) as exc:
             return self._safe(f"model evaluation failed: {exc}")
         out = self._out
-        # The arm's body Jacobian feeds the manipulability ascent (S4) only.
-        J_arm = (self.model.output_jacobian(phi)[:, 6:] if self.guards is not None
-                 and self.guards.manipulability_gain > 0.0 else self._no_jacobian)
+        # The arm's Jacobian feeds the manipulability ascent (S4), which acts only while the
+        # damping is on: computed when the last step was damped, else only if this one is.
+        ascent = (self.guards is not None and self.guards.manipulability_gain > 0.0
+                  and self.lambda0 > 0.0)
+        J_arm = (self.model.output_jacobian(phi)[:, 6:] if ascent and self._was_damped
+                 else self._no_jacobian)
         q, dq = phi[6:], dphi[6:]
         z_posture, posture_error = None, 0.0
         if self.posture_on:
@@ -522,8 +529,13 @@ class WorkspaceController:
         try:
             self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
                      self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
+            if ascent and J_arm is self._no_jacobian and out[L.DAMPING] > 0.0:
+                J_arm = self.model.output_jacobian(phi)[:, 6:]  # the damping came on: again
+                self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
+                         self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
         except np.linalg.LinAlgError as exc:  # e.g. a huge finite velocity overflows a solve
             return self._safe(f"control law evaluation failed: {exc}")
+        self._was_damped = bool(out[L.DAMPING] > 0.0)
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()

@@ -156,21 +156,19 @@ def _manipulability_gradient(J_b, G, Qg, eg, P, out):  # pragma: no cover - comp
 
 
 @_jit
-def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, g_ref, V_ref,
-                    dV_ref, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, guards, m6, v6, vn,
-                    m6n, out):  # pragma: no cover - compiled
+def _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp, kd, ki, kp_inv, literal,
+                       guards, m6, v6):  # pragma: no cover - compiled
     """
-    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law.
+    Write ``grad psi`` (clamped), ``V_e`` and ``U`` into ``v6[1], v6[4], v6[5]``.
 
-    ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``z_posture`` (n,): the posture task's
-    acceleration (eq. R1; zeros: none), added to the null-space term; ``m6, v6, vn, m6n``: a
-    :class:`Scratch`.
+    Eqs. (97)–(99) pose error, (103) psi, (107) gradient with the error clamp (S1), (104)
+    velocity error, (111) V_L, (105)–(110) PID with the feedforward.
+
+    :returns: ``(psi, V_L, |p_e|^2, trace R_e, clamped)``.
     """
-    n = J_star.shape[1]
-    Re, A, Qa, Rt, G, Qg = m6[0], m6[1], m6[2], m6[3], m6[4], m6[5]
+    Re, Rt = m6[0], m6[3]
     pe, grad, W, Acc, Ve, U = v6[0], v6[1], v6[2], v6[3], v6[4], v6[5]
-    x, y, e, q, s_, tmp, eg = v6[6], v6[7], v6[8], v6[9], v6[10], v6[11], v6[12]
-    ddq, z, gw, tn = vn[0], vn[1], vn[2], vn[3]
+    q, s_, tmp = v6[9], v6[10], v6[11]
     for i in range(3):  # eqs. (98)-(99): R_e = Rr^T R, p_e = Rr^T (p - pr)
         for j in range(3):
             Re[i, j] = (g_ref[0, i] * g_out[0, j] + g_ref[1, i] * g_out[1, j]
@@ -222,6 +220,25 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
         for j in range(6):
             acc -= kp[i, j] * grad[j] + ki[i, j] * F_i[j] + kd[i, j] * Ve[j]
         U[i] = acc
+    return psi, VL, pp, tr, clamped
+
+
+@_jit
+def _joint_acceleration(J_star, out_bias, dq, J_arm, z_posture, w_t, lambda0, guards, m6, v6,
+                        vn, m6n):  # pragma: no cover - compiled
+    """
+    Write the joint acceleration into ``vn[0]`` from ``U`` (``v6[5]``).
+
+    Eqs. (127) manipulability, (128) damping, (126) the damped inverse, and the joint damping,
+    manipulability ascent (S3–S4) and posture acceleration (R1) through the damped null-space
+    projector. ``J* J*^T = Q diag(e) Q^T`` is left in ``m6[2]``, ``v6[8]`` for the caller.
+
+    :returns: ``(w, lambda, k_q, e_min, e_max)``.
+    """
+    n = J_star.shape[1]
+    A, Qa, G, Qg = m6[1], m6[2], m6[4], m6[5]
+    U, x, y, e, eg = v6[5], v6[6], v6[7], v6[8], v6[12]
+    ddq, z, gw, tn = vn[0], vn[1], vn[2], vn[3]
     _gram(J_star, A)
     _jacobi_eig(A, Qa, e)
     prod = 1.0
@@ -240,7 +257,7 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
     if not (lam == 0.0 and n == 6):  # eqs. (S3)-(S4); square and undamped: projector 0
         for i in range(n):
             z[i] = -k_q * dq[i] + z_posture[i]
-        if guards[2] > 0.0:
+        if guards[2] > 0.0 and ramp > 0.0:  # (S4) acts only while damped
             _manipulability_gradient(J_arm, G, Qg, eg, m6n, gw)
             for i in range(n):
                 z[i] += guards[2] * ramp * gw[i]
@@ -249,6 +266,27 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
         _mat_vec(J_star.T, y, tn)
         for i in range(n):
             ddq[i] += z[i] - tn[i]
+    return wm, lam, k_q, e_min, e_max
+
+
+@_jit
+def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, g_ref, V_ref,
+                    dV_ref, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal, guards, m6, v6, vn,
+                    m6n, out):  # pragma: no cover - compiled
+    """
+    Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law.
+
+    ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``z_posture`` (n,): the posture task's
+    acceleration (eq. R1; zeros: none), added to the null-space term; ``J_arm``: the arm's
+    output body Jacobian, read only while the damping is on (S4); ``m6, v6, vn, m6n``: a
+    :class:`Scratch`.
+    """
+    n = J_star.shape[1]
+    psi, VL, pp, tr, clamped = _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp,
+                                                  kd, ki, kp_inv, literal, guards, m6, v6)
+    wm, lam, k_q, e_min, e_max = _joint_acceleration(J_star, out_bias, dq, J_arm, z_posture,
+                                                     w_t, lambda0, guards, m6, v6, vn, m6n)
+    Qa, x, e, ddq = m6[2], v6[6], v6[8], vn[0]
     _mat_vec(J_star, dq, x)  # self-motion speed: |dq|^2 - (J dq)^T (J J^T)^+ (J dq)
     row = 0.0
     for k in range(6):
@@ -272,4 +310,4 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
     out[L.SELF_MOTION_SPEED] = np.sqrt(max(dqq - row, 0.0))
     out[L.ERROR_CLAMPED], out[L.JOINT_DAMPING] = clamped, k_q
     for i in range(6):
-        out[L.V_E + i], out[L.U + i], out[L.GRAD + i] = Ve[i], U[i], grad[i]
+        out[L.V_E + i], out[L.U + i], out[L.GRAD + i] = v6[4][i], v6[5][i], v6[1][i]
