@@ -35,7 +35,7 @@ class RawMessage:
 
 
 def _open(path: Path):
-    stream = open(path, "rb")  # noqa: SIM115 (closed by the caller)
+    stream = open(path, "rb")  # noqa: SIM115 - closed by the caller
     try:
         reader = make_reader(stream)
         if reader.get_summary() is None:

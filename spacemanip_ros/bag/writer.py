@@ -105,7 +105,7 @@ class _DirectFile:
     """
 
     def __init__(self, path: Path) -> None:
-        self._file = open(path, "xb", buffering=0)  # noqa: SIM115 (closed by close())
+        self._file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed by close()
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)

@@ -53,7 +53,7 @@ def base_coordinates_from_pose(robot: RobotModel, g_s0: np.ndarray,
     seq = "".join(tok[1].upper() for tok in robot.base_order[3:])
     # Imported here: scipy.spatial costs ~0.5 s at import, paid only by the processes that
     # need it (the controller), not by every node's start-up (docs/nodes.md: cold start).
-    from scipy.spatial.transform import Rotation  # noqa: PLC0415 - start-up time (comment above)
+    from scipy.spatial.transform import Rotation
 
     with warnings.catch_warnings():  # gimbal lock is reported below as SingularBaseError
         warnings.simplefilter("ignore", UserWarning)

@@ -292,8 +292,8 @@ def _numba_law() -> Callable | None:
     """Return the compiled control law (paper's or safe kernel), or None without numba."""
     if importlib.util.find_spec("numba") is None:
         return None
-    from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
-    from .control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - optional dependency
+    from .control_numba import control_law_kernel
+    from .control_safe_numba import Scratch, safe_law_kernel
 
     scratch: dict[int, Scratch] = {}
 

@@ -59,7 +59,7 @@ def spatial_jacobian_partials(J_s: np.ndarray) -> np.ndarray:
     return out * mask[:, None, :]
 
 
-def body_jacobian_partial_eq46(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int,  # noqa: E741 - l: the paper's link index
+def body_jacobian_partial_eq46(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int,
                                i: int, j: int) -> np.ndarray:
     """
     Return ``d J_{k,j}^b / d phi_i`` literally from eq. (46), shape (6,) (0-based i, j).

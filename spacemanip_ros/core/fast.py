@@ -160,7 +160,7 @@ class NumpyData:
         mc = (c * self._mass[:, None]) @ self._L_hat
         mc = mc.reshape(nb, 3, 3)
         cx = (c @ self._L_hat).reshape(nb, 3, 3)
-        I = self._I_body  # noqa: E741 - I: the paper's body inertia
+        I = self._I_body
         I[:, :3, 3:] = -mc
         I[:, 3:, :3] = mc
         I[:, 3:, 3:] = R @ self._I_com @ np.transpose(R, (0, 2, 1)) - mc @ cx
@@ -253,7 +253,7 @@ class NumpyData:
         Y[:, -1] = I0_inv @ self._f_comp[0]
         h = b[6:] - Fm @ Y[:, -1]
         M = self.mass(J[6:], Fm) - Fm @ Y[:, :-1]
-        l = self._out_l  # noqa: E741 - l: the paper's link index
+        l = self._out_l
         Ad_inv = self._Ad_out_inv()
         X = np.empty((6, self.n_arm + 2))  # spatial [J_m - J_0 S, V_N, A_N + J_0 ddtheta_0]
         X[:, :-2] = -Y[:, :-1]
@@ -302,7 +302,7 @@ class FastModel:
         self.robot = robot
         self.n = robot.n_dof
         if self.dynamics == "numba":
-            from .fast_numba import NumbaData  # noqa: PLC0415 - optional dependency
+            from .fast_numba import NumbaData
 
             self._data = NumbaData(robot)
         else:

@@ -420,7 +420,7 @@ class NumbaData:
         """Return ``J_N^b`` (eq. 27), shape (6, n)."""
         _kinematics(phi, self.args[0], self.P, self.J)
         out = np.zeros((6, self.n))
-        l = self.out[0]  # noqa: E741 - l: the paper's link index
+        l = self.out[0]
         out[:, :l] = _output(self.P, *self.out)[1] @ self.J[:l].T
         return out
 

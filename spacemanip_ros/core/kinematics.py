@@ -130,7 +130,7 @@ def body_jacobian(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     return Kinematics(robot, phi).J_out
 
 
-def body_jacobian_eq25(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int) -> np.ndarray:  # noqa: E741 - l: the paper's link index
+def body_jacobian_eq25(robot: RobotModel, phi: np.ndarray, g0: np.ndarray, l: int) -> np.ndarray:
     """
     Return a body Jacobian column by column from eqs. (25)–(26) (independent of eq. 27).
 

@@ -51,7 +51,7 @@ def _compiled_step() -> Callable | None:
     """Return the compiled :func:`observer_step` (one call, no temporaries), None without numba."""
     if importlib.util.find_spec("numba") is None:
         return None
-    import numba  # noqa: PLC0415 - optional dependency
+    import numba
 
     @numba.njit(cache=True, nogil=True)
     def step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits, sample):

@@ -31,7 +31,7 @@ def _config_dir() -> str:
     """Return the package's ``config/`` folder (source tree or installed share/)."""
     candidates = [os.path.join(os.path.dirname(PACKAGE_DIR), "config")]
     try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415 - only in a ROS 2 install
+        from ament_index_python.packages import get_package_share_directory
 
         candidates.append(os.path.join(get_package_share_directory("spacemanip_ros"), "config"))
     except (ImportError, LookupError, OSError):  # no ament index outside ROS: source tree

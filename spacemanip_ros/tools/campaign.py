@@ -146,8 +146,8 @@ def _local(task: CampaignTask, chunks: list[list[int]], workers: int) -> Iterato
 
 def _dask(task: CampaignTask, chunks: list[list[int]], scheduler: object
           ) -> Iterator[list[dict]]:
-    from dask.distributed import Client  # noqa: PLC0415 - only for --scheduler
-    from dask.distributed import as_completed as dask_completed  # noqa: PLC0415 - only for --scheduler
+    from dask.distributed import Client
+    from dask.distributed import as_completed as dask_completed
 
     own = not isinstance(scheduler, Client)
     client = Client(getattr(scheduler, "scheduler_address", scheduler), timeout=60) if own \
@@ -352,9 +352,9 @@ def replay_ros(task: CampaignTask, index: int, out_dir: str) -> dict:
     :returns: ``{"bag": path, "steps": instants with a recorded command, "offline_steps": K,
         "max_torque_difference": Nm}`` (inf when an instant has no command).
     """
-    from spacemanip_ros.bag.reader import read_bag  # noqa: PLC0415 - needs rclpy (bag, nodes)
-    from spacemanip_ros.nodes.convert import parse_command, s_to_ns  # noqa: PLC0415 - needs rclpy (bag, nodes)
-    from spacemanip_ros.tools import run_scenario  # noqa: PLC0415 - needs rclpy (bag, nodes)
+    from spacemanip_ros.bag.reader import read_bag
+    from spacemanip_ros.nodes.convert import parse_command, s_to_ns
+    from spacemanip_ros.tools import run_scenario
 
     shutil.rmtree(out_dir, ignore_errors=True)  # a fresh bag each replay
     os.makedirs(out_dir)

@@ -111,9 +111,9 @@ def columns(rows: list[dict]) -> dict:
 
 def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
     """Write ``results.parquet`` and ``results.csv``; return their paths."""
-    import pyarrow as pa  # noqa: PLC0415 - optional at import time of the package
-    import pyarrow.csv as pacsv  # noqa: PLC0415 - optional at import time
-    import pyarrow.parquet as pq  # noqa: PLC0415 - optional at import time
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
 
     table = pa.table(columns(rows))
     pq_path, csv_path = (os.path.join(out_dir, f"results.{ext}") for ext in ("parquet", "csv"))
@@ -124,7 +124,7 @@ def write_tables(rows: list[dict], out_dir: str) -> tuple[str, str]:
 
 def read_table(path: str) -> dict:
     """Return a ``results.parquet`` as named columns (lists)."""
-    import pyarrow.parquet as pq  # noqa: PLC0415 - optional at import time
+    import pyarrow.parquet as pq
 
     return pq.read_table(path).to_pydict()
 
@@ -223,10 +223,10 @@ def write_figures(cols: dict, traces: dict, out_dir: str) -> list[str]:
     :param traces: Run index -> :class:`ClosedLoopResult` of the worst runs (re-run).
     :returns: The files written.
     """
-    import matplotlib  # noqa: PLC0415 - optional extra "plots"
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415 - optional extra "plots"
+    import matplotlib.pyplot as plt
 
     files = []
     fig, axes = plt.subplots(3, 3, figsize=(12, 9))

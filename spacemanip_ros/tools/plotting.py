@@ -9,10 +9,10 @@ from types import ModuleType
 def pyplot() -> ModuleType | None:
     """Return ``matplotlib.pyplot`` on the non-interactive Agg backend, or None if missing."""
     try:
-        import matplotlib  # noqa: PLC0415 - optional extra "plots"
+        import matplotlib
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # noqa: PLC0415 - optional extra "plots"
+        import matplotlib.pyplot as plt
     except ImportError:
         return None
     return plt
@@ -20,7 +20,7 @@ def pyplot() -> ModuleType | None:
 
 def save(fig: object, out_dir: str, name: str, paths: list[str]) -> None:
     """Write ``fig`` as ``out_dir/name`` (tight layout, 90 dpi), close it, append the path."""
-    import matplotlib.pyplot as plt  # noqa: PLC0415 - only called after pyplot() succeeded
+    import matplotlib.pyplot as plt
 
     path = os.path.join(out_dir, name)
     fig.tight_layout()

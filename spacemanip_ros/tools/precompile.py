@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     if importlib.util.find_spec("numba") is None:
         print("precompile: numba is not installed: the numpy backend needs no compilation")
         return 0
-    from numba.core.errors import NumbaPerformanceWarning  # noqa: PLC0415 - optional
+    from numba.core.errors import NumbaPerformanceWarning
 
     warnings.simplefilter("ignore", NumbaPerformanceWarning)  # advice for kernel authors
     print(f"precompile: numba kernels compiled (or loaded from the cache) in "

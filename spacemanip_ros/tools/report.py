@@ -289,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.bag_trapezoid or args.bag_singularity:
         if not (args.bag_trapezoid and args.bag_singularity):
             ap.error("give both --bag-trapezoid and --bag-singularity")
-        from .bag_run import run_from_bag  # noqa: PLC0415 - needs rclpy (bag layer)
+        from .bag_run import run_from_bag
 
         runs = {"trapezoid": run_from_bag(args.bag_trapezoid, "trapezoid"),
                 "singularity": run_from_bag(args.bag_singularity, "singularity")}
