@@ -33,15 +33,20 @@ def namespace_prefix(namespace: str) -> str:
     return f"{ns}/" if ns else ""
 
 
-def frame_params(node: Node) -> list[Param]:
-    """Return the ``world_frame`` and ``frame_prefix`` parameters (prefix default: namespace)."""
+def namespace_frame_params(namespace: str) -> list[Param]:
+    """Return the ``world_frame`` and ``frame_prefix`` parameters of a node in ``namespace``."""
     return [
         Param("world_frame", "world", "Inertial frame: frame_id of poses, odometry, goals, "
               "references and the TF root (not prefixed)", read_only=True),
-        Param("frame_prefix", namespace_prefix(node.get_namespace()), "Prefix of this robot's "
+        Param("frame_prefix", namespace_prefix(namespace), "Prefix of this robot's "
               "frames (base_link, links, ee_output, ee_desired); default: the node namespace "
               "('robot1/' under /robot1, empty without one)", read_only=True),
     ]
+
+
+def frame_params(node: Node) -> list[Param]:
+    """Return the ``world_frame`` and ``frame_prefix`` parameters (prefix default: namespace)."""
+    return namespace_frame_params(node.get_namespace())
 
 
 def _quat_mul(a: tuple, b: tuple) -> tuple:
