@@ -6,7 +6,7 @@ target.
 
 ``python benchmarks/bench_coldstart.py [--runs N] [--no-precompile]`` builds the package in a
 temporary colcon workspace (``--no-precompile``: without compiling the numba kernels at build
-time, the behaviour before issue 10), then starts the three installed executables together,
+time, as before the build compiled them), then starts the three installed executables together,
 each with ``-p scenario:=trapezoid``, and a probe that notes the first ``/joint_states``
 (simulator), ``/ee/reference`` (trajectory) and ``/effort_controller/commands`` (controller).
 The lockstep simulator re-sends its first state every 0.25 s, so a state published before the
@@ -138,7 +138,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=2, help="runs after the build (first = cold)")
     ap.add_argument("--no-precompile", action="store_true",
-                    help="build without compiling the kernels (the state before issue 10)")
+                    help="build without compiling the kernels at build time")
     args = ap.parse_args()
     print(f"machine: {platform.node()} {platform.machine()} {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}, load average "

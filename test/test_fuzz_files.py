@@ -166,7 +166,7 @@ def test_print_case_counts() -> None:
     assert CASES["urdf"] == 0 or 0 < CASES["urdf accepted"] < CASES["urdf"]
 
 
-# ---- what the fuzzer found (issue 12), pinned ----------------------------------------------
+# ---- what the fuzzer found, pinned ------------------------------------------------------
 
 def _mutated(keys: tuple, value: object) -> str:
     """Write the 10.2.1 scenario with the value at ``keys`` set (mappings made as needed)."""

@@ -1,15 +1,15 @@
 """
-Issue 10 items 9, 10 and 4 over real DDS: a probe plays simulator and trajectory.
+Inputs from other stacks and parameter handling over DDS; a probe plays the other nodes.
 
 The controller process runs with ``use_sim_time:=true`` and no /clock is ever published: its
 watchdog must still run on wall time.
 
-- item 9: extra joints in /joint_states are ignored, a 4-digit quaternion is normalised, a
+- inputs: extra joints in /joint_states are ignored, a 4-digit quaternion is normalised, a
   quaternion beyond 1e-3 is refused naming its norm, a reference in a frame other than
   ``world`` or for another joint is refused naming frame and expected frame, a reference
   ignored by ``sync: exact`` is logged once with the fix; a goal in ``base_link`` is refused
   by the trajectory node naming both frames;
-- item 10: integer gains at start (``kp:=60``, an integer list), ``ros2 param get`` shows the
+- parameters: integer gains at start (``kp:=60``, an integer list), ``ros2 param get`` shows the
   gains in use, a run-time set is applied at the next step (the torque equals a fresh
   controller with the new gains), a set violating Theorem 1 is refused naming the condition.
 """

@@ -69,7 +69,7 @@ def test_realtime_run_ends_on_target_without_mixing_instants(domain: int) -> Non
 
     The joint state and the odometry are two messages and the reference comes after the state;
     the controller brings them to one instant. Before: 80 % of the steps mixed instants and the
-    run ended 11 mm off; here 0.0014 mm. Bound: 1 mm / 1 mrad, max |tau| 60 Nm (the issue's),
+    run ended 11 mm off; here 0.0014 mm. Bound: 1 mm / 1 mrad, max |tau| 60 Nm,
     and the controller's line says no step mixed instants.
     """
     out = os.path.join(log_dir("run_scenario_realtime"), "run")

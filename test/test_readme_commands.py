@@ -64,8 +64,8 @@ def test_readme_prints_the_three_node_commands() -> None:
 @pytest.mark.dds
 @pytest.mark.slow
 @pytest.mark.xfail(params_wait_for_a_recorder(), run=False, reason=(
-    "issue 10 item 2 (branch i10a): config/params/*.yaml set wait_for_subscribers: 3, so the "
-    "README commands wait for a recorder they never start; passes once i10a is merged"))
+    "config/params/*.yaml set wait_for_subscribers: 3, so the README commands wait for a "
+    "recorder they never start; passes once the params files wait for the two nodes alone"))
 def test_readme_node_commands_finish_a_run(domain: int) -> None:
     scripts = console_scripts()
     logs = log_dir("readme_commands")

@@ -109,7 +109,7 @@ def safety_section(out_dir: str, runs: dict | None = None) -> list[str]:
     """Return the report's safety section (Markdown lines), writing its figures to out_dir."""
     runs = runs or comparison_runs()
     figs = safety_figures(runs, out_dir)
-    return (["## The paper's law and the safe law (issue 11)", "",
+    return (["## The paper's law and the safe law", "",
              "Same scenarios, `safety=\"off\"` (eqs. 95–128 with the errata) and `safety=\"on\"` "
              "(docs/safety.md). Torques are the applied (saturated) ones.",
              "", safety_table(runs), ""]
