@@ -84,6 +84,28 @@ def _hold_run(bias: np.ndarray, guards: dict, steps: int = 150, dq0: np.ndarray 
     return run_closed_loop(plant, ctrl, traj, scen.dt, steps, "hold", sensor), infos
 
 
+def test_observer_passes_rate_noise_as_the_stated_gain():
+    """White joint-rate noise sigma enters d_hat with std ``alpha sqrt(2 / (2 - alpha)) M sigma / dt``.
+
+    The residual (R2b) differences the rates, so the filter (R2c) sees ``M (n_k - n_{k-1}) /
+    dt``; its variance through the first-order filter is ``2 alpha^2 / (2 - alpha)`` times
+    ``(M sigma / dt)^2``. The formula is in the observer's docstring and docs/robustness.md;
+    a filter that passed white noise (``sqrt(2 alpha / (2 - alpha))``) is 2.2x off.
+    """
+    dt, T_o, sigma, m = 0.01, 0.04, 0.01, 5.0
+    obs = TorqueObserver(1, dt, T_o, compiled=False)
+    rng = np.random.default_rng(3)
+    limits, zero, M = np.full(1, 1e9), np.zeros(1), np.full((1, 1), m)
+    est = np.empty(40000)
+    for k in range(est.size):
+        dq = rng.normal(0.0, sigma, 1)
+        est[k] = obs.update(dq, limits)[0]
+        obs.remember(dq, M, zero, zero)
+    alpha = dt / (T_o + dt)
+    expected = alpha * np.sqrt(2.0 / (2.0 - alpha)) * m * sigma / dt
+    assert est[100:].std() == pytest.approx(expected, rel=0.03)
+
+
 def test_compiled_observer_step_equals_the_numpy_step():
     """The compiled step (numba) and the numpy step of eqs. (R2b)-(R2c) agree to rounding."""
     pytest.importorskip("numba")

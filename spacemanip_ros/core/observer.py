@@ -19,8 +19,8 @@ ask more than a joint can give. It needs no acceleration sensor: ``r_k`` is the 
 momentum change ``M (dq_k - dq_{k-1})`` of the period, which is what De Luca's momentum residual
 integrates too (the two agree to first order in ``dt``; this form needs no ``dM/dt``, which the
 reduced dynamics with ``E`` do not give in closed form). ``T_o`` trades noise for bandwidth:
-joint-rate noise ``sigma`` enters ``d_hat`` as about ``M sigma sqrt(2 alpha / (2 - alpha)) /
-dt``, and a measurement delay of ``m`` periods pairs ``r_k`` with a torque ``m`` periods too
+white joint-rate noise ``sigma`` enters ``d_hat`` with standard deviation ``alpha sqrt(2 / (2 -
+alpha)) M sigma / dt`` (the residual differences the rates), and a measurement delay of ``m`` periods pairs ``r_k`` with a torque ``m`` periods too
 new, which the filter tolerates while ``T_o`` is longer than the delay (docs/robustness.md).
 """
 
