@@ -18,6 +18,7 @@ from spacemanip_ros.core.closed_loop import run_closed_loop
 from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF, Guards
 from spacemanip_ros.core.errors import GainError
 from spacemanip_ros.core.kinematics import forward_kinematics
+from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.measurement import SensorActuator, SensorActuatorModel
 from spacemanip_ros.core.observer import TorqueObserver
 from spacemanip_ros.core.plant import Plant
@@ -104,6 +105,37 @@ def test_observer_passes_rate_noise_as_the_stated_gain():
     alpha = dt / (T_o + dt)
     expected = alpha * np.sqrt(2.0 / (2.0 - alpha)) * m * sigma / dt
     assert est[100:].std() == pytest.approx(expected, rel=0.03)
+
+
+def test_a_gap_in_the_steps_is_neither_integrated_nor_paired():
+    """After an input outage the integral advances by one dt, the observer takes no sample.
+
+    The period measured across an outage (1 s) is not a control period: integrating the error
+    over it (eq. 109) winds the integral up by 100 periods at once, which the safe law then
+    freezes (S2) and pushes the arm away with; pairing the rates across it (R2b) charges the
+    observer with torques the plant never had. A period of 2 dt (one late state) still counts.
+    """
+    scen = sm.load_scenario("trapezoid")
+    robot = scen.controller_robot()
+    g0 = forward_kinematics(robot, scen.phi0)
+    ref = sm.Reference(g0 @ exp_se3_general(np.array([0.01, 0, 0, 0, 0, 0.01])), np.zeros(6),
+                       np.zeros(6))
+    dphi = scen.dphi0.copy()
+
+    def after(period):
+        ctrl = scen.make_controller()
+        ctrl.step(scen.phi0, scen.dphi0, ref)
+        F_1, d_1 = ctrl.F_i.copy(), ctrl.observer.estimate.copy()
+        dphi[6:] = scen.dphi0[6:] + 0.05
+        _, info = ctrl.step(scen.phi0, dphi, ref, period)
+        return ctrl.F_i - F_1, info["disturbance"] - d_1
+
+    dF_dt, dd_dt = after(scen.dt)
+    dF_gap, dd_gap = after(1.0)
+    dF_late, dd_late = after(2.0 * scen.dt)
+    assert np.abs(dF_dt).max() > 0.0 and np.abs(dd_dt).max() > 0.0
+    assert np.allclose(dF_gap, dF_dt, rtol=1e-12, atol=0.0) and not dd_gap.any()
+    assert np.allclose(dF_late, 2.0 * dF_dt, rtol=1e-12) and np.abs(dd_late).max() > 0.0
 
 
 def test_compiled_observer_step_equals_the_numpy_step():

@@ -489,7 +489,9 @@ class WorkspaceController:
         :param dphi: Measured generalized velocities, shape (n_dof,).
         :param ref: Desired pose, body twist and body acceleration.
         :param period: The measured period since the previous step [s] (e.g. from the
-            states' stamps), for the integral (109) and the observer (R2); None: ``dt``.
+            states' stamps), for the integral (109) and the observer (R2); None: ``dt``. One
+            longer than :data:`~.control_defaults.MAX_STEP_PERIODS` ``dt`` is a gap: the
+            integral advances by ``dt`` and the observer takes no sample across it.
         :returns: ``(tau, info)``: torques (n_arm,) and a dict with the
             :data:`TELEMETRY_FIELDS`, ``saturated`` (joint names), ``U``, ``V_e``, ``g_out``,
             ``V_out``, ``mu``, ``tau_demand`` and ``fault`` (str or None).
@@ -540,6 +542,10 @@ class WorkspaceController:
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()
         dt = self.dt if period is None else float(period)
+        if dt > D.MAX_STEP_PERIODS * self.dt:  # a gap: nothing to integrate or pair across it
+            dt = self.dt
+            if self.observer is not None:
+                self.observer.forget_previous()
         if self.observer is not None:  # eq. (R2): tau = tau_law - d_hat
             tau_demand -= self.observer.update(dq, self.tau_max, dt)
         tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)

@@ -16,6 +16,11 @@ from .errors import GainError
 
 KP, KD, KI = 60.0, 15.0, 10.0
 DT = 0.01
+#: Longest measured period, in control periods ``dt``, that a step integrates over (eq. 109)
+#: and that the observer pairs a sample across (R2b). One late or lost state gives 2 dt; a
+#: longer gap (an input outage, a plant's command timeout) holds torques the controller did
+#: not send and errors it did not see: the step then integrates one ``dt`` and pairs nothing.
+MAX_STEP_PERIODS = 2.5
 #: The plant's largest RK4 sub-step [s] when a scenario gives none (plant.substep).
 SUBSTEP = 1e-3
 W_T = math.sqrt(10.0)
