@@ -7,7 +7,8 @@ state (median and p99 of single calls), and the allocations of one compiled law 
 plant sub-step; the real-time factor of the offline
 10.2.1 and 10.2.2 closed loops (with 10.2.1's momentum drift); and the controller step and plant
 sub-step on generated chains of 7, 14, 28 and 56 arm DOF with the growth exponent (14 → 56);
-the default law's step against the safe law alone (the cost of R1 + R2).
+the default law's step against the safe law alone (the cost of R1 + R2); each law's step
+against the Pinocchio-based reference step of the same law (``pinocchio_controller.py``).
 
 Run: ``.venv/bin/python benchmarks/bench_controller.py [--budget SECONDS]``.
 """
@@ -30,6 +31,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_dynamics import machine, median_seconds, us
 from chain_urdf import load_chain
 from numba.core.runtime import rtsys
+from pinocchio_controller import PinocchioController
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
@@ -112,6 +114,27 @@ def controller_table() -> None:
               f"{law_allocations(robot, safety)}")
 
 
+def interleaved_step_times(ctrls: dict[str, sm.WorkspaceController], state: tuple,
+                           rounds: int, n: int) -> dict[str, np.ndarray]:
+    """
+    Return each controller's mean step time in each of ``rounds`` interleaved rounds [s].
+
+    After a warm-up, every round times ``n`` steps of each controller in turn at ``state``
+    ``(phi, dphi, ref)``, so the machine's drift between rounds hits all of them alike.
+    """
+    for ctrl in ctrls.values():
+        for _ in range(50):
+            ctrl.step(*state)
+    times = {k: np.empty(rounds) for k in ctrls}
+    for r in range(rounds):
+        for name, ctrl in ctrls.items():
+            t0 = time.perf_counter()
+            for _ in range(n):
+                ctrl.step(*state)
+            times[name][r] = (time.perf_counter() - t0) / n
+    return times
+
+
 def robust_terms_cost(rounds: int = 15, n: int = 300) -> None:
     """
     Print the default law's step (safe + posture R1 + observer R2) against the safe law alone.
@@ -125,20 +148,37 @@ def robust_terms_cost(rounds: int = 15, n: int = 300) -> None:
             "safe": sm.WorkspaceController(robot, D.KP, D.KD, D.KI,
                                            guards={**D.Guards().as_dict(),
                                                    **D.ROBUST_TERMS_OFF})}
-    for ctrl in laws.values():
-        for _ in range(50):
-            ctrl.step(phi, dphi, ref)
-    times = {k: [] for k in laws}
-    for _ in range(rounds):
-        for name, ctrl in laws.items():
-            t0 = time.perf_counter()
-            for _ in range(n):
-                ctrl.step(phi, dphi, ref)
-            times[name].append((time.perf_counter() - t0) / n)
-    ratio = np.median(np.array(times["default"]) / np.array(times["safe"]))
+    times = interleaved_step_times(laws, (phi, dphi, ref), rounds, n)
+    ratio = np.median(times["default"] / times["safe"])
     print(f"\nDefault law (R1 + R2) vs the safe law alone, one step: "
           f"{us(np.median(times['default']))} vs {us(np.median(times['safe']))}, ratio "
           f"{ratio:.2f} (median of {rounds} interleaved rounds)")
+
+
+def pinocchio_reference_table(rounds: int = 15, n: int = 200) -> None:
+    """
+    Print each law's step against the Pinocchio-based reference step of the same law.
+
+    The package's step (compiled law, ``dynamics="fast"``) and
+    :class:`~pinocchio_controller.PinocchioController` (Pinocchio's terms reduced in numpy,
+    the numpy law) for the default, the safe and the paper's law, at :func:`start_state`; the
+    medians over interleaved rounds and the median of the rounds' ratios (target <= 0.25).
+    """
+    robot = sm.load_robot()
+    laws = {"default": {}, "safe": {"guards": {**D.Guards().as_dict(), **D.ROBUST_TERMS_OFF}},
+            "paper": {"safety": "off"}}
+    ctrls = {}
+    for law, kwargs in laws.items():
+        ctrls[law, "package"] = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, **kwargs)
+        ctrls[law, "pinocchio"] = PinocchioController(robot, D.KP, D.KD, D.KI, **kwargs)
+    times = interleaved_step_times(ctrls, start_state(robot), rounds, n)
+    print(f"\nController step vs the Pinocchio-based reference step of the same law "
+          f"({rounds} interleaved rounds of {n} steps)")
+    print(f"{'law':<10}{'package':>10}{'pinocchio':>11}{'ratio':>8}  (target <= 0.25)")
+    for law in laws:
+        own, ref = times[law, "package"], times[law, "pinocchio"]
+        print(f"{law:<10}{us(np.median(own)):>10}{us(np.median(ref)):>11}"
+              f"{np.median(own / ref):>8.2f}")
 
 
 def public_api_table(budget: float) -> None:
@@ -206,6 +246,7 @@ def main() -> None:
     print(machine())
     controller_table()
     robust_terms_cost()
+    pinocchio_reference_table()
     public_api_table(args.budget)
     closed_loop_table()
     chain_table(args.budget)

@@ -57,6 +57,7 @@ class PinocchioTerms:
         self.data = self.model.createData()
         self.frame = self.model.getFrameId(robot.output_frame)
         self._rot = int(robot.base_rot_index)
+        self._lower = np.tril_indices(self.model.nv, -1)
 
     def output_jacobian(self, phi: np.ndarray) -> np.ndarray:
         """Return the output frame's body Jacobian ``J_N^b`` (eq. 27), shape (6, n)."""
@@ -80,7 +81,7 @@ class PinocchioTerms:
             raise SingularBaseError(float(phi[self._rot]))
         model, data, fid = self.model, self.data, self.frame
         M_bar = pin.crba(model, data, phi)
-        M_bar = np.triu(M_bar) + np.triu(M_bar, 1).T  # crba fills the upper triangle
+        M_bar[self._lower] = M_bar.T[self._lower]  # crba fills the upper triangle
         C_bar = pin.computeCoriolisMatrix(model, data, phi, dphi)
         pin.computeJointJacobiansTimeVariation(model, data, phi, dphi)
         J0 = pin.getJointJacobian(model, data, BASE_JOINT, pin.WORLD)[:, :6]
@@ -89,14 +90,16 @@ class PinocchioTerms:
         Jd_out = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL)
         g_out = pin.updateFramePlacement(model, data, fid).homogeneous
         H_o, H_om, H_m = M_bar[:6, :6], M_bar[:6, 6:], M_bar[6:, 6:]
-        mu = np.linalg.solve(J0.T, M_bar[:6] @ dphi)  # eq. (65)
+        P_bar = M_bar[:6] @ dphi  # eq. (64)
+        mu = np.linalg.solve(J0.T, P_bar)  # eq. (65)
         dq = dphi[6:]
-        SB = np.linalg.solve(H_o, np.column_stack([H_om, J0.T @ mu]))
-        S, B = SB[:, :-1], SB[:, -1]  # eqs. (69)-(70)
-        Md = C_bar + C_bar.T
-        Hd_o, Hd_om = Md[:6, :6], Md[:6, 6:]
-        Sd = np.linalg.solve(H_o, Hd_om - Hd_o @ S)  # eq. (72)
-        Bd = np.linalg.solve(H_o, J0d.T @ mu - Hd_o @ B)  # eq. (73)
+        H_o_inv = np.linalg.inv(H_o)  # 6x6 SPD, four products below
+        S = H_o_inv @ H_om  # eq. (69)
+        B = H_o_inv @ P_bar  # eq. (70), (bar J_0^s)^T mu = P_bar
+        Md = C_bar[:6] + C_bar[:, :6].T  # the first six rows of dM/dt = C + C^T
+        Hd_o, Hd_om = Md[:, :6], Md[:, 6:]
+        Sd = H_o_inv @ (Hd_om - Hd_o @ S)  # eq. (72)
+        Bd = H_o_inv @ (J0d.T @ mu - Hd_o @ B)  # eq. (73)
         C_mo, C_m = C_bar[6:, :6], C_bar[6:, 6:]
         C = C_m - H_om.T @ Sd - C_mo @ S  # eq. (85)
         E = H_om.T @ Bd + C_mo @ B  # eq. (86)
