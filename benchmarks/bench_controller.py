@@ -161,24 +161,38 @@ def pinocchio_reference_table(rounds: int = 15, n: int = 200) -> None:
 
     The package's step (compiled law, ``dynamics="fast"``) and
     :class:`~pinocchio_controller.PinocchioController` (Pinocchio's terms reduced in numpy,
-    the numpy law) for the default, the safe and the paper's law, at :func:`start_state`; the
-    medians over interleaved rounds and the median of the rounds' ratios (target <= 0.25).
+    the numpy law) for the default, the safe and the paper's law, at :func:`start_state`
+    (where the damping is on) and at the same state with 10.2.1's elbow (damping off): the
+    medians over interleaved rounds and the median of the rounds' ratios (target <= 0.25),
+    then the time of the reference's terms alone.
     """
     robot = sm.load_robot()
     laws = {"default": {}, "safe": {"guards": {**D.Guards().as_dict(), **D.ROBUST_TERMS_OFF}},
             "paper": {"safety": "off"}}
-    ctrls = {}
-    for law, kwargs in laws.items():
-        ctrls[law, "package"] = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, **kwargs)
-        ctrls[law, "pinocchio"] = PinocchioController(robot, D.KP, D.KD, D.KI, **kwargs)
-    times = interleaved_step_times(ctrls, start_state(robot), rounds, n)
+    phi, dphi, ref = start_state(robot)
+    elbow = phi.copy()
+    elbow[8], elbow[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
+    states = {"generic": (phi, dphi, ref),
+              "undamped": (elbow, dphi, sm.Reference(sm.forward_kinematics(robot, elbow),
+                                                     ref.twist, ref.accel))}
     print(f"\nController step vs the Pinocchio-based reference step of the same law "
           f"({rounds} interleaved rounds of {n} steps)")
-    print(f"{'law':<10}{'package':>10}{'pinocchio':>11}{'ratio':>8}  (target <= 0.25)")
-    for law in laws:
-        own, ref = times[law, "package"], times[law, "pinocchio"]
-        print(f"{law:<10}{us(np.median(own)):>10}{us(np.median(ref)):>11}"
-              f"{np.median(own / ref):>8.2f}")
+    print(f"{'law':<10}{'state':<10}{'package':>10}{'pinocchio':>11}{'ratio':>8}"
+          f"  (target <= 0.25)")
+    for kind, state in states.items():
+        ctrls = {}
+        for law, kwargs in laws.items():
+            ctrls[law, "package"] = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, **kwargs)
+            ctrls[law, "pinocchio"] = PinocchioController(robot, D.KP, D.KD, D.KI, **kwargs)
+        times = interleaved_step_times(ctrls, state, rounds, n)
+        for law in laws:
+            own, pin_ref = times[law, "package"], times[law, "pinocchio"]
+            print(f"{law:<10}{kind:<10}{us(np.median(own)):>10}{us(np.median(pin_ref)):>11}"
+                  f"{np.median(own / pin_ref):>8.2f}")
+    terms = ctrls["paper", "pinocchio"].model.control_terms_measured
+    print(f"of a reference step, Pinocchio's terms and their reduction: "
+          f"{us(median_seconds(lambda: terms(phi, dphi), 0.5)).strip()} us (the rest: the "
+          f"numpy law and the step's bookkeeping)")
 
 
 def public_api_table(budget: float) -> None:
