@@ -52,8 +52,7 @@ from spacemanip_ros.core.control import (
     WorkspaceController,
     active_guards,
 )
-from spacemanip_ros.core.input_assembly import MODES, InputAssembler
-from spacemanip_ros.core.terms import DYNAMICS
+from spacemanip_ros.core.input_assembly import InputAssembler
 
 from .convert import (
     InputError,
@@ -66,83 +65,19 @@ from .convert import (
     pose_stamped,
     time_to_ns,
 )
-from .frames import frame_params
-from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
-from .params import Param, finite_list
-from .process import AUTOSTART, configured, run_node
+from .outputs import ERROR, OK, WARN, plumbing
+from .param_tables import CONTROLLER_PARAMS
+from .process import configured, run_node
 from .qos import QOS_NEWEST, QOS_STREAM
-from .setup_model import (
-    DOUBLE,
-    DOUBLE_ARRAY,
-    MODEL_PARAMS,
-    STRING,
-    armature_param,
-    from_scenario,
-    load_model,
-    load_scenario_param,
-    masses_param,
-)
+from .setup_model import from_scenario, load_model, load_scenario_param
 
 COMMAND_TOPIC = "effort_controller/commands"
 #: Run-time settable parameters (applied at the next control step).
 LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
-def _gain(value: list) -> str | None:
-    if value is not None and len(value) not in (0, 1, 6):
-        return "needs 1 (scalar) or 6 (diagonal) numbers"
-    return finite_list()(value or [])
 
 
-PARAMS = [
-    *MODEL_PARAMS,
-    masses_param("controller_masses", "controller"),
-    armature_param("controller"),
-    *(Param(k, None, f"Gain {k} (eqs. 105-110): 1 or 6 numbers (unset: the scenario's); "
-            "settable at run time (Theorem 1 checked)", type_=DOUBLE_ARRAY, validator=_gain)
-      for k in ("kp", "kd", "ki")),
-    Param("effort_limits", None, "Torque bounds [Nm]: 1 (all joints) or one per arm joint "
-          "(unset: the URDF's <limit effort>); settable at run time", type_=DOUBLE_ARRAY,
-          validator=finite_list()),
-    Param("dt", None, f"Nominal control period [s]; the integral and observer use the states' "
-          f"period from their stamps (unset: the scenario's, else {D.DT:g})", type_=DOUBLE,
-          low=1e-6, high=10.0, read_only=True),
-    Param("w_t", None, "Manipulability threshold of the damping (eq. 127) (unset: the "
-          f"scenario's, else {D.W_T:.6g}); settable at run time", type_=DOUBLE, low=1e-12,
-          high=1e9),
-    Param("lambda0", None, "Largest damping factor (eq. 127); 0: the plain pseudo-inverse "
-          f"(unset: the scenario's, else {D.LAMBDA0:g}); settable at run time", type_=DOUBLE,
-          low=0.0, high=1e9),
-    Param("feedforward", None, "Feedforward law: corrected or paper (as printed) (unset: the "
-          "scenario's, else corrected)", type_=STRING, choices=("corrected", "paper"),
-          read_only=True),
-    Param("dynamics", None, "Route of the controller's model: fast (numba where it imports, "
-          "else numpy), numba, numpy or paper (unset: the scenario's controller.dynamics, else "
-          "fast)", type_=STRING, choices=DYNAMICS, read_only=True),
-    Param("safety", None, "Safe law: on (the paper's law with the guards of docs/safety.md) or "
-          "off (the paper's law exactly) (unset: the scenario's, else on; quote "
-          "it on the command line: safety:=\"'off'\")", type_=STRING,
-          choices=D.SAFETY_CHOICES, read_only=True),
-    *(Param(f"guards.{name}", None, f"Guard {name} of the safe law (unset: the scenario's, "
-            f"else {default})", type_=DOUBLE, low=0.0, high=1e9, read_only=True)
-      for name, default in D.Guards().as_dict().items()),
-    Param("momentum", None, "Fixed total momentum [linear; angular] (6 numbers; unset: the "
-          "scenario's, else estimated from each state)", type_=DOUBLE_ARRAY,
-          validator=finite_list(6), read_only=True),
-    Param("posture", None, "Posture q_c of the null-space posture task (R1), URDF joint "
-          "order [rad] (unset: the scenario's controller.posture, else the first measured "
-          "joints)", type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
-    Param("allow_unsafe_gains", False, "Accept gains that violate Theorem 1, with a warning "
-          "(or the scenario's controller.allow_unsafe_gains)", read_only=True),
-    Param("sync", "exact", "Input pairing: exact (the three inputs of one stamp, every state in "
-          "order: lockstep) or latest (the newest joint state, the base state and reference "
-          "brought to its stamp; a plant at its own rate)", choices=MODES, read_only=True),
-    Param("max_input_gap", 0.02, "latest: the largest distance [s] between a base state or "
-          "reference and the joint-state stamp it is brought to (farther: the state is not "
-          "answered, and skipped when a newer one comes)", low=0.0, high=10.0, read_only=True),
-    Param("input_timeout", 1.0, "Wall seconds after which a missing input is stale (zero "
-          "torque)", low=1e-3, high=3600.0),
-    WAIT_FOR_RECORDER,
-    AUTOSTART,
-]
+#: The parameter table (``param_tables.py``; ``--help`` prints it).
+PARAMS = CONTROLLER_PARAMS
 
 
 class ControllerNode(LifecycleNode):
@@ -150,8 +85,7 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("controller")
-        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
-                                                    "spacemanip_ros: controller")
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: controller")
         self.params.check_all = self._check_live
         self.params.on_change = self._on_params
         self.ctrl: WorkspaceController | None = None

@@ -17,31 +17,18 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped
-from rclpy.node import Node
 
 from spacemanip_ros.core.kinematics import link_poses
 from spacemanip_ros.core.lie import inv_se3, quat_from_rot
 from spacemanip_ros.core.robot import RobotModel
 
 from .convert import ns_to_time
-from .params import Param
 
 
 def namespace_prefix(namespace: str) -> str:
     """Return the frame prefix of a node namespace: ``/robot1`` -> ``robot1/``, ``/`` -> ``''``."""
     ns = namespace.strip("/")
     return f"{ns}/" if ns else ""
-
-
-def frame_params(node: Node) -> list[Param]:
-    """Return the ``world_frame`` and ``frame_prefix`` parameters (prefix default: namespace)."""
-    return [
-        Param("world_frame", "world", "Inertial frame: frame_id of poses, odometry, goals, "
-              "references and the TF root (not prefixed)", read_only=True),
-        Param("frame_prefix", namespace_prefix(node.get_namespace()), "Prefix of this robot's "
-              "frames (base_link, links, ee_output, ee_desired); default: the node namespace "
-              "('robot1/' under /robot1, empty without one)", read_only=True),
-    ]
 
 
 def _quat_mul(a: tuple, b: tuple) -> tuple:

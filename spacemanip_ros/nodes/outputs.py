@@ -21,12 +21,6 @@ from .qos import QOS_STREAM
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
-#: Parameter of every node: publish nothing until this subscriber node (the recorder) is matched.
-WAIT_FOR_RECORDER = Param("wait_for_recorder", "", "Publish nothing until this node (e.g. the "
-                          "recorder) subscribes to every output topic and all subscriptions are "
-                          "matched ('': no wait)", read_only=True)
-
-
 class CountingPublisher:
     """A publisher that counts what it published (for the recorder's "nothing lost" check)."""
 
@@ -182,8 +176,8 @@ def plumbing(node: Node, params: list[Param],
     """
     Declare a node's parameters and create its outputs and its diagnostics reporter.
 
-    ``params`` must include :data:`WAIT_FOR_RECORDER`; the outputs are counted and gated on the
-    recorder.
+    ``params`` must include ``param_tables.WAIT_FOR_RECORDER``; the outputs are counted and
+    gated on the recorder.
     """
     table = ParamTable(node, params)
     outputs = Outputs(node, table["wait_for_recorder"])

@@ -51,6 +51,8 @@ class Param:
     :param choices: Allowed values of a string parameter.
     :param read_only: True when a change needs a restart (or a lifecycle re-configure).
     :param validator: Extra check; returns the reason a value is bad, or None.
+    :param node_default: Computes the default from the node when it is declared (the frame
+        prefix: the namespace's); ``default`` is then the value without a namespace.
     """
 
     name: str
@@ -62,6 +64,7 @@ class Param:
     choices: tuple[str, ...] = ()
     read_only: bool = False
     validator: Validator | None = None
+    node_default: Callable[[Node], Any] | None = None
 
     def ptype(self) -> Parameter.Type:
         """Return the declared parameter type."""
@@ -166,13 +169,14 @@ class ParamTable:
         self.check_all = check_all
         self.values: dict[str, Any] = {}
         for p in table:
-            unset = p.default is None or (isinstance(p.default, list) and not p.default)
+            default = p.default if p.node_default is None else p.node_default(node)
+            unset = default is None or (isinstance(default, list) and not default)
             if p.numeric():
-                node.declare_parameter(p.name, None if unset else p.default, p.descriptor())
+                node.declare_parameter(p.name, None if unset else default, p.descriptor())
             elif unset:
                 node.declare_parameter(p.name, p.ptype(), p.descriptor())
             else:
-                node.declare_parameter(p.name, p.default, p.descriptor())
+                node.declare_parameter(p.name, default, p.descriptor())
             value = p.coerce(self._read(p.name))
             reason = p.check(value)
             if reason:

@@ -36,10 +36,6 @@ from spacemanip_ros.core.robot import config_path
 from .outputs import OK
 from .params import Param
 
-#: Parameter of the lifecycle nodes: configure and activate at start-up (done by :func:`run_node`).
-AUTOSTART = Param("autostart", True, "Configure and activate by itself at start-up; a failed "
-                  "configure then ends the process with status 1", read_only=True)
-
 
 def make_executor() -> Executor:
     """

@@ -2,43 +2,16 @@
 Resolution of the model-related node parameters.
 
 A scenario supplies defaults, explicit parameters override them. Shared by the simulator,
-trajectory and controller nodes.
+trajectory and controller nodes (the parameters themselves: ``shared_params``). No ROS here.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from rclpy.parameter import Parameter
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.robot import RobotModel
 from spacemanip_ros.core.scenario import Scenario, load_scenario
-
-from .params import Param, finite_list
-
-DOUBLE_ARRAY = Parameter.Type.DOUBLE_ARRAY
-DOUBLE, STRING = Parameter.Type.DOUBLE, Parameter.Type.STRING
-
-#: Parameters naming the robot model (every node that loads one declares them).
-MODEL_PARAMS = [
-    Param("scenario", "", "Scenario name (config/scenarios/<name>.yaml) or path; supplies the "
-          "models, initial state, periods and gains unless the parameters below are set",
-          read_only=True),
-    Param("robot_description", "", "URDF XML string; takes precedence over urdf_path "
-          "(empty: urdf_path, the scenario's URDF or the package's paper arm)", read_only=True),
-    Param("urdf_path", "", "URDF file (empty: the scenario's or the package's paper arm)",
-          read_only=True),
-    Param("output_frame", "", "Controlled output frame, a URDF link (empty: the scenario's or "
-          "ee_output)", read_only=True),
-]
-
-
-def masses_param(name: str, role: str) -> Param:
-    """Return the ``<role>_masses`` parameter: table2 or table3 (unset: the scenario's)."""
-    return Param(name, None, f"Masses of the {role} model: table2 (the URDF's), table3 (the "
-                 "paper's true masses) (unset: the scenario's, else " +
-                 ("table3" if role == "plant" else "table2") + ")", type_=STRING,
-                 choices=("table2", "table3"), read_only=True)
 
 
 def from_scenario(value: object, scenario: Scenario | None, attr: str,
@@ -53,34 +26,6 @@ def from_scenario(value: object, scenario: Scenario | None, attr: str,
     if value is not None:
         return value
     return getattr(scenario, attr) if scenario is not None else fallback
-
-
-def armature_param(role: str) -> Param:
-    """Return the ``<role>_armature`` parameter: rotor inertia per arm joint, unset: scenario's."""
-    return Param(f"{role}_armature", None, f"Rotor (reflected) inertia of the {role} model per "
-                 f"arm joint, URDF joint order [kg m^2] (unset: the scenario's {role}.armature "
-                 "or none)", type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True)
-
-
-def initial_state_params() -> list[Param]:
-    """Return the initial-state parameters (unset: the scenario's, else :func:`default_arm`)."""
-    return [
-        Param("arm_deg", None, "Initial arm angles [deg], URDF joint order (unset: arm, the "
-              "scenario's, else the paper's section-10 posture 0 0 60 -90 0 0 0 for the "
-              "paper's arm, zeros for another)", type_=DOUBLE_ARRAY, validator=finite_list()),
-        Param("arm", None, "Initial arm angles [rad] (used when arm_deg is unset)",
-              type_=DOUBLE_ARRAY, validator=finite_list()),
-        Param("arm_rate_deg", None, "Initial arm rates [deg/s] (unset: arm_rate, the "
-              "scenario's or zeros)", type_=DOUBLE_ARRAY, validator=finite_list()),
-        Param("arm_rate", None, "Initial arm rates [rad/s]", type_=DOUBLE_ARRAY,
-              validator=finite_list()),
-        Param("base", None, "Initial base coordinates theta: translations along z, y, x [m], "
-              "then Euler rotations about z, y, x [rad] (unset: the scenario's or zeros)",
-              type_=DOUBLE_ARRAY, validator=finite_list(6)),
-        Param("base_rate", None, "Initial base coordinate rates [m/s, rad/s] (fixes the "
-              "momentum; unset: the scenario's or zeros)", type_=DOUBLE_ARRAY,
-              validator=finite_list(6)),
-    ]
 
 
 def load_scenario_param(values: dict) -> Scenario | None:

@@ -45,7 +45,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
 from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
-from spacemanip_ros.core.terms import DYNAMICS
 
 from .convert import (
     InputError,
@@ -57,87 +56,20 @@ from .convert import (
     pose_to_msg,
     s_to_ns,
 )
-from .frames import TfTree, frame_params, tf_message_type
-from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
-from .params import Param, finite_list
-from .process import AUTOSTART, configured, run_node
+from .frames import TfTree, tf_message_type
+from .outputs import ERROR, OK, WARN, plumbing
+from .param_tables import SIMULATOR_PARAMS
+from .process import configured, run_node
 from .qos import QOS_LATCHED, QOS_NEWEST, QOS_STREAM, QOS_TF, QOS_TF_STATIC
-from .setup_model import (
-    DOUBLE,
-    DOUBLE_ARRAY,
-    MODEL_PARAMS,
-    STRING,
-    armature_param,
-    from_scenario,
-    initial_state,
-    initial_state_params,
-    load_model,
-    load_scenario_param,
-    masses_param,
-)
+from .setup_model import from_scenario, initial_state, load_model, load_scenario_param
 from .stepping import Stepper
 
 COMMAND_TOPIC = "effort_controller/commands"
 #: Wall-clock timers: the simulator's loop and watchdogs never wait for a /clock.
 STEADY = RosClock(clock_type=ClockType.STEADY_TIME)
 
-PARAMS = [
-    *MODEL_PARAMS,
-    masses_param("plant_masses", "plant"),
-    armature_param("plant"),
-    *initial_state_params(),
-    Param("dt", None, f"Period of state publication and zero-order hold [s] (unset: the "
-          f"scenario's, else {D.DT:g})", type_=DOUBLE, low=1e-6, high=10.0, read_only=True),
-    Param("substep", None, f"Largest integration sub-step [s] (unset: the scenario's, else "
-          f"{D.SUBSTEP:g})", type_=DOUBLE, low=1e-9, high=1.0, read_only=True),
-    Param("dynamics", None, "Route of the plant's model: fast (numba where it imports, else "
-          "numpy), numba, numpy or paper (unset: the scenario's plant.dynamics, else fast)",
-          type_=STRING, choices=DYNAMICS, read_only=True),
-    Param("duration", None, "Simulated time to run [s], then stop; 0: until stopped (unset: "
-          "the scenario's, else until stopped)", type_=DOUBLE, low=0.0, high=1e9,
-          read_only=True),
-    Param("mode", "lockstep", "Stepping: lockstep (wait for the command of each state) or "
-          "realtime (wall-clock rate)", choices=("lockstep", "realtime"), read_only=True),
-    Param("command_timeout", 1.0, "Wall seconds without a (current) command before zero "
-          "torque is applied and reported", low=1e-3, high=3600.0),
-    Param("resend_period", 0.25, "Lockstep: wall seconds before an unanswered state is "
-          "published again", low=1e-3, high=3600.0),
-    Param("wait_for_subscribers", 0, "Start stepping only when this many distinct nodes "
-          "subscribe to joint_states, every subscription of joint_states, base/odom and /tf is "
-          "matched and a command publisher is; realtime then also waits for the first command "
-          "(0: start at once; the wait is logged)", low=0,
-          high=1000, read_only=True),
-    Param("publish_clock", True, "Publish /clock (false for the second robot of a pair in one "
-          "domain)", read_only=True),
-    Param("publish_tf", True, "Publish /tf and /tf_static (needs tf2_msgs)", read_only=True),
-    Param("limit_action", None, "When an arm joint exceeds its URDF velocity limit: stop (end "
-          "the run, as the offline loop) or brake (zero torque, ERROR diagnostic, keep running);"
-          " unset: stop for a scenario or bounded run, else brake", type_=STRING,
-          choices=("stop", "brake"), read_only=True),
-    WAIT_FOR_RECORDER,
-    Param("marker_period", 0.1, "Simulated seconds between /robot/markers (0: never)",
-          low=0.0, high=1e6),
-    Param("progress_period", 0.0, "Simulated seconds between progress log lines (0: none)",
-          low=0.0, high=1e6),
-    AUTOSTART,
-    Param("exit_at_end", True, "End the process when the duration is reached", read_only=True),
-]
-
-#: Sensor and actuator models between plant and controller (core/measurement.py), all off by
-#: default; a campaign replay sets them to a run's draw.
-PARAMS += [
-    *(Param(f"measurement.{name}", 0.0, f"Gaussian noise standard deviation of the published "
-            f"state: {name.removesuffix('_sigma').replace('_', ' ')} [rad, rad/s, m or m/s]",
-            low=0.0, high=1e6, read_only=True) for name in SIGMA_FIELDS),
-    Param("measurement.delay_steps", 0, "Publish the state of this many periods earlier",
-          low=0, high=100000, read_only=True),
-    Param("measurement.torque_scale", None, "Actuator gain per joint (unset: 1)",
-          type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
-    Param("measurement.torque_bias", None, "Actuator offset per joint [Nm] (unset: 0)",
-          type_=DOUBLE_ARRAY, validator=finite_list(), read_only=True),
-    Param("measurement.seed", 0, "Seed of the noise stream", low=0, high=2 ** 63 - 1,
-          read_only=True),
-]
+#: The parameter table (``param_tables.py``; ``--help`` prints it).
+PARAMS = SIMULATOR_PARAMS
 
 
 def sensor_model(values: dict) -> SensorActuatorModel:
@@ -163,8 +95,7 @@ class SimulatorNode(LifecycleNode):
             self.get_logger().warn("use_sim_time:=true ignored: the simulator is the clock "
                                    "source (it publishes /clock) and runs on its own time")
             self.set_parameters([Parameter("use_sim_time", value=False)])
-        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
-                                                    "spacemanip_ros: simulator")
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: simulator")
         #: Completes when the run reached its duration (ends the process if exit_at_end).
         self.done = Future()
         self._timers: list = []

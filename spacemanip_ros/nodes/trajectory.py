@@ -43,42 +43,20 @@ from .convert import (
     reference_msg,
     time_to_ns,
 )
-from .frames import frame_params, pose_transform, tf_message_type
-from .outputs import ERROR, OK, WAIT_FOR_RECORDER, WARN, plumbing
-from .params import Param
+from .frames import pose_transform, tf_message_type
+from .outputs import ERROR, OK, WARN, plumbing
+from .param_tables import TRAJECTORY_PARAMS
 from .process import run_node
 from .qos import QOS_NEWEST, QOS_STREAM, QOS_TF
-from .setup_model import (
-    MODEL_PARAMS,
-    initial_state,
-    initial_state_params,
-    load_model,
-    load_scenario_param,
-    masses_param,
-)
+from .setup_model import initial_state, load_model, load_scenario_param
 
 #: The desired output frame's TF name (after the robot's frame prefix).
 DESIRED_FRAME = "ee_desired"
 
 #: Initial-state parameters: any of them set pins the start pose (as a scenario does).
 STATE_PARAMS = ("arm_deg", "arm", "arm_rate_deg", "arm_rate", "base", "base_rate")
-PARAMS = [
-    *MODEL_PARAMS,
-    masses_param("controller_masses", "controller"),
-    *initial_state_params(),
-    Param("v_max", 0.1, "Goal moves: largest linear speed [m/s]", low=1e-6, high=100.0),
-    Param("a_max", 0.1, "Goal moves: largest linear acceleration [m/s^2]", low=1e-6,
-          high=1000.0),
-    Param("w_max", 0.2, "Goal moves: largest angular speed [rad/s]", low=1e-6, high=100.0),
-    Param("alpha_max", 0.2, "Goal moves: largest angular acceleration [rad/s^2]", low=1e-6,
-          high=1000.0),
-    Param("time_source", "joint_states", "Stamps to sample the trajectory at: joint_states "
-          "(this robot's states) or clock (/clock)", choices=("joint_states", "clock"),
-          read_only=True),
-    Param("publish_tf", True, "Publish world_frame -> <prefix>ee_desired on /tf",
-          read_only=True),
-    WAIT_FOR_RECORDER,
-]
+#: The parameter table (``param_tables.py``; ``--help`` prints it).
+PARAMS = TRAJECTORY_PARAMS
 
 
 class TrajectoryNode(Node):
@@ -86,8 +64,7 @@ class TrajectoryNode(Node):
 
     def __init__(self) -> None:
         super().__init__("trajectory")
-        self.params, self.out, self.diag = plumbing(self, PARAMS + frame_params(self),
-                                                    "spacemanip_ros: trajectory")
+        self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: trajectory")
         self.world, self.prefix = self.params["world_frame"], self.params["frame_prefix"]
         scen = load_scenario_param(self.params.values)
         robot = load_model(self.params.values, scen, "controller_masses", "controller")
