@@ -46,14 +46,10 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 import spacemanip_ros as sm
-from spacemanip_ros.core import control_defaults as D
-from spacemanip_ros.core.control import (
-    TELEMETRY_FIELDS,
-    WorkspaceController,
-    active_guards,
-)
+from spacemanip_ros.core.control import TELEMETRY_FIELDS
 from spacemanip_ros.core.input_assembly import InputAssembler
 
+from .answers import Answers, step_status
 from .convert import (
     InputError,
     command_msg,
@@ -65,19 +61,17 @@ from .convert import (
     pose_stamped,
     time_to_ns,
 )
-from .outputs import ERROR, OK, WARN, plumbing
+from .node_config import ControllerConfig, LiveGains
+from .outputs import ERROR, LEVELS, WARN, plumbing
 from .param_tables import CONTROLLER_PARAMS
 from .process import configured, run_node
-from .qos import QOS_NEWEST, QOS_STREAM
-from .setup_model import from_scenario, load_model, load_scenario_param
+from .qos import QOS_NEWEST, QOS_STREAM, incompatible_qos_hint
+from .setup_model import load_model, load_scenario_param
 
 COMMAND_TOPIC = "effort_controller/commands"
-#: Run-time settable parameters (applied at the next control step).
-LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
-
-
 #: The parameter table (``param_tables.py``; ``--help`` prints it).
 PARAMS = CONTROLLER_PARAMS
+TELEMETRY_LABELS = ["t", *TELEMETRY_FIELDS]
 
 
 class ControllerNode(LifecycleNode):
@@ -88,109 +82,47 @@ class ControllerNode(LifecycleNode):
         self.params, self.out, self.diag = plumbing(self, PARAMS, "spacemanip_ros: controller")
         self.params.check_all = self._check_live
         self.params.on_change = self._on_params
-        self.ctrl: WorkspaceController | None = None
-        self._writing_back = False
-        self._sync_hint_logged = False
-        self.pending: set[str] = set()
-        self.active = False
-        self._subs: list = []
-        self._timer = None
+        self.ctrl = self.gains = self.answers = None
+        self._writing_back = self.active = False
+        self._subs, self._timer = [], None
 
-    # ---- lifecycle ------------------------------------------------------------------------
-
-    def _make_controller(self) -> WorkspaceController:
-        v = self.params.values
-        scen = load_scenario_param(v)
-        self.robot = load_model(v, scen, "controller_masses", "controller")
-
-        def pick(name: str, fallback: object) -> object:
-            val = v[name]
-            if isinstance(val, list):  # a list of one is a scalar; an empty one is unset
-                val = None if not val else val[0] if len(val) == 1 else val
-            return from_scenario(val, scen, name, fallback)
-
-        momentum = v["momentum"] or (scen.momentum if scen is not None else None)
-        guards = (scen.guards if scen is not None else D.Guards()).as_dict()
-        guards.update({k: v[f"guards.{k}"] for k in guards if v[f"guards.{k}"] is not None})
-        ctrl = WorkspaceController(
-            self.robot, kp=pick("kp", D.KP), kd=pick("kd", D.KD), ki=pick("ki", D.KI),
-            dt=pick("dt", D.DT), w_t=pick("w_t", D.W_T), lambda0=pick("lambda0", D.LAMBDA0),
-            feedforward=pick("feedforward", D.FEEDFORWARD),
-            momentum=None if momentum is None else np.asarray(momentum, dtype=float),
-            dynamics=pick("dynamics", D.DYNAMICS), safety=pick("safety", D.SAFETY),
-            posture=v["posture"] or (scen.posture if scen is not None else None),
-            guards=guards, allow_unsafe_gains=bool(
-                v["allow_unsafe_gains"] or (scen is not None and scen.allow_unsafe_gains)))
-        if v["effort_limits"]:
-            ctrl.set_gains(effort_limits=v["effort_limits"])
-        return ctrl
-
-    # ---- run-time parameters ----------------------------------------------------------------
-
-    @staticmethod
-    def _gain_args(v: dict, names: tuple[str, ...] | set[str]) -> dict:
-        """Return the parameters ``names`` of ``v`` as ``WorkspaceController.set_gains`` args.
-
-        A list of one value is a scalar (one gain for every axis, one limit for every joint).
-        """
-        return {k: (v[k][0] if isinstance(v[k], list) and len(v[k]) == 1 else v[k])
-                for k in names}
+    # ---- lifecycle and run-time parameters --------------------------------------------------
 
     def _check_live(self, v: dict) -> str | None:
-        """Why the run-time parameters ``v`` are refused (Theorem 1, limits), or None."""
-        if self.ctrl is None:
-            return None  # unconfigured: checked with the whole model at configure
-        unset = [k for k in ("kp", "kd", "ki", "effort_limits") if not v[k]]
-        if unset:
-            return f"{', '.join(unset)}: a value is needed while configured (no unset)"
-        try:
-            self.ctrl.set_gains(**self._gain_args(v, LIVE), check_only=True)
-        except ValueError as exc:  # GainError is a ValueError
-            return str(exc)
-        return None
+        """Why the run-time parameters ``v`` are refused (unconfigured: at configure), or None."""
+        return None if self.gains is None else self.gains.refusal(v)
 
     def _on_params(self, names: set[str]) -> None:
-        live = names & set(LIVE)
-        if live and self.ctrl is not None and not self._writing_back:
-            self.pending |= live  # applied at the next control step
-
-    def _apply_pending(self) -> None:
-        v = self.params.values
-        self.ctrl.set_gains(**self._gain_args(v, self.pending))
-        self.get_logger().info("parameters applied at this step: " + ", ".join(
-            f"{k}={v[k]}" for k in sorted(self.pending)))
-        self.pending = set()
+        if self.gains is not None and not self._writing_back:
+            self.gains.changed(names)  # applied at the next control step
 
     def _write_back(self) -> None:
         """Set the live parameters to the values in use (``ros2 param get`` shows them)."""
-        c = self.ctrl
-        values = {k: [float(x) for x in np.diag(getattr(c, k))] for k in ("kp", "kd", "ki")}
-        values.update(w_t=c.w_t, lambda0=c.lambda0,
-                      effort_limits=[float(x) for x in c.tau_max])
         self._writing_back = True
         try:
-            self.set_parameters_atomically([Parameter(k, value=val) for k, val in values.items()])
+            self.set_parameters_atomically([Parameter(k, value=val)
+                                            for k, val in self.gains.in_use().items()])
         finally:
             self._writing_back = False
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the model and gains; create publishers and subscriptions."""
         try:
-            self.ctrl = self._make_controller()
+            scen = load_scenario_param(self.params.values)
+            self.robot = load_model(self.params.values, scen, "controller_masses", "controller")
+            self.ctrl = ControllerConfig.from_params(self.params.values,
+                                                     scen).make_controller(self.robot)
         except (ValueError, OSError) as exc:  # SpacemanipError/GainError are ValueErrors
             self.get_logger().error(f"configure failed: {exc}")
             self.diag.set(ERROR, f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
         # The odometry conversion imports scipy on first use: now, not in the first callback.
         sm.base_coordinates_from_pose(self.robot, sm.base_pose(self.robot, np.zeros(6)))
-        self.pending = set()
+        self.gains = LiveGains(self.ctrl)
         self._write_back()
         p = self.params
         self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
-        self.zero = np.zeros(self.robot.n_arm)
-        self.labels = ["t", *TELEMETRY_FIELDS]
-        self._clear()
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
         self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
         self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
@@ -203,6 +135,11 @@ class ControllerNode(LifecycleNode):
                 (JointState, "joint_states", self._on_js), (Odometry, "base/odom", self._on_odom),
                 (MultiDOFJointTrajectory, "ee/reference", self._on_ref))]
         self.js_topic, self.odom_topic, self.ref_topic = (s.topic_name for s in self._subs)
+        self.inputs = InputAssembler(p["sync"], self.ctrl.dt, p["max_input_gap"])
+        self.theta_prev: np.ndarray | None = None
+        self.answers = Answers(self.inputs, self.robot.n_arm,
+                               (self.js_topic, self.odom_topic, self.ref_topic), p["sync"],
+                               hinted=self.answers is not None and self.answers.hinted)
         return configured(self, f"{self.robot.n_arm}-joint arm, output "
                                 f"'{self.robot.output_frame}', sync={self.params['sync']}, "
                                 f"safety={self.ctrl.safety}")
@@ -218,7 +155,7 @@ class ControllerNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Publish zero torque once and stop computing."""
         self.active = False
-        self._publish_command(self.zero, self.last_js_stamp)
+        self._publish_command(self.answers.zero, self.answers.last_js_stamp)
         self.destroy_timer(self._timer)
         self.diag.set(WARN, "inactive: zero torque")
         return TransitionCallbackReturn.SUCCESS
@@ -235,15 +172,10 @@ class ControllerNode(LifecycleNode):
         """Publish zero torque if active; say how the inputs were assembled."""
         if self.active:
             self.active = False
-            self._publish_command(self.zero, self.last_js_stamp)
-        inputs = getattr(self, "inputs", None)
-        if inputs is not None and inputs.steps:
-            self.get_logger().info(
-                f"inputs: {inputs.steps} control steps, {inputs.aligned_steps} with the base "
-                f"state or reference brought to the joint-state stamp (largest gap "
-                f"{inputs.largest_gap / 1e6:.3g} ms, max_input_gap "
-                f"{self.params['max_input_gap'] * 1e3:.3g} ms), {inputs.skipped} states "
-                "skipped, none mixing instants")
+            self._publish_command(self.answers.zero, self.answers.last_js_stamp)
+        summary = self.answers and self.answers.inputs_summary(self.params["max_input_gap"])
+        if summary:
+            self.get_logger().info(summary)
         return TransitionCallbackReturn.SUCCESS
 
     # ---- inputs ---------------------------------------------------------------------------
@@ -251,61 +183,32 @@ class ControllerNode(LifecycleNode):
     def _on_incompatible_qos(self, topic: str, event: object) -> None:
         """Say which input a publisher cannot reach, and why (its messages never arrive)."""
         policy = qos_policy_name_from_kind(event.last_policy_kind)
-        hint = (" (sync 'exact' reads reliable: publish reliable, or set sync:=latest, which "
-                "takes best-effort and reliable publishers)" if policy == "RELIABILITY" else "")
         self.get_logger().warn(f"{self.get_namespace().rstrip('/')}/{topic}: a publisher's QoS "
                                f"is incompatible ({policy}): its messages are not received"
-                               f"{hint}")
+                               f"{incompatible_qos_hint(policy)}")
         self.diag.set(WARN, f"{topic}: incompatible publisher QoS ({policy})")
 
-    def _clear(self) -> None:
-        self.inputs = InputAssembler(self.params["sync"], self.ctrl.dt,
-                                     self.params["max_input_gap"])
-        self._period_warned = False
-        self.theta_prev: np.ndarray | None = None
-        self.bad: dict[str, str] = {}
-        self.last_js_stamp: int | None = None
-        self.js_wall = 0.0
-        self.stale_wall = -1e9
-        self.last_reason, self.last_reason_wall = "", -1e9
-        self.cached: np.ndarray = np.zeros(self.robot.n_arm)
-        self.steps = 0
-
-    @property
-    def answered(self) -> int | None:
-        """Stamp of the newest answered state."""
-        return self.inputs.answered
-
     def _reject(self, topic: str, exc: Exception, stamp: int | None) -> None:
-        reason = str(exc) if str(exc).startswith(topic) else f"{topic}: {exc}"
-        self.bad[topic] = reason
-        now = time.monotonic()
-        if reason != self.last_reason or now - self.last_reason_wall > 1.0:  # no flood
-            self.last_reason, self.last_reason_wall = reason, now
-            self.get_logger().error(f"rejected: {reason}: zero torque")
-        self.diag.set(ERROR, f"bad input: {reason}", zero_torque=True)
-        if stamp is None:
-            stamp = self.last_js_stamp
-        self._answer(stamp, self.zero)
+        r = self.answers.reject(topic, str(exc), stamp, time.monotonic())
+        if r.log:  # no flood
+            self.get_logger().error(f"rejected: {r.reason}: zero torque")
+        self.diag.set(ERROR, f"bad input: {r.reason}", zero_torque=True)
+        self._answer(r.stamp, self.answers.zero)
 
     def _accept(self, topic: str) -> None:
-        if self.bad.pop(topic, None) is not None:
+        if self.answers.accept(topic):
             self.get_logger().info(f"{topic}: good input again")
 
     def _check_time(self, topic: str, stamp: int) -> None:
-        """
-        Reset the controller when ``topic``'s stamps go back (a simulator reset or restart).
+        """Reset the controller when ``topic``'s stamps go back (validated messages only).
 
-        Called for validated messages only: a stray message (NaN, the stamp 0 of a hand-typed
-        ``ros2 topic pub``) is rejected and resets nothing. The rule, and what of the inputs
-        is kept (what arrived for the new run: a reference for t = 0 may come before the state
-        that reveals the reset), is :meth:`InputAssembler.jumped_back`.
+        A simulator reset or restart; the rule and what of the inputs is kept:
+        :meth:`InputAssembler.jumped_back` (a stray message is rejected and resets nothing).
         """
-        if not self.inputs.jumped_back(topic, stamp):
-            return
-        self.get_logger().info("time jumped back (simulator reset): controller reset")
-        self.ctrl.reset()
-        self.theta_prev = None
+        if self.inputs.jumped_back(topic, stamp):
+            self.get_logger().info("time jumped back (simulator reset): controller reset")
+            self.ctrl.reset()
+            self.theta_prev = None
 
     def _on_js(self, msg: JointState) -> None:
         if not self.active:
@@ -317,10 +220,10 @@ class ControllerNode(LifecycleNode):
             self._reject(self.js_topic, exc, stamp)
             return
         self._check_time(self.js_topic, stamp)
-        self.last_js_stamp, self.js_wall = stamp, time.monotonic()
+        cached = self.answers.joint_state(stamp, time.monotonic())
         self._accept(self.js_topic)
-        if stamp == self.answered:
-            self._publish_command(self.cached, stamp)  # a re-sent state: same answer
+        if cached is not None:
+            self._publish_command(cached, stamp)  # a re-sent state: same answer
             return
         self.inputs.add_joints(stamp, q, dq)
         self._try_compute()
@@ -361,103 +264,65 @@ class ControllerNode(LifecycleNode):
 
     def _try_compute(self) -> None:
         """Answer the state the assembler has complete (one instant's inputs), if any."""
-        if self.bad or not self.out.ready():
+        if self.answers.bad or not self.out.ready():
             return  # a re-sent state retries once the recorder is matched
         aligned = self.inputs.next()
         if aligned is None:
             return
         stamp = aligned.stamp
-        if self.pending:
-            self._apply_pending()
-        self._check_period(aligned.period)
+        applied = self.gains.apply(self.params.values)
+        if applied:
+            self.get_logger().info("parameters applied at this step: " + ", ".join(
+                f"{k}={self.params[k]}" for k in applied))
+        warning = self.answers.period_warning(aligned.period, self.ctrl.dt)
+        if warning:
+            self.get_logger().warn(warning)
+            self.diag.values["period_warning"] = (f"{aligned.period:.6g} s vs dt "
+                                                  f"{self.ctrl.dt:.6g} s")
         try:
             tau, info = self.ctrl.step(aligned.phi, aligned.dphi, aligned.ref, aligned.period)
         except (np.linalg.LinAlgError, FloatingPointError) as exc:  # e.g. |dq| = 1e200 (fuzz)
             self.get_logger().error(f"control law failed on the inputs of t={ns_to_s(stamp):.3f}"
                                     f" s: {exc}: zero torque", throttle_duration_sec=1.0)
             self.diag.set(ERROR, f"controller fault: {exc}: zero torque")
-            self._answer(stamp, self.zero)
+            self._answer(stamp, self.answers.zero)
             return
-        self.steps += 1
+        self.answers.steps += 1
         self._answer(stamp, tau, aligned)
-        if info["fault"]:
-            self.diag.set(ERROR, f"controller fault: {info['fault']}: zero torque")
-        elif info["saturated"]:
-            self.diag.set(WARN, "saturated: " + ", ".join(info["saturated"]))
-        elif active_guards(info):
-            self.diag.set(WARN, "safety guard active: " + ", ".join(active_guards(info)))
-        elif info["damping"] > 0.0:
-            self.diag.set(WARN, "near singularity: damped inverse")
-        else:
-            self.diag.set(OK, "running")
+        level, message = step_status(info)
+        self.diag.set(LEVELS[level], message)
         self.diag.stamp_ns = stamp
-        self.diag.values.update(t=f"{ns_to_s(stamp):.6f}", steps=self.steps,
-                                aligned_steps=self.inputs.aligned_steps,
-                                skipped_states=self.inputs.skipped,
-                                period=f"{aligned.period:.6g}",
-                                manipulability=f"{info['manipulability']:.6g}",
-                                damping=f"{info['damping']:.6g}")
+        self.diag.values.update(self.answers.step_values(aligned, info))
         if np.all(np.isfinite(info["g_out"])):
             self.pub_pose.publish(pose_stamped(info["g_out"], stamp))
         values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS)]
         if np.all(np.isfinite(values)):
-            self.pub_tel.publish(labelled_array(self.labels, values))
-
-    def _check_period(self, period: float) -> None:
-        """Say once when the states' period is not the controller's ``dt`` (by > 10 %)."""
-        dt = self.ctrl.dt
-        if not self._period_warned and abs(period - dt) > 0.1 * dt:
-            self._period_warned = True
-            self.get_logger().warn(
-                f"the states' period from their stamps is {period * 1e3:.3g} ms, not the "
-                f"controller's dt {dt * 1e3:.3g} ms: the integral and the observer use the "
-                "measured period (set dt to the plant's period to silence this)")
-            self.diag.values["period_warning"] = f"{period:.6g} s vs dt {dt:.6g} s"
+            self.pub_tel.publish(labelled_array(TELEMETRY_LABELS, values))
 
     def _answer(self, stamp: int | None, tau: np.ndarray, computed: object = None) -> None:
-        if stamp is not None and (self.answered is None or stamp >= self.answered):
-            self.inputs.mark_answered(stamp, computed)
-            self.cached = tau
+        self.answers.answer(stamp, tau, computed)
         self._publish_command(tau, stamp)
 
     def _publish_command(self, tau: np.ndarray, stamp: int | None) -> None:
         if not np.all(np.isfinite(tau)):
             self.get_logger().error(f"non-finite torque {tau}: zero torque published")
             self.diag.set(ERROR, "non-finite torque: zero torque")
-            tau = self.zero
+            tau = self.answers.zero
         self.pub_cmd.publish(command_msg(tau, stamp))
 
     def _watch(self) -> None:
         """Stale-input check (wall clock) and periodic diagnostics."""
         if not self.active:
             return
-        now, timeout = time.monotonic(), self.params["input_timeout"]
-        age = now - self.js_wall
-        if self.last_js_stamp is not None and age > timeout and not self.bad:
-            if self.answered == self.last_js_stamp:
-                stale = [f"{self.js_topic} (no message for {age:.2f} s)"]
-            else:
-                exact = self.params["sync"] == "exact"
-                stale = [f"{t} (none for t={ns_to_s(self.last_js_stamp):.3f} s)"
-                         for t, buf in ((self.odom_topic, self.inputs.base),
-                                       (self.ref_topic, self.inputs.refs))
-                         if (self.last_js_stamp not in buf if exact else not buf)]
-            reason = "stale input: " + (", ".join(stale) or "no usable inputs")
-            refs = self.inputs.refs
-            if (self.params["sync"] == "exact" and refs and not self._sync_hint_logged
-                    and self.last_js_stamp not in refs):
-                self._sync_hint_logged = True
-                self.get_logger().warn(
-                    f"{self.ref_topic}: references stamped t={ns_to_s(max(refs)):.3f} s "
-                    f"are ignored: sync is 'exact' and no reference carries the joint state's "
-                    f"stamp t={ns_to_s(self.last_js_stamp):.3f} s; for a source that does not "
-                    "stamp in step (wall-clock stamps) set sync:=latest")
-            if now - self.stale_wall >= timeout:  # zero torque once per timeout, not per tick
-                if self.stale_wall < self.js_wall:  # said once per outage (the diagnostic stays)
-                    self.get_logger().error(f"{reason}: zero torque until input returns")
-                self.stale_wall = now
-                self.diag.set(ERROR, reason, zero_torque=True)
-                self._answer(self.last_js_stamp, self.zero)
+        stale = self.answers.stale(time.monotonic(), self.params["input_timeout"])
+        if stale is not None:
+            if stale.hint:
+                self.get_logger().warn(stale.hint)
+            if stale.zero:  # zero torque once per timeout, not per tick
+                if stale.log:  # said once per outage (the diagnostic stays)
+                    self.get_logger().error(f"{stale.reason}: zero torque until input returns")
+                self.diag.set(ERROR, stale.reason, zero_torque=True)
+                self._answer(self.answers.last_js_stamp, self.answers.zero)
         self.diag.tick()
 
 

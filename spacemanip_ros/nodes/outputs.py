@@ -20,6 +20,8 @@ from .params import Param, ParamTable
 from .qos import QOS_STREAM
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+#: The diagnostic levels by name (as the ROS-free node logic returns them).
+LEVELS = {"OK": OK, "WARN": WARN, "ERROR": ERROR}
 
 class CountingPublisher:
     """A publisher that counts what it published (for the recorder's "nothing lost" check)."""

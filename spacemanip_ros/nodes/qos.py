@@ -29,3 +29,11 @@ QOS_TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 QOS_TF_STATIC = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def incompatible_qos_hint(policy: str) -> str:
+    """Return the controller's hint for an input publisher whose QoS ``policy`` mismatches."""
+    if policy != "RELIABILITY":
+        return ""
+    return (" (sync 'exact' reads reliable: publish reliable, or set sync:=latest, which takes "
+            "best-effort and reliable publishers)")
