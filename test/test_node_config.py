@@ -32,12 +32,11 @@ def controller_values(**set_values: object) -> dict:
 
 
 def scenario(**fields: object) -> SimpleNamespace:
-    """Return a stand-in scenario: only the fields the configuration reads, values not defaults."""
+    """Return a stand-in scenario: the fields the controller's configuration reads, no defaults."""
     base = {"kp": 70.0, "kd": 20.0, "ki": 5.0, "dt": 0.02, "w_t": 2.0, "lambda0": 100.0,
             "feedforward": "paper", "dynamics": "numpy", "safety": "off",
             "guards": D.Guards(integral_leak=0.5), "allow_unsafe_gains": False,
-            "momentum": np.arange(6.0), "posture": None, "substep": 0.004, "duration": 2.0,
-            "plant_dynamics": "paper"}
+            "momentum": np.arange(6.0), "posture": None}
     base.update(fields)
     return SimpleNamespace(**base)
 
@@ -122,24 +121,38 @@ def test_live_gains_are_checked_held_and_applied(robot):
 
 def simulator_values(**set_values: object) -> dict:
     """Return the simulator's parameter values as the node holds them: all unset but those."""
-    return {"dt": None, "substep": None, "duration": None, "dynamics": None,
-            "limit_action": None, **set_values}
+    values = {"scenario": "", "robot_description": "", "urdf_path": "", "output_frame": "",
+              "plant_masses": None, "plant_armature": None}
+    values.update(dict.fromkeys(("arm_deg", "arm", "arm_rate_deg", "arm_rate", "base",
+                                 "base_rate", "dt", "substep", "duration", "dynamics",
+                                 "limit_action")))
+    values.update(set_values)
+    return values
 
 
 def test_simulator_run_length_and_limit_action():
-    c = SimulatorConfig.from_params(simulator_values(), None)
+    c = SimulatorConfig.from_params(simulator_values())
     assert (c.dt, c.substep, c.dynamics, c.n_steps) == (D.DT, D.SUBSTEP, D.DYNAMICS, None)
     assert c.brake  # open-ended, no scenario: brake
-    assert not SimulatorConfig.from_params(simulator_values(duration=1.0), None).brake
-    c = SimulatorConfig.from_params(simulator_values(), scenario())
-    assert (c.dt, c.substep, c.dynamics, c.n_steps, c.brake) == (0.02, 0.004, "paper", 100,
-                                                                 False)
-    c = SimulatorConfig.from_params(simulator_values(duration=0.0, limit_action="brake"),
-                                    scenario())
+    assert np.allclose(np.degrees(c.phi0[6:]), [0, 0, 60, -90, 0, 0, 0])  # section 10's arm
+    assert not SimulatorConfig.from_params(simulator_values(duration=1.0)).brake
+    assert SimulatorConfig.from_params(simulator_values(dt=0.001, duration=0.0106)
+                                       ).n_steps == 11  # rounded, not truncated
+    assert not SimulatorConfig.from_params(simulator_values(limit_action="stop")).brake
+    assert "velocity limit: brake" in c.summary("lockstep", "'world' -> 'base_link'", True)
+
+
+def test_simulator_configuration_from_a_scenario():
+    scen = sm.load_scenario("trapezoid")
+    c = SimulatorConfig.from_params(simulator_values(scenario="trapezoid"))
+    assert (c.dt, c.substep, c.n_steps) == (scen.dt, 0.005, 345)  # 3.45 s of 10 ms
+    assert not c.brake and np.array_equal(c.phi0, scen.phi0)
+    assert c.robot.total_mass == pytest.approx(scen.plant_robot().total_mass)  # Table 3
+    assert c.robot.total_mass != pytest.approx(scen.controller_robot().total_mass)
+    c = SimulatorConfig.from_params(simulator_values(scenario="trapezoid", duration=0.0,
+                                                     limit_action="brake", base=[0.1] * 6))
     assert c.n_steps is None and c.brake  # set duration 0: until stopped, even with a scenario
-    assert SimulatorConfig.from_params(simulator_values(dt=0.001, duration=0.0106),
-                                       None).n_steps == 11  # rounded, not truncated
-    assert not SimulatorConfig.from_params(simulator_values(limit_action="stop"), None).brake
+    assert np.array_equal(c.phi0[:6], [0.1] * 6) and np.array_equal(c.phi0[6:], scen.phi0[6:])
 
 
 def test_sensor_model_of_the_measurement_parameters():

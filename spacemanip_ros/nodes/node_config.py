@@ -21,7 +21,7 @@ from spacemanip_ros.core.measurement import SIGMA_FIELDS, SensorActuatorModel
 from spacemanip_ros.core.robot import RobotModel
 from spacemanip_ros.core.scenario import Scenario
 
-from .setup_model import from_scenario
+from .setup_model import from_scenario, initial_state, load_model, load_scenario_param
 
 #: Run-time settable parameters of the controller (applied at the next control step).
 LIVE = ("kp", "kd", "ki", "w_t", "lambda0", "effort_limits")
@@ -159,8 +159,11 @@ class LiveGains:
 
 @dataclass(frozen=True)
 class SimulatorConfig:
-    """The simulator node's run: periods, length, plant route, velocity-limit action."""
+    """The simulator node's run: the plant's model and start, periods, length, limit action."""
 
+    robot: RobotModel
+    phi0: np.ndarray
+    dphi0: np.ndarray
     dt: float
     substep: float
     dynamics: str
@@ -168,18 +171,33 @@ class SimulatorConfig:
     brake: bool  # a joint over its velocity limit: zero torque (else the run stops)
 
     @classmethod
-    def from_params(cls, values: dict, scenario: Scenario | None) -> SimulatorConfig:
-        """Return the configuration of the parameter values ``values`` over ``scenario``."""
+    def from_params(cls, values: dict) -> SimulatorConfig:
+        """
+        Return the configuration of the parameter values ``values`` (and their scenario).
+
+        :raises ValueError: A ``SpacemanipError`` naming the bad file, field or parameter.
+        :raises OSError: An unreadable URDF or scenario file.
+        """
+        scenario = load_scenario_param(values)
+        robot = load_model(values, scenario, "plant_masses", "plant")
+        phi0, dphi0 = initial_state(values, robot, scenario)
         dt = from_scenario(values["dt"], scenario, "dt", D.DT)
         duration = from_scenario(values["duration"], scenario, "duration", 0.0)
         n_steps = int(round(duration / dt)) if duration > 0.0 else None
         action = values["limit_action"]
-        return cls(dt=dt, substep=from_scenario(values["substep"], scenario, "substep",
-                                                D.SUBSTEP),
+        return cls(robot=robot, phi0=phi0, dphi0=dphi0, dt=dt,
+                   substep=from_scenario(values["substep"], scenario, "substep", D.SUBSTEP),
                    dynamics=from_scenario(values["dynamics"], scenario, "plant_dynamics",
                                           D.DYNAMICS), n_steps=n_steps,
                    brake=action == "brake" or (action is None and scenario is None
                                                and n_steps is None))
+
+    def summary(self, mode: str, frames: str, tf: bool) -> str:
+        """Return the configure line (``frames``: world -> base frame names)."""
+        steps = self.n_steps if self.n_steps is not None else "unbounded"
+        return (f"{self.robot.n_arm}-joint arm, dt={self.dt} s, mode={mode}, steps={steps}, "
+                f"frames {frames}, TF {'on' if tf else 'off'}, velocity limit: "
+                f"{'brake' if self.brake else 'stop'}")
 
 
 def sensor_model(values: dict) -> SensorActuatorModel:

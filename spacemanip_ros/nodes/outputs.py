@@ -22,6 +22,8 @@ from .qos import QOS_STREAM
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 #: The diagnostic levels by name (as the ROS-free node logic returns them).
 LEVELS = {"OK": OK, "WARN": WARN, "ERROR": ERROR}
+#: The log severity of a status at each level (``logger.info`` etc.).
+SEVERITY = {"OK": "info", "WARN": "warn", "ERROR": "error"}
 
 class CountingPublisher:
     """A publisher that counts what it published (for the recorder's "nothing lost" check)."""

@@ -134,6 +134,13 @@ class Param:
         return None
 
 
+def ignore_sim_time(node: Node, why: str) -> None:
+    """Set ``use_sim_time`` false on ``node`` (a clock source), warning when it was set."""
+    if node.get_parameter("use_sim_time").value:
+        node.get_logger().warn(f"use_sim_time:=true ignored: {why}")
+        node.set_parameters([Parameter("use_sim_time", value=False)])
+
+
 def finite_list(n: int | None = None) -> Validator:
     """Return a validator of a list of finite numbers (of length ``n`` if given)."""
 

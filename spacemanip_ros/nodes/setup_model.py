@@ -119,3 +119,11 @@ def initial_state(values: dict, robot: RobotModel,
         if values.get(key):
             arr[:6] = values[key]
     return phi, dphi
+
+
+def urdf_text(values: dict, robot: RobotModel) -> str:
+    """Return the URDF in use: the ``robot_description`` parameter, else the model's file."""
+    if values["robot_description"]:
+        return values["robot_description"]
+    with open(robot.urdf_path, encoding="utf-8") as f:
+        return f.read()
