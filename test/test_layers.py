@@ -98,3 +98,50 @@ def test_core_and_report_run_without_rclpy():
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr + proc.stdout
+
+
+#: The nodes' runtime logic without ROS (tested in process): none of them imports rclpy or a
+#: node module that does.
+ROS_FREE_NODE_MODULES = ("stepping", "answers", "node_config", "setup_model", "sim_run")
+#: Size limits of the node layer: a node class owns its ROS entities, converts messages and
+#: calls the logic classes; the logic lives in ROS-free modules.
+NODE_CLASS_MAX_LINES = 250
+NODES_MODULE_MAX_LINES = 350
+NODE_BASES = {"Node", "LifecycleNode"}
+
+
+def _nodes_modules() -> list[tuple[str, str]]:
+    return [(m, p) for m, p in _modules() if m.startswith("spacemanip_ros.nodes.")]
+
+
+@pytest.mark.parametrize("name", ROS_FREE_NODE_MODULES)
+def test_node_logic_modules_import_no_ros(name):
+    module = f"spacemanip_ros.nodes.{name}"
+    path = os.path.join(PKG, "nodes", f"{name}.py")
+    for imported in imports_of(module, path):
+        assert imported.split(".")[0] not in ROS_MODULES, f"{module} imports {imported}"
+        if imported.startswith("spacemanip_ros.nodes."):
+            assert imported.split(".")[2] in ROS_FREE_NODE_MODULES, \
+                f"{module} imports {imported}, which is not ROS-free"
+
+
+def test_node_classes_and_nodes_modules_stay_small():
+    too_long, classes = [], 0
+    for module, path in _nodes_modules():
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        lines = len(text.splitlines())
+        if lines > NODES_MODULE_MAX_LINES:
+            too_long.append(f"{module}: {lines} lines (at most {NODES_MODULE_MAX_LINES})")
+        for node in ast.parse(text, path).body:
+            bases = {b.id if isinstance(b, ast.Name) else getattr(b, "attr", "")
+                     for b in getattr(node, "bases", [])}
+            if isinstance(node, ast.ClassDef) and bases & NODE_BASES:
+                classes += 1
+                length = node.end_lineno - node.lineno + 1
+                if length > NODE_CLASS_MAX_LINES:
+                    too_long.append(f"{module}.{node.name}: {length} lines (at most "
+                                    f"{NODE_CLASS_MAX_LINES}): move its logic to a ROS-free "
+                                    "class (CONTRIBUTING.md, 'Adding a node feature')")
+    assert classes >= 3, "the checker found no node classes"  # guard for the checker itself
+    assert not too_long, "\n".join(too_long)
