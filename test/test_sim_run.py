@@ -95,7 +95,7 @@ def test_commands_are_counted_and_a_good_one_ends_a_command_status(robot):
     note = run.command("bad length", started=True, status="running")
     assert (note.level, note.message, note.log) == ("ERROR", "bad command: bad length",
                                                     "bad length: zero torque")
-    assert note.throttle == 1.0 and note.values == {"bad_commands": 1}
+    assert note.log_as == "bad command" and note.values == {"bad_commands": 1}
     assert run.command("", True, "bad command: bad length").message == "running"
     assert run.command("", True, "running") is None
     assert run.command("", False, "command timeout: zero torque") is None  # not started
@@ -109,7 +109,10 @@ def test_timeouts_resends_ticks_and_deadlines(robot):
     note = run.timeout(1.5, 1.0, CMD)
     assert note.log == (f"{CMD}: no command for t=0.000 s for 1.50 s (command_timeout 1.0 s): "
                         "zero torque") and note.message == "command timeout: zero torque"
-    assert run.resend(True, CMD).message == f"waiting for a command on {CMD} (t=0.000 s)"
+    assert note.log_as == "timeout" and note.values == {"command_timeouts": 0}
+    note = run.resend(True, CMD)
+    assert note.message == f"waiting for a command on {CMD} (t=0.000 s)" == note.log
+    assert (note.level, note.log_as) == ("WARN", "info")
     assert run.resend(False, CMD) is None  # another status is shown
     zero = np.zeros(robot.n_arm)
     assert run.tick(Tick(zero, False, True, np.inf), True, 1.0, CMD).level == "WARN"

@@ -49,8 +49,9 @@ class Note:
     level: str  # OK, WARN or ERROR
     message: str
     log: str = ""
-    severity: str = ""  # of the log line: info, warn or error ("": the level's)
-    throttle: float = 0.0  # s between two such log lines (0: every one)
+    #: The log line's kind: info, warn, error ("": the level's), or timeout or bad command
+    #: (each at most once a second); the node logs each kind from a call of its own.
+    log_as: str = ""
     values: dict = field(default_factory=dict)
 
 
@@ -207,7 +208,7 @@ class SimulatorRun:
         if error:
             self.bad_commands += 1
             return Note("ERROR", f"bad command: {error}", f"{error}: zero torque",
-                        throttle=1.0, values={"bad_commands": self.bad_commands})
+                        "bad command", {"bad_commands": self.bad_commands})
         self.good_commands += 1
         if started and not self.braking and status.startswith(COMMAND_STATUSES):
             return Note("OK", "running")  # the command's absence or fault has ended
@@ -218,7 +219,7 @@ class SimulatorRun:
         return Note("ERROR", "command timeout: zero torque",
                     f"{topic}: no command for t={self.stepper.k * self.dt:.3f} s for "
                     f"{age:.2f} s (command_timeout {command_timeout} s): zero torque",
-                    throttle=1.0, values={"command_timeouts": self.stepper.command_timeouts})
+                    "timeout", {"command_timeouts": self.stepper.command_timeouts})
 
     def resend(self, ok: bool, topic: str) -> Note | None:
         """Return the status of a re-send (``ok``: the status is OK now), or None."""

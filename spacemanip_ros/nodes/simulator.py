@@ -62,6 +62,15 @@ STEADY = RosClock(clock_type=ClockType.STEADY_TIME)
 
 #: The parameter table (``param_tables.py``; ``--help`` prints it).
 PARAMS = SIMULATOR_PARAMS
+#: The log call of each kind of status line (``sim_run.Note.log_as``): rclpy binds a call's
+#: severity and throttle to its site, so each kind has a call of its own.
+LOG_CALLS = {
+    "info": lambda log, line: log.info(line),
+    "warn": lambda log, line: log.warn(line),
+    "error": lambda log, line: log.error(line),
+    "timeout": lambda log, line: log.error(line, throttle_duration_sec=1.0),
+    "bad command": lambda log, line: log.error(line, throttle_duration_sec=1.0),
+}
 
 
 class SimulatorNode(LifecycleNode):
@@ -201,8 +210,7 @@ class SimulatorNode(LifecycleNode):
         if note is None:
             return
         if note.log:
-            log = getattr(self.get_logger(), note.severity or SEVERITY[note.level])
-            log(note.log, **({"throttle_duration_sec": note.throttle} if note.throttle else {}))
+            LOG_CALLS[note.log_as or SEVERITY[note.level]](self.get_logger(), note.log)
         self.diag.set(LEVELS[note.level], note.message, **note.values)
 
     def _start_realtime(self) -> None:
