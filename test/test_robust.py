@@ -86,7 +86,7 @@ def _hold_run(bias: np.ndarray, guards: dict, steps: int = 150, dq0: np.ndarray 
 
 
 def test_observer_passes_rate_noise_as_the_stated_gain():
-    """White joint-rate noise sigma enters d_hat with std ``alpha sqrt(2 / (2 - alpha)) M sigma / dt``.
+    """White joint-rate noise enters d_hat with std ``alpha sqrt(2 / (2 - alpha)) M sigma / dt``.
 
     The residual (R2b) differences the rates, so the filter (R2c) sees ``M (n_k - n_{k-1}) /
     dt``; its variance through the first-order filter is ``2 alpha^2 / (2 - alpha)`` times

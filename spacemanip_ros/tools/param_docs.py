@@ -4,9 +4,9 @@ Write ``docs/parameters.md``, the parameter reference, from the nodes' parameter
 ``python -m spacemanip_ros.tools.param_docs`` regenerates it; ``--check`` only compares and
 exits 1 when the file differs (``test/test_parameter_docs.py`` does the same). The tables are
 the ones each node executable's ``--help`` prints (:func:`spacemanip_ros.nodes.process.usage`):
-the ``PARAMS`` list its ``main()`` passes to ``run_node``, and its module docstring's first
-paragraph; and the frame parameters every node adds (``nodes/frames.py``), shown for a node
-without a namespace.
+the ``PARAMS`` list its ``main()`` passes to ``run_node`` (``nodes/param_tables.py``), and its
+module docstring's first paragraph; ``frame_prefix``'s default is shown as a node without a
+namespace has it.
 """
 
 from __future__ import annotations
@@ -22,13 +22,10 @@ from typing import Any
 
 from ..core.robot import PACKAGE_DIR
 from ..nodes import controller, simulator, trajectory
-from ..nodes.frames import namespace_frame_params
 from ..nodes.params import Param
 
 #: The node executables in the order of the reference: (name, module holding ``PARAMS``).
 NODES = (("simulator", simulator), ("trajectory", trajectory), ("controller", controller))
-#: Namespace the frame parameters are shown for (``frame_prefix`` defaults to the namespace's).
-NAMESPACE = "/"
 #: The generated file, in the source tree.
 OUTPUT = os.path.join(os.path.dirname(PACKAGE_DIR), "docs", "parameters.md")
 #: The command that regenerates :data:`OUTPUT` (said by ``--check`` and the test).
@@ -106,8 +103,8 @@ def table(params: Sequence[Param]) -> list[str]:
 
 
 def node_params(module: ModuleType) -> list[Param]:
-    """Return every parameter a node module's node declares: its ``PARAMS``, then its frames'."""
-    return [*module.PARAMS, *namespace_frame_params(NAMESPACE)]
+    """Return every parameter a node module's node declares (its ``PARAMS``)."""
+    return list(module.PARAMS)
 
 
 def render() -> str:
