@@ -127,6 +127,10 @@ def test_lockstep_equals_offline(first_run: dict, offline: sm.ClosedLoopResult,
           ", ".join(f"{k} {v:.2e}" for k, v in errors.items()))
     for what, err in errors.items():
         assert err <= 1e-9, f"{what}: lockstep differs from offline by {err:.3e}"
+    # The observer's estimate per joint follows the fields, named by joint (R2).
+    per_joint = np.array([a["telemetry"][f"disturbance.{j}"] for j in plant.arm_joint_names])
+    assert np.array_equal(np.abs(per_joint).max(axis=0), a["telemetry"]["disturbance_max"])
+    assert np.abs(per_joint).max() > 0.0
     assert np.max(np.abs(offline.tau)) > 1.0, "the run must actually move the arm"
 
 

@@ -123,6 +123,8 @@ class ControllerNode(LifecycleNode):
         p = self.params
         self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
+        # The observer's estimate per joint (R2) after the fields: zeros with the observer off.
+        self.tel_labels = [*TELEMETRY_LABELS, *(f"disturbance.{n}" for n in self.index)]
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
         self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
         self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
@@ -295,9 +297,9 @@ class ControllerNode(LifecycleNode):
         self.diag.values.update(self.answers.step_values(aligned, info))
         if np.all(np.isfinite(info["g_out"])):
             self.pub_pose.publish(pose_stamped(info["g_out"], stamp))
-        values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS)]
+        values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS), *info["disturbance"]]
         if np.all(np.isfinite(values)):
-            self.pub_tel.publish(labelled_array(TELEMETRY_LABELS, values))
+            self.pub_tel.publish(labelled_array(self.tel_labels, values))
 
     def _answer(self, stamp: int | None, tau: np.ndarray, computed: object = None) -> None:
         self.answers.answer(stamp, tau, computed)
