@@ -32,6 +32,7 @@ publishes zero torque once and stops computing.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -71,7 +72,17 @@ from .setup_model import load_model, load_scenario_param
 COMMAND_TOPIC = "effort_controller/commands"
 #: The parameter table (``param_tables.py``; ``--help`` prints it).
 PARAMS = CONTROLLER_PARAMS
-TELEMETRY_LABELS = ["t", *TELEMETRY_FIELDS]
+
+
+def telemetry_labels(joint_names: Sequence[str]) -> list[str]:
+    """Return the ``controller/telemetry`` labels: ``t``, the fields, d_hat per joint (R2)."""
+    return ["t", *TELEMETRY_FIELDS, *(f"disturbance.{n}" for n in joint_names)]
+
+
+def telemetry_message(labels: list[str], stamp: int, info: dict) -> Float64MultiArray | None:
+    """Return a step's ``controller/telemetry`` message; None when a value is not finite."""
+    values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS), *info["disturbance"]]
+    return labelled_array(labels, values) if np.all(np.isfinite(values)) else None
 
 
 class ControllerNode(LifecycleNode):
@@ -123,8 +134,7 @@ class ControllerNode(LifecycleNode):
         p = self.params
         self.world, self.prefix = p["world_frame"], p["frame_prefix"]
         self.index = {n: i for i, n in enumerate(self.robot.arm_joint_names)}
-        # The observer's estimate per joint (R2) after the fields: zeros with the observer off.
-        self.tel_labels = [*TELEMETRY_LABELS, *(f"disturbance.{n}" for n in self.index)]
+        self.tel_labels = telemetry_labels(self.robot.arm_joint_names)
         self.pub_cmd = self.out.publisher(Float64MultiArray, COMMAND_TOPIC, QOS_STREAM)
         self.pub_pose = self.out.publisher(PoseStamped, "ee/pose", QOS_STREAM)
         self.pub_tel = self.out.publisher(Float64MultiArray, "controller/telemetry", QOS_STREAM)
@@ -297,9 +307,8 @@ class ControllerNode(LifecycleNode):
         self.diag.values.update(self.answers.step_values(aligned, info))
         if np.all(np.isfinite(info["g_out"])):
             self.pub_pose.publish(pose_stamped(info["g_out"], stamp))
-        values = [ns_to_s(stamp), *(info[f] for f in TELEMETRY_FIELDS), *info["disturbance"]]
-        if np.all(np.isfinite(values)):
-            self.pub_tel.publish(labelled_array(self.tel_labels, values))
+        if (tel := telemetry_message(self.tel_labels, stamp, info)) is not None:
+            self.pub_tel.publish(tel)
 
     def _answer(self, stamp: int | None, tau: np.ndarray, computed: object = None) -> None:
         self.answers.answer(stamp, tau, computed)
