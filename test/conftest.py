@@ -1,14 +1,17 @@
 """
-Shared test helpers: the paper's robot, random states, central differences, compiled kernels.
+Shared fixtures and the suite's rules: tiers, the paper's robot, domain ids, compiled kernels.
 
-There is one central-difference helper; the numba kernels are compiled once per session before
-the first DDS test starts node processes.
+The tiers are the folders ``unit/``, ``integration/`` and ``system/`` (declared once, in
+``support/support_tiers.py``): each test gets its tier's marker from its folder. ``dds`` (the
+test starts ROS 2 processes over DDS) and ``slow`` are markers across the tiers (``setup.cfg``):
+every ``dds`` test gets the compiled kernels (compiled once per session before the first DDS
+test starts node processes) and is retried up to :data:`DDS_RERUNS` times.
 
-``test/`` is on ``sys.path`` (pytest's rootdir-relative import, made explicit here), so tests
+``test/support/`` (the harness) and the repository root are on ``sys.path`` (set here), so tests
 import their helpers by module name from the support modules (``support_*.py``; a test module is
-never imported by another, test_suite_layout.py checks it): ``from support_nodes import node,
-Probe``. The DDS environment of the pytest process (localhost only) is set here too, before any
-test module imports rclpy.
+never imported by another, ``unit/test_suite_layout.py`` checks it): ``from support_nodes import
+node, Probe``. The DDS environment of the pytest process (localhost only) is set here too,
+before any test module imports rclpy.
 """
 
 from __future__ import annotations
@@ -26,57 +29,17 @@ import numpy as np
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+SUPPORT = os.path.join(HERE, "support")
 ROOT = os.path.dirname(HERE)
-for _path in (ROOT, HERE):
+for _path in (ROOT, SUPPORT):
     if _path not in sys.path:
         sys.path.insert(0, _path)
 
 import support_domains  # noqa: E402
 from support_domains import ASSIGNED, SPAN, new_domain  # noqa: E402
+from support_tiers import TIERS, tier_of  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
-
-
-def central_difference(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    """Return ``(f(x + h d) - f(x - h d)) / 2h``: the derivative of ``f`` along ``d``."""
-    return (np.asarray(f(x + h * direction)) - np.asarray(f(x - h * direction))) / (2.0 * h)
-
-
-def richardson(f, x: np.ndarray, direction: np.ndarray, h: float = 1e-4) -> np.ndarray:
-    """Central difference with one Richardson step: error O(h^4) instead of O(h^2)."""
-    half, full = (central_difference(f, x, direction, s) for s in (h / 2, h))
-    return (4.0 * half - full) / 3.0
-
-
-def assert_close_rel(actual: np.ndarray, expected: np.ndarray, rel: float, what: str,
-                     scale: float = 0.0) -> None:
-    """Assert ``max |actual - expected| <= rel * max(max |expected|, scale)``."""
-    actual, expected = np.asarray(actual), np.asarray(expected)
-    scale = max(float(np.abs(expected).max()), scale, 1e-12)
-    err = float(np.abs(actual - expected).max())
-    assert err <= rel * scale, f"{what}: max error {err:.3e} > {rel:.1e} x scale {scale:.3e}"
-
-
-def random_state(robot, seed: int, spread: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
-    """Return a random (phi, dphi) away from the Euler singularity of the base."""
-    rng = np.random.default_rng(seed)
-    phi = rng.uniform(-spread, spread, robot.n_dof)
-    phi[:3] = rng.uniform(-1.0, 1.0, 3)
-    dphi = rng.normal(0.0, 0.5, robot.n_dof)
-    return phi, dphi
-
-
-def fuzz_budget(full: int, fast: int) -> pytest.MarkDecorator:
-    """
-    Parametrize a fuzz test by its hypothesis example budget, passed as ``examples``.
-
-    ``fast`` examples run in the fast subset (``-m "not slow"``), the ``full`` count is marked
-    ``slow`` (the default suite runs both). The property checked is the same, on fewer random
-    cases.
-    """
-    return pytest.mark.parametrize("examples", [
-        pytest.param(fast, id=f"{fast}_examples"),
-        pytest.param(full, id=f"{full}_examples", marks=pytest.mark.slow)])
 
 
 @pytest.fixture(scope="session")
@@ -127,9 +90,22 @@ def compiled_kernels() -> None:
 DDS_RERUNS = int(os.environ.get("SPACEMANIP_DDS_RERUNS", "2"))
 
 
+def pytest_configure(config) -> None:
+    """Declare a marker per tier (``support_tiers.TIERS``: ``-m unit`` is ``test/unit``)."""
+    for tier, description in TIERS.items():
+        config.addinivalue_line("markers", f"{tier}: {description}")
+
+
 def pytest_collection_modifyitems(items) -> None:
-    """Every DDS test uses :func:`compiled_kernels` and is retried up to DDS_RERUNS times."""
+    """
+    Mark every test with its tier (from its folder).
+
+    Every DDS test uses :func:`compiled_kernels` and is retried up to DDS_RERUNS times.
+    """
     for item in items:
+        tier = tier_of(str(item.path))
+        if tier is not None:
+            item.add_marker(tier)
         if item.get_closest_marker("dds") is None:
             continue
         if "compiled_kernels" not in getattr(item, "fixturenames", ["compiled_kernels"]):

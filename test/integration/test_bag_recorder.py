@@ -8,6 +8,7 @@ topic, waits until all are acknowledged, prints ``published N``.
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from pathlib import Path
@@ -19,6 +20,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from support_bag_peers import publisher
 from support_nodes import PY, ROOT, Proc, log_dir, node
+from support_paths import SUPPORT
 
 from spacemanip_ros.bag.recover import is_finished, recover_bag
 from spacemanip_ros.bag.source import bag_topics
@@ -69,12 +71,12 @@ FAULTY_TOPICS, FAULTY_N = ["/joint_states", "/ee/pose", "/controller/telemetry"]
 def record_with_faulty_recorder(bag_dir: Path, domain_id: int, fault: list[str],
                                 linger: bool) -> list[str]:
     """
-    Record FAULTY_N messages per FAULTY_TOPICS with a recorder of ``test/faulty_nodes.py``.
+    Record FAULTY_N messages per FAULTY_TOPICS with a recorder of ``test/support/faulty_nodes.py``.
 
     ``linger``: the publisher stays in the graph until the recording ends; otherwise it must
     end by itself first. Returns the recorder's output lines.
     """
-    rec = Proc([PY, str(Path(__file__).with_name("faulty_nodes.py")), *fault,
+    rec = Proc([PY, os.path.join(SUPPORT, "faulty_nodes.py"), *fault,
                 "--output", str(bag_dir), "--topics", *FAULTY_TOPICS], domain_id)
     rec.wait_line("recorder ready")
     pub = publisher(domain_id, FAULTY_N, FAULTY_TOPICS, linger=linger)

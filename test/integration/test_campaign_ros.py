@@ -11,6 +11,7 @@ import os
 import numpy as np
 import pytest
 from support_campaigns import write
+from support_paths import ROOT
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dispersion_file import load_dispersions
@@ -45,8 +46,7 @@ joints:
 def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch, domain):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("PYTHONPATH", os.path.dirname(os.path.dirname(os.path.abspath(
-        __file__))) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     path = write(tmp_path, "everything.yaml", EVERYTHING)
     out = os.path.join(tmp_path, "camp")
     # The geared arm: the controller's model has the drives' rotor inertia, the plant the drawn.

@@ -30,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from support_nodes import PY, ROOT, Proc, dds_env, log_dir, node
+from support_paths import SUPPORT
 
 from spacemanip_ros.nodes.qos import QOS_STREAM
 
@@ -181,8 +182,8 @@ def test_a_hung_middleware_teardown_is_cut_after_the_ordered_shutdown(domain: in
 
 
 def _faulty(*args: str) -> list[str]:
-    """Return the command line of a node of ``test/faulty_nodes.py`` (trapezoid scenario)."""
-    return [PY, os.path.join(os.path.dirname(__file__), "faulty_nodes.py"), *args,
+    """Return the command line of a node of ``test/support/faulty_nodes.py`` (trapezoid)."""
+    return [PY, os.path.join(SUPPORT, "faulty_nodes.py"), *args,
             "--ros-args", "-p", "scenario:=trapezoid"]
 
 

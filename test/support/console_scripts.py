@@ -14,7 +14,7 @@ import os
 import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from support_paths import ROOT
 
 
 def console_scripts() -> dict[str, str]:

@@ -37,6 +37,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from support_domains import HIGH, LOW
+from support_paths import ROOT, SUPPORT
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from spacemanip_ros.core.lie import rot_from_quat
@@ -51,7 +52,6 @@ from spacemanip_ros.nodes.convert import (
 from spacemanip_ros.nodes.frames import tf_message_type
 from spacemanip_ros.nodes.qos import QOS_LATCHED, QOS_STREAM
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = sys.executable
 
 
@@ -74,7 +74,7 @@ def dds_env(domain_id: int) -> dict:
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION=env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-               PYTHONPATH=ROOT + os.pathsep + env.get("PYTHONPATH", ""),
+               PYTHONPATH=os.pathsep.join([ROOT, SUPPORT, env.get("PYTHONPATH", "")]),
                PYTHONUNBUFFERED="1")
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env

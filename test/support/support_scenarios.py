@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 
 import yaml
-from support_nodes import ROOT
+from support_paths import ROOT
 
 
 def hold_scenario(folder: str, duration: float, spin: bool, hold: bool = True) -> str:

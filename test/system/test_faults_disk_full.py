@@ -27,6 +27,7 @@ import pytest
 import support_bags as SUP
 import support_nodes as support
 from support_bag_peers import publisher
+from support_paths import ROOT
 
 from spacemanip_ros.bag.qos import make_profile
 from spacemanip_ros.bag.reader import read_bag
@@ -35,8 +36,6 @@ from spacemanip_ros.bag.topics import CONTRACT_TOPICS
 from spacemanip_ros.bag.writer import BagWriteError, BagWriter
 from spacemanip_ros.tools import main as main_job
 
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parent
 LIMIT = 150 * 1024
 ROOT_ONLY = pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root")
 
@@ -178,7 +177,7 @@ def test_run_scenario_and_main_fail_on_lost_recording(tmp_path: Path, domain: in
     with small_disk(out / "bag"):
         proc = subprocess.run([sys.executable, "-m", "spacemanip_ros.tools.run_scenario",
                                "trapezoid", "--output", str(out), "--duration", "4"],
-                              cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+                              cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
         assert proc.returncode == 1, proc.stdout + proc.stderr
         assert re.search(r"recorder exited with 1: the bag \S+ is INCOMPLETE", proc.stderr)
         log = (out / "recorder.log").read_text()

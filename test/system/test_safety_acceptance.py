@@ -11,13 +11,13 @@ import os
 
 import numpy as np
 import pytest
+from support_paths import DATA
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF
 from spacemanip_ros.tools.safety_report import comparison_runs, reconverge_time, safety_section
 
 pytestmark = pytest.mark.slow
-HERE = os.path.dirname(os.path.abspath(__file__))
 VARIANTS = {"corrected": {}, "printed": {"feedforward": "paper"}, "nominal": "nominal"}
 
 
@@ -94,7 +94,7 @@ def test_safety_off_is_the_papers_law_as_before():
     (peak 48.7 Nm) and 1e-12 m on the output pose, far below any change of the law (the safe
     law differs from it by 0.1 Nm, below) and far above rounding (1e-16 Nm measured).
     """
-    before = np.load(os.path.join(HERE, "data", "paper_law_10_2_1.npz"))
+    before = np.load(os.path.join(DATA, "paper_law_10_2_1.npz"))
     r = _run("trapezoid", safety="off")
     assert r.tau.shape == before["tau"].shape and r.ee_pose.shape == before["ee_pose"].shape
     np.testing.assert_allclose(r.tau, before["tau"], rtol=0, atol=1e-9)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support_paths import DATA
 
 import spacemanip_ros as sm
 from spacemanip_ros.tools.report import singularity_rows, trapezoid_rows
@@ -46,7 +47,7 @@ def test_10_2_1_numbers_are_of_the_papers_order(trapezoid):
 
 
 #: Section 10.2's results text, quoted from the paper (header: where from).
-EXCERPT = Path(__file__).with_name("data") / "paper_section10_2.txt"
+EXCERPT = Path(DATA) / "paper_section10_2.txt"
 #: The full paper, where it lies beside the repository (the project's shared seed folder).
 PAPER = next((p for d in Path(__file__).resolve().parents
               for p in sorted((d / "shared" / "seed").glob("*.txt"))), None)

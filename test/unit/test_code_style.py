@@ -6,7 +6,8 @@ import subprocess
 import sys
 import tomllib
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from support_paths import ROOT
+
 SCRIPTS = sorted(os.path.relpath(p, ROOT)
                  for p in glob.glob(os.path.join(ROOT, "scripts", "*.py")))
 TARGETS = ["spacemanip_ros", "test", "benchmarks", "examples", "launch", "setup.py", *SCRIPTS]

@@ -16,8 +16,8 @@ import subprocess
 import sys
 
 import pytest
+from support_paths import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PKG = os.path.join(ROOT, "spacemanip_ros")
 LAYERS = ("core", "nodes", "bag", "tools")  # each may import only the ones before it
 #: ROS client modules core must not need (ament_index_python, a pure file lookup, is allowed).

@@ -13,9 +13,9 @@ import glob
 import os
 import re
 
-from spacemanip_ros.core.control import TELEMETRY_FIELDS
+from support_paths import ROOT
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from spacemanip_ros.core.control import TELEMETRY_FIELDS
 
 
 def _read(relpath: str) -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import central_difference
+from support_numerics import central_difference
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C

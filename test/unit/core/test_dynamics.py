@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import assert_close_rel, central_difference, random_state, richardson
+from support_numerics import assert_close_rel, central_difference, random_state, richardson
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dynamics import (

@@ -21,9 +21,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import yaml
-from conftest import fuzz_budget
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support_numerics import fuzz_budget
 
 from spacemanip_ros.core.errors import ScenarioError, SpacemanipError, URDFError
 from spacemanip_ros.core.robot import config_path, load_robot

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import central_difference, random_state
+from support_numerics import central_difference, random_state
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.base_state import (

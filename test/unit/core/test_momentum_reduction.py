@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import assert_close_rel, central_difference, random_state
+from support_numerics import assert_close_rel, central_difference, random_state
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.dynamics import spatial_jacobian_partials

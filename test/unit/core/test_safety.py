@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import central_difference
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support_numerics import central_difference
+from support_paths import ROOT
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
@@ -25,7 +26,6 @@ from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GAINS = {"kp": 60.0, "kd": 15.0, "ki": 10.0}
 
 

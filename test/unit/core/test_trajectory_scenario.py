@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import central_difference
+from support_numerics import central_difference
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.lie import exp_se3_general, inv_se3, vee6

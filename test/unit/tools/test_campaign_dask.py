@@ -13,12 +13,11 @@ import sys
 
 import pytest
 from support_campaigns import SHORT, tables_equal
+from support_paths import ROOT
 
 from spacemanip_ros.tools import campaign
 
 distributed = pytest.importorskip("distributed")
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _env() -> dict:
