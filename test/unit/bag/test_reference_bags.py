@@ -24,6 +24,10 @@ from spacemanip_ros.tools.resimulate import resimulate
 
 BAGS = os.path.join(ROOT, "bags")
 SCENARIOS = ("trapezoid", "singularity", "singularity_return")
+#: Re-simulating a bag takes 1-5 s: the fast run keeps singularity (the paper's law's bag), the
+#: other two are ``slow`` (integration/test_reference_bags_reproduced.py reruns them over DDS).
+RESIMULATED = [pytest.param("trapezoid", marks=pytest.mark.slow), "singularity",
+               pytest.param("singularity_return", marks=pytest.mark.slow)]
 
 
 def _counts(bag: str) -> dict:
@@ -47,7 +51,7 @@ def test_reference_bag_is_small_and_read_by_rosbags(name):
     assert seen == _counts(bag) and len(seen) == 10
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", RESIMULATED)
 def test_reference_bag_resimulates_exactly_and_equals_offline(name):
     bag = os.path.join(BAGS, name)
     scen = sm.load_scenario(name)

@@ -90,7 +90,8 @@ def test_zero_dynamics_leave_the_plant_bit_identical(robot):
 
 
 @pytest.mark.parametrize("armature", [None, ARMATURE], ids=["bare", "armature"])
-@pytest.mark.parametrize("dynamics", ["numba", "numpy", "paper"])
+@pytest.mark.parametrize("dynamics", ["numba", pytest.param("numpy", marks=pytest.mark.slow),
+                                      pytest.param("paper", marks=pytest.mark.slow)])
 def test_energy_lost_equals_dissipated_power(dynamics, armature):
     """
     Zero arm torque: the kinetic energy lost equals the power dissipated in the joints.
@@ -98,6 +99,9 @@ def test_energy_lost_equals_dissipated_power(dynamics, armature):
     ``dK/dt = -dq . (d dq + f tanh(dq / v_f))``. The kinetic energy lost over the run equals the
     integral of that power (Simpson's rule on 1 ms samples, error ~1e-12 relative); momentum
     stays conserved (the dissipation is internal). With armature, ``K`` includes the rotors'.
+    The numpy and paper routes are ``slow`` (2-4 s each); the fast run keeps the same balance on
+    the plant's default route (numba), and test_fast_backends_agree_with_paper_over_a_step ties
+    the routes together.
     """
     robot = robot_with_dynamics(DAMPING, FRICTION, armature)
     rng = np.random.default_rng(11)

@@ -118,8 +118,14 @@ def test_a_base_centre_of_mass_offset_is_refused_and_the_wildcard_skips_the_base
 
 # ---- the shipped table3_masses ---------------------------------------------------------------
 
+@pytest.mark.slow
 def test_table3_masses_draws_every_plant_within_20_percent_of_the_estimate(scenario):
-    """The file's width argument: Table 3 lies inside the box, and every draw does too."""
+    """
+    The file's width argument: Table 3 lies inside the box, and every draw does too.
+
+    ``slow`` (300 robots built, ~3 s): the fast run keeps test_campaign.py's
+    test_mass_inertia_and_com_dispersions_act_as_stated (a draw scales the masses as stated).
+    """
     spec = load_dispersions("table3_masses", scenario.plant_robot())
     assert spec.nominal_plant == "controller"
     ctrl = scenario.controller_robot()
@@ -135,8 +141,13 @@ def test_table3_masses_draws_every_plant_within_20_percent_of_the_estimate(scena
     assert count == 300 and 0.8 <= lo < 0.81 and 1.19 < hi <= 1.2, (lo, hi)
 
 
+@pytest.mark.slow
 def test_the_same_factors_about_the_plant_reach_far_beyond_the_paper(scenario):
-    """Scaling Table 3 by U(0.8, 1.2), as the file did, gives ratios to the estimate ~0.65-1.43."""
+    """
+    Scaling Table 3 by U(0.8, 1.2), as the file did, gives ratios to the estimate ~0.65-1.43.
+
+    ``slow`` (300 robots built, ~3 s), as the test above.
+    """
     spec = load_dispersions("table3_masses", scenario.plant_robot())
     ctrl = scenario.controller_robot()
     ratios = []
