@@ -19,7 +19,7 @@ the campaign's success rate and what the variant costs on the paper's scenarios:
 Per variant: the campaign (a dispersion file, N runs, seed S, success as the file defines it),
 then 10.2.1 (final error, x undershoot, max |tau|), 10.2.2 (completes, max |tau|, max |dq|) and
 ``singularity_return`` (error to the start at 8 s, max |tau| after 3 s), and which bounds of
-``test/test_safety_acceptance.py`` it breaks: its 11 runs (the three scenarios with the
+``test/system/test_safety_acceptance.py`` it breaks: its 11 runs (the three scenarios with the
 corrected and printed feedforward and the nominal plant, and the 0.5x / 1.5x time-scaled
 10.2.2 and return).
 
@@ -163,7 +163,7 @@ def late_torque(res: ClosedLoopResult) -> float:
 
 
 def acceptance_failures(variant: str) -> list[str]:
-    """Return the bounds of test/test_safety_acceptance.py the variant breaks (empty: none)."""
+    """Return the bounds of test/system/test_safety_acceptance.py it breaks (empty: none)."""
     back = sm.load_scenario("singularity_return")
     failed = []
     for acc in ("corrected", "printed", "nominal"):

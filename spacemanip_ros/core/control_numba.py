@@ -8,7 +8,7 @@ SR-inverse (126, plus sign) and the feedback linearization (95) — in one compi
 numpy version spends ~200 µs in the overhead of ~80 small array calls, this one ~10 µs. Its
 arithmetic is that of the earlier releases (``safety="off"`` reproduces them bit for bit); the
 safe law has its own allocation-free kernel (:mod:`~spacemanip_ros.core.control_safe_numba`).
-Tested against the numpy version (``test/test_control.py``).
+Tested against the numpy version (``test/unit/core/test_control.py``).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ decomposed by cyclic Jacobi rotations (``Q diag(e) Q^T``), which give ``w`` (``s
 ``sigma_min``, the damped inverse ``Q diag(1/(e + lambda)) Q^T`` and the self-motion speed in one
 pass. The paper's law keeps its own kernel (:mod:`~spacemanip_ros.core.control_numba`), whose
 arithmetic must stay bit-identical to the earlier releases. Tested against the numpy reference
-(``test/test_control.py``).
+(``test/unit/core/test_control.py``).
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ The simulator's stepping rule, without ROS: when a step is taken, and with which
   lockstep.
 
 The simulator node feeds it wall times (``time.monotonic()``) and acts on its answers
-(publish, step the plant, log, diagnose); tested in process (``test/test_stepping.py``).
+(publish, step the plant, log, diagnose); tested in process (``test/unit/nodes/test_stepping.py``).
 """
 
 from __future__ import annotations

@@ -4,7 +4,10 @@ The README and docs/ say what is published and refer only to documents that exis
 - the ``/controller/telemetry`` label order in ``docs/nodes.md`` is the order the controller
   publishes (``t`` then :data:`TELEMETRY_FIELDS`);
 - every referenced document (``docs/*.md``, ``UPPERCASE.md``) in the README, ``docs/*.md``,
-  ``CHANGELOG.md``, the package sources and the shipped configuration exists in the repository.
+  ``CHANGELOG.md``, the package sources and the shipped configuration exists in the repository;
+- every test file named (``test/<tier>/.../test_*.py``, ``test/support/...``) in the README,
+  CONTRIBUTING.md, ``setup.cfg``, ``docs/*.md``, the package sources, ``benchmarks/`` and
+  ``scripts/`` exists (CHANGELOG.md keeps the paths of its time).
 """
 
 from __future__ import annotations
@@ -68,3 +71,19 @@ def test_layout_map_lists_every_module() -> None:
                     if f.endswith(".py") and f != "__init__.py"
                     and not re.search(rf"^\s+{re.escape(f)}\s", text, re.M)]
     assert not missing, f"docs/layout.md lacks {missing}"
+
+
+def test_referenced_test_files_exist() -> None:
+    """A test or support file named in the docs or the sources exists (the tiers moved them)."""
+    pattern = re.compile(r"\btest/[\w/*]+\.py\b")
+    paths = [os.path.join(ROOT, p) for p in ("README.md", "CONTRIBUTING.md", "setup.cfg")]
+    paths += glob.glob(os.path.join(ROOT, "docs", "*.md"))
+    for folder in ("spacemanip_ros", "benchmarks", "scripts"):
+        paths += glob.glob(os.path.join(ROOT, folder, "**", "*.py"), recursive=True)
+        paths += glob.glob(os.path.join(ROOT, folder, "**", "*.md"), recursive=True)
+    missing = []
+    for path in sorted(paths):
+        with open(path, encoding="utf-8") as f:
+            missing += [(os.path.relpath(path, ROOT), ref) for ref in pattern.findall(f.read())
+                        if not glob.glob(os.path.join(ROOT, ref))]
+    assert not missing, missing

@@ -80,7 +80,7 @@ def test_every_test_module_is_in_one_tier_and_support_code_in_support() -> None:
 
 
 def test_every_tier_has_tests() -> None:
-    tiers = {tier_of(p) for p in TEST_MODULES}
+    tiers = {tier_of(p) for p in TEST_MODULES} - {None}
     assert tiers == set(TIERS), f"tiers without test modules: {set(TIERS) - tiers}"
 
 
