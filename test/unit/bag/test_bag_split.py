@@ -41,9 +41,17 @@ N = 80
 SIZE = 30000
 
 
-@pytest.mark.parametrize("options", [{"max_bag_size": SIZE}, {"max_bag_duration": 0.3}],
-                         ids=["size", "duration"])
+@pytest.mark.parametrize("options", [
+    pytest.param({"max_bag_size": SIZE}, id="size"),
+    pytest.param({"max_bag_duration": 0.3}, id="duration", marks=pytest.mark.slow)])
 def test_split_bag_layout_metadata_and_no_loss_at_splits(tmp_path: Path, options: dict) -> None:
+    """
+    A split bag: its files and metadata as rosbag2 lays them out, no message lost at a split.
+
+    Split by duration is ``slow`` (about 1 s; its bound on each file's span runs in the full
+    suite only); the quick check keeps the split by size (the same layout, metadata and no-loss
+    checks).
+    """
     bag_dir = tmp_path / "run"
     bag = write_bag(bag_dir, N, **options)
     names = sorted(p.name for p in bag_dir.glob("*.mcap"))

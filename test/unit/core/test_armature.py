@@ -78,9 +78,13 @@ def test_routes_agree_with_armature(robots, seed):
             assert np.abs(terms.h - ref_terms.h).max() < 1e-10, route
 
 
-@pytest.mark.parametrize("route", ["numba", "numpy"])
+@pytest.mark.parametrize("route", ["numba", pytest.param("numpy", marks=pytest.mark.slow)])
 def test_free_motion_with_armature_conserves_momentum_and_energy(route):
-    """Zero torque for 1 s: momentum (eq. 65) to 1e-10 and energy with the rotors to 1e-9."""
+    """
+    Zero torque for 1 s: momentum (eq. 65) to 1e-10 and energy with the rotors to 1e-9.
+
+    The numpy route is ``slow`` (about 1 s); the quick check keeps the numba route.
+    """
     robot = load_robot(masses="table3", armature=ARMATURE)
     phi, dphi, _ = _state(robot, 5)
     plant = Plant(robot, phi, dphi, substep=1e-3, dynamics=route)
@@ -157,8 +161,14 @@ def _bits(model, robot, seed):
     return b"".join(a.tobytes() for a in arrays)
 
 
-@pytest.mark.parametrize("route", ROUTES)
+@pytest.mark.parametrize("route", [pytest.param("paper", marks=pytest.mark.slow), "numpy",
+                                   "numba"])
 def test_zero_armature_is_bit_identical(robot, route):
+    """
+    A zero armature (array, mapping, empty mapping) gives the same bits as none, on each route.
+
+    The paper's route is ``slow`` (about 1 s); the quick check keeps the numpy and numba routes.
+    """
     zero = dict.fromkeys(robot.arm_joint_names, 0.0)
     for same in (load_robot(armature=np.zeros(robot.n_arm)), load_robot(armature=zero),
                  load_robot(armature={})):

@@ -22,8 +22,9 @@ def _torque(t):
     return TAU_SCALE * np.sin(3.0 * t + np.arange(7))
 
 
-@pytest.mark.parametrize("route", ["fast", "paper"])
+@pytest.mark.parametrize("route", ["fast", pytest.param("paper", marks=pytest.mark.slow)])
 def test_projected_rk4_conserves_momentum_to_rounding(robot_true, route):
+    """Projected RK4 keeps eq. 65's momentum to rounding (paper route ``slow``; fast stays)."""
     phi, dphi = _start(robot_true)
     plant = sm.Plant(robot_true, phi, dphi, substep=2e-3, dynamics=route)
     mu0 = plant.mu.copy()
