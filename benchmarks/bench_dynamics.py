@@ -30,11 +30,11 @@ import scipy
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "test"))
+                                "test", "support"))
 
 from chain_urdf import load_chain
+from support_robots import pinocchio_model
 from test_armature import ARMATURE
-from test_pinocchio import pinocchio_model
 
 from spacemanip_ros.core.fast import BACKENDS, FastModel
 from spacemanip_ros.core.integrator import make_rk4_step

@@ -2,13 +2,14 @@
 A Pinocchio-based reference of the controller step: the same law on terms from Pinocchio.
 
 :class:`PinocchioTerms` computes the feedback linearization's terms
-(:class:`~spacemanip_ros.core.terms.ControlTerms`) from Pinocchio's rigid-body quantities of the
-same URDF (the base as six explicit joints in the paper's order,
-``test/support_robots.py: pinocchio_model``): the full mass matrix (CRBA), the Coriolis matrix
-with ``dM/dt = C + C^T``, the base's spatial (``WORLD``) Jacobian and the output frame's body
-(``LOCAL``) Jacobian with their time derivatives; the momentum reduction (eqs. 65, 68–73,
-84–92) is then numpy on those, as the paper writes it. No code of the package's dynamics
-routes is used, so it is an independent check of both (``test/test_pinocchio_controller.py``).
+(:class:`~spacemanip_ros.core.terms.ControlTerms`) from Pinocchio's rigid-body quantities of
+the same URDF (the base as six explicit joints in the paper's order,
+``test/support/support_robots.py: pinocchio_model``): the full mass matrix (CRBA), the Coriolis
+matrix with ``dM/dt = C + C^T``, the base's spatial (``WORLD``) Jacobian and the output frame's
+body (``LOCAL``) Jacobian with their time derivatives; the momentum reduction (eqs. 65, 68–73,
+84–92) is then numpy on those, as the paper writes it. No code of the package's dynamics routes
+is used, so it is an independent check of both
+(``test/unit/core/test_pinocchio_controller.py``).
 
 :class:`PinocchioController` is :class:`~spacemanip_ros.core.control.WorkspaceController` with
 these terms and the package's numpy law (:func:`~spacemanip_ros.core.control.control_law`):
@@ -24,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "test"))
+                                "test", "support"))
 
 from support_robots import pinocchio_model
 

@@ -13,7 +13,8 @@ The controller's answering rule, without ROS: which command answers which joint 
   with ``sync: exact``, references of other stamps than the state's are said once per node.
 
 The controller node feeds it stamps (integer ns) and wall times (``time.monotonic()``) and acts
-on its answers (publish, log, diagnose); tested in process (``test/test_controller_answers.py``).
+on its answers (publish, log, diagnose); tested in process
+(``test/unit/nodes/test_controller_answers.py``).
 """
 
 from __future__ import annotations

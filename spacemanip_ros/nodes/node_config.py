@@ -6,7 +6,7 @@ Every parameter that defaults to the scenario's value is resolved by the one rul
 default). ``None`` is the only "unset": a list parameter given empty is unset too, and a list
 of one number is a scalar (one gain for every axis, one limit for every joint). The node reads
 its ``ParamTable.values`` (a plain dict) into these frozen dataclasses and builds its core
-objects from them; tested in process (``test/test_node_config.py``).
+objects from them; tested in process (``test/unit/nodes/test_node_config.py``).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ The simulator's run, without ROS: when it may start, how a step goes, what it re
 
 The simulator node feeds it what the graph shows, wall times (``time.monotonic()``) and the
 plant's checks, and acts on its answers (log, diagnose, stop); the stepping rule itself is
-:class:`.stepping.Stepper`. Tested in process (``test/test_sim_run.py``).
+:class:`.stepping.Stepper`. Tested in process (``test/unit/nodes/test_sim_run.py``).
 """
 
 from __future__ import annotations

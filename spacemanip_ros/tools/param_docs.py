@@ -2,11 +2,11 @@
 Write ``docs/parameters.md``, the parameter reference, from the nodes' parameter tables.
 
 ``python -m spacemanip_ros.tools.param_docs`` regenerates it; ``--check`` only compares and
-exits 1 when the file differs (``test/test_parameter_docs.py`` does the same). The tables are
-the ones each node executable's ``--help`` prints (:func:`spacemanip_ros.nodes.process.usage`):
-the ``PARAMS`` list its ``main()`` passes to ``run_node`` (``nodes/param_tables.py``), and its
-module docstring's first paragraph; ``frame_prefix``'s default is shown as a node without a
-namespace has it.
+exits 1 when the file differs (``test/unit/tools/test_parameter_docs.py`` does the same). The
+tables are the ones each node executable's ``--help`` prints
+(:func:`spacemanip_ros.nodes.process.usage`): the ``PARAMS`` list its ``main()`` passes to
+``run_node`` (``nodes/param_tables.py``), and its module docstring's first paragraph;
+``frame_prefix``'s default is shown as a node without a namespace has it.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ HEADER = f"""\
 
 <!-- Generated from the nodes' parameter tables; do not edit by hand. Regenerate with
      {COMMAND}
-     (test/test_parameter_docs.py fails when this file differs from the tables). -->
+     (test/unit/tools/test_parameter_docs.py fails when this file differs from the tables). -->
 
 Every parameter of the three node executables, from the same tables that declare them (and
 that `ros2 run spacemanip_ros <node> --help` prints). How the scenario and the parameters
