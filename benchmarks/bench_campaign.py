@@ -2,8 +2,8 @@
 Cost of dispersion campaigns (figures, not assertions).
 
 Prints: one offline 10.2.1 run with ``table3_masses`` draws — its real-time factor and the
-per-run breakdown (controller steps, plant steps, trajectory sampling, set-up of the dispersed
-plant/controller, metrics, the rest of the loop = glue); the offline loop's cost per step
+per-run breakdown (controller steps, plant steps, set-up of the dispersed plant/controller,
+metrics, the rest of the loop = glue, trajectory sampling included); the offline loop's cost per step
 against its parts (controller step + plant sub-steps, timed interleaved without the loop's
 bookkeeping), with cached trajectory samples (campaigns) and with a trajectory sampled afresh
 (``run_scenario``); then the campaign throughput in runs/s per worker for 1 and 2 local workers
@@ -68,7 +68,6 @@ def breakdown(count: int) -> None:
     spent: dict = defaultdict(float)
     _timed(WorkspaceController, "step", "controller", spent)
     _timed(Plant, "step", "plant", spent)
-    _timed(dispersion.SampledTrajectory, "sample", "trajectory (cached samples)", spent)
     _timed(closed_loop, "run_closed_loop", "loop", spent)
     _timed(campaign_report, "run_metrics", "metrics", spent)
     dispersion.run_closed_loop = closed_loop.run_closed_loop  # imported there by name
@@ -78,12 +77,12 @@ def breakdown(count: int) -> None:
         simulated += res.t.size * scen.dt
     total = time.perf_counter() - t0
     loop = spent.pop("loop")
-    glue = loop - spent["controller"] - spent["plant"] - spent["trajectory (cached samples)"]
+    glue = loop - spent["controller"] - spent["plant"]
     print(f"offline single run ({count} draws of {DISPERSIONS}, {simulated / count:.2f} s "
           f"simulated each): {1e3 * total / count:.1f} ms per run, "
           f"{simulated / total:.0f}x real time")
     parts = dict(spent)
-    parts["loop glue (bookkeeping in run_closed_loop)"] = glue
+    parts["loop glue (bookkeeping in run_closed_loop, cached samples)"] = glue
     parts["set-up (dispersed plant, controller, draw)"] = total - loop - spent["metrics"]
     for name, sec in parts.items():
         print(f"  {name:<45} {1e3 * sec / count:7.2f} ms/run  {100 * sec / total:5.1f} %")
@@ -93,8 +92,8 @@ def loop_ratio(repeats: int) -> None:
     """Print the offline loop's cost per step against its parts' (controller + plant steps)."""
     scen = load_scenario(SCENARIO)
     g0 = forward_kinematics(scen.controller_robot(), scen.phi0)
-    cached = dispersion.SampledTrajectory(scen.make_trajectory(g0))
-    refs = [cached.sample(k * scen.dt) for k in range(scen.n_steps)]
+    cached = closed_loop.sample_run(scen.make_trajectory(g0), scen.dt, scen.n_steps)
+    refs = [cached[k] for k in range(scen.n_steps)]
     for label, traj in (("cached samples (campaigns)", cached),
                         ("sampled afresh (run_scenario)", scen.make_trajectory(g0))):
         loop, parts = [], []

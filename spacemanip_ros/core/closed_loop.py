@@ -6,7 +6,9 @@ zero-order hold.
 
 Semantics (the lockstep node set reproduces them): ``t_k = k dt`` for ``k = 0 .. K-1``;
 ``ref_k = traj(t_k)``; ``tau_k = controller(phi_k, dphi_k, ref_k)``; the plant then integrates
-``dt`` holding ``tau_k``.
+``dt`` holding ``tau_k``. The references of all ``K`` instants are sampled in one vectorised
+call before the first step (:meth:`~spacemanip_ros.core.trajectory.Trajectory.samples`, the same
+numbers as instant by instant), and every step writes into arrays allocated once.
 
 A run stops early, with ``stopped`` saying why, when the plant state is no longer finite or
 an arm joint exceeds its URDF velocity limit (a real arm's speed protection would trip; past it
@@ -25,7 +27,7 @@ from .kinematics import forward_kinematics
 from .measurement import SensorActuator
 from .plant import Plant
 from .scenario import Scenario
-from .trajectory import Trajectory
+from .trajectory import References, Trajectory
 
 
 @dataclass
@@ -61,53 +63,63 @@ class ClosedLoopResult:
 _telemetry_of = operator.itemgetter(*TELEMETRY_FIELDS)
 
 
-def _empty_result(n_steps: int, n: int, m: int, dt: float,
+def _empty_result(refs: References, n: int, m: int, dt: float,
                   name: str) -> tuple[ClosedLoopResult, np.ndarray]:
     """
-    Return the arrays of a run of ``n_steps`` instants, allocated once, and its telemetry.
+    Return the arrays of a run over the instants of ``refs``, allocated once, and its telemetry.
 
-    The telemetry is one (fields, K) array whose rows are the result's per-field arrays, so
-    that a step writes all its fields at once.
+    The references are copied in. The telemetry is one (K, fields) array whose columns are the
+    result's per-field arrays, so that a step writes all its fields at once (one row).
     """
-    K = n_steps
-    tel = np.empty((len(TELEMETRY_FIELDS), K))
+    K = len(refs)
+    tel = np.empty((K, len(TELEMETRY_FIELDS)))
     return ClosedLoopResult(
         t=np.arange(K) * dt, phi=np.empty((K, n)), dphi=np.empty((K, n)), tau=np.empty((K, m)),
         tau_demand=np.empty((K, m)), ee_pose=np.empty((K, 4, 4)), ee_twist=np.empty((K, 6)),
-        ref_pose=np.empty((K, 4, 4)), ref_twist=np.empty((K, 6)), ref_accel=np.empty((K, 6)),
+        ref_pose=refs.pose.copy(), ref_twist=refs.twist.copy(), ref_accel=refs.accel.copy(),
         mu_true=np.empty((K, 6)), mu_estimate=np.empty((K, 6)),
-        telemetry=dict(zip(TELEMETRY_FIELDS, tel, strict=True)), name=name), tel
+        telemetry=dict(zip(TELEMETRY_FIELDS, tel.T, strict=True)), name=name), tel
 
 
-def run_closed_loop(plant: Plant, controller: WorkspaceController, trajectory: Trajectory,
-                    dt: float, n_steps: int, name: str = "",
-                    sensor: SensorActuator | None = None) -> ClosedLoopResult:
+def sample_run(trajectory: Trajectory, dt: float, n_steps: int) -> References:
+    """Return the references of a run's instants ``t_k = k dt``, ``k = 0 .. n_steps-1``."""
+    return trajectory.samples(np.arange(n_steps) * dt)
+
+
+def run_closed_loop(plant: Plant, controller: WorkspaceController,
+                    trajectory: Trajectory | References, dt: float, n_steps: int,
+                    name: str = "", sensor: SensorActuator | None = None) -> ClosedLoopResult:
     """
     Run ``n_steps`` control periods of ``dt`` and return every instant's arrays.
 
     Each step writes into the arrays allocated up front (:func:`_empty_result`), row ``k``.
 
+    :param trajectory: The reference, or its samples at the run's instants already
+        (:func:`sample_run`, e.g. shared by a campaign's runs; at least ``n_steps`` of them).
     :param sensor: Measurement and actuation models between plant and controller
         (:mod:`.measurement`); None: the controller sees the plant state, the plant gets the
         command. ``phi``/``dphi`` hold the true state, ``tau`` the command either way.
     """
-    out, tel = _empty_result(n_steps, plant.robot.n_dof, plant.robot.n_arm, dt, name)
+    refs = (trajectory if isinstance(trajectory, References)
+            else sample_run(trajectory, dt, n_steps))
+    if len(refs) < n_steps:
+        raise ValueError(f"{len(refs)} reference samples for {n_steps} steps")
+    refs = References(refs.pose[:n_steps], refs.twist[:n_steps], refs.accel[:n_steps])
+    out, tel = _empty_result(refs, plant.robot.n_dof, plant.robot.n_arm, dt, name)
+    out.mu_true[:] = plant.mu  # conserved: the plant projects every sub-step onto it
     for k in range(n_steps):
-        t_k = k * dt
-        ref = trajectory.sample(t_k)
         out.phi[k], out.dphi[k] = plant.phi, plant.dphi
         phi_m, dphi_m = ((plant.phi, plant.dphi) if sensor is None
                          else sensor.measure(k, plant.phi, plant.dphi))
-        tau, info = controller.step(phi_m, dphi_m, ref)
+        tau, info = controller.step(phi_m, dphi_m, refs[k])
         out.tau[k], out.tau_demand[k] = tau, info["tau_demand"]
         out.ee_pose[k], out.ee_twist[k] = info["g_out"], info["V_out"]
-        out.ref_pose[k], out.ref_twist[k], out.ref_accel[k] = ref.pose, ref.twist, ref.accel
-        out.mu_true[k], out.mu_estimate[k] = plant.mu, info["mu"]
-        tel[:, k] = _telemetry_of(info)  # every field in one write
+        out.mu_estimate[k] = info["mu"]
+        tel[k] = _telemetry_of(info)  # every field in one write
         plant.step(tau if sensor is None else sensor.actuate(tau), dt)
         reason = plant.out_of_range()
         if reason:
-            out.stopped, out.stopped_at = reason, t_k + dt
+            out.stopped, out.stopped_at = reason, k * dt + dt
             out.truncate(k + 1)
             break
     return out

@@ -26,14 +26,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .closed_loop import ClosedLoopResult, run_closed_loop
+from .closed_loop import ClosedLoopResult, run_closed_loop, sample_run
 from .control import WorkspaceController
 from .kinematics import forward_kinematics
 from .measurement import SIGMA_FIELDS, SensorActuator, SensorActuatorModel
 from .plant import Plant
 from .robot import RobotModel, load_robot
 from .scenario import Scenario
-from .trajectory import Reference, Trajectory
 
 LINK_FIELDS = ("mass_scale", "inertia_scale", "com_offset")
 #: Per-joint actuator fields (file key ``joints``): gain, offset [Nm], rotor inertia [kg m^2].
@@ -246,25 +245,6 @@ def initial_state(scenario: Scenario, draw: Draw) -> tuple[np.ndarray, np.ndarra
     return scenario.phi0 + draw.phi0_offset, scenario.dphi0 + draw.dphi0_offset
 
 
-class SampledTrajectory:
-    """
-    A trajectory sampled once and reused (read-only) by every run that starts at the same pose.
-
-    Sampling is pure Python and a third of an offline run's time.
-    """
-
-    def __init__(self, trajectory: Trajectory) -> None:
-        self.trajectory = trajectory
-        self._samples: dict[float, Reference] = {}
-
-    def sample(self, t: float) -> Reference:
-        """Return the reference at ``t`` (computed on first use)."""
-        ref = self._samples.get(t)
-        if ref is None:
-            ref = self._samples[t] = self.trajectory.sample(t)
-        return ref
-
-
 def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
              trajectories: dict | None = None, nominal_plant: str = "plant",
              controller: WorkspaceController | None = None,
@@ -279,8 +259,8 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
     kinematics), as the trajectory node does with the initial-state parameters.
 
     :param n_steps: Control periods to run (None: the scenario's).
-    :param trajectories: A cache ``{start pose bytes: SampledTrajectory}`` shared by the runs
-        of one scenario (None: sample afresh).
+    :param trajectories: A cache ``{(start pose bytes, steps): References}`` of the sampled
+        trajectories shared by the runs of one scenario (None: sample afresh).
     :param nominal_plant: The model the draw's mass properties multiply
         (:func:`nominal_plant_robot`).
     :param controller: The controller to run (None: a fresh ``scenario.make_controller()``).
@@ -290,16 +270,14 @@ def run_draw(scenario: Scenario, draw: Draw, n_steps: int | None = None,
     phi0, dphi0 = initial_state(scenario, draw)
     plant = Plant(robot, phi0, dphi0, scenario.substep, dynamics=scenario.plant_dynamics)
     g_start = forward_kinematics(scenario.controller_robot(), phi0)
-    if trajectories is None:
-        traj = scenario.make_trajectory(g_start)
-    else:
-        key = g_start.tobytes()
+    steps = scenario.n_steps if n_steps is None else n_steps
+    traj = scenario.make_trajectory(g_start)
+    if trajectories is not None:
+        key = (g_start.tobytes(), steps)
         if key not in trajectories:
-            trajectories[key] = SampledTrajectory(scenario.make_trajectory(g_start))
+            trajectories[key] = sample_run(traj, scenario.dt, steps)
         traj = trajectories[key]
     sensor = SensorActuator(draw.sensor, robot) if draw.sensor.active else None
     ctrl = scenario.make_controller() if controller is None else controller
-    result = run_closed_loop(plant, ctrl, traj, scenario.dt,
-                             scenario.n_steps if n_steps is None else n_steps, scenario.name,
-                             sensor)
+    result = run_closed_loop(plant, ctrl, traj, scenario.dt, steps, scenario.name, sensor)
     return result, robot

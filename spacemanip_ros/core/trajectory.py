@@ -7,6 +7,10 @@ follow in closed form and are mutually consistent (tested by numerical different
 
 * ``V^b = [R^T dp; R^T w_s]`` with ``w_s = r dsigma``  (the paper's ``bar V^b = g^-1 dg``, §8.2)
 * ``dV^b = [R^T ddp - w_b x (R^T dp); R^T dw_s]``.
+
+A trajectory is evaluated at many instants in one vectorised call (:meth:`Trajectory.samples`,
+how the offline loop samples a whole run before it starts); :meth:`Trajectory.sample` is the
+one-instant case of the same arithmetic.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lie import cross3, exp_so3, log_so3
+from .lie import hat3, log_so3
 
 
 @dataclass(frozen=True)
@@ -27,31 +31,68 @@ class Reference:
     accel: np.ndarray
 
 
-def _reference(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
-               sig: tuple) -> Reference:
-    """Assemble a Reference from position (p, dp, ddp) and fixed-axis rotation (sigma, ...)."""
+@dataclass(frozen=True)
+class References:
+    """Desired output states at ``K`` instants: pose (K, 4, 4), twist (K, 6), accel (K, 6)."""
+
+    pose: np.ndarray
+    twist: np.ndarray
+    accel: np.ndarray
+
+    def __len__(self) -> int:
+        return self.pose.shape[0]
+
+    def __getitem__(self, k: int) -> Reference:
+        """Return instant ``k`` (views of the rows, not copies)."""
+        return Reference(self.pose[k], self.twist[k], self.accel[k])
+
+
+def _body_frame(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Return ``R_k^T v_k`` for every row: R (K, 3, 3), v (K, 3) -> (K, 3)."""
+    return np.matmul(R.transpose(0, 2, 1), v[:, :, None])[:, :, 0]
+
+
+def _references(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
+                sig: tuple) -> References:
+    """
+    Assemble References from positions (p, dp, ddp; each (K, 3)) and a fixed-axis rotation.
+
+    ``sig`` is ``(sigma, dsigma, ddsigma)``, each (K,); ``R = exp(r~ sigma) R_0`` by Rodrigues'
+    formula (eq. 3), then the twist and acceleration of the module doc.
+    """
     p, v_s, a_s = dp
     s, ds, dds = sig
+    K = s.shape[0]
     norm = float(np.linalg.norm(axis))
-    R = exp_so3(axis / norm, norm * s) @ R0 if norm > 0.0 else R0
-    w_s, dw_s = axis * ds, axis * dds
-    v_b, w_b = R.T @ v_s, R.T @ w_s
-    pose = np.eye(4)
-    pose[:3, :3] = R
-    pose[:3, 3] = p0 + p
-    twist = np.concatenate([v_b, w_b])
-    accel = np.concatenate([R.T @ a_s - cross3(w_b, v_b), R.T @ dw_s])
-    return Reference(pose, twist, accel)
+    if norm > 0.0:
+        w_hat = hat3(axis / norm)
+        angle = (norm * s)[:, None, None]
+        R = (np.eye(3) + np.sin(angle) * w_hat + (1.0 - np.cos(angle)) * (w_hat @ w_hat)) @ R0
+    else:
+        R = np.broadcast_to(R0, (K, 3, 3))
+    w_s, dw_s = ds[:, None] * axis, dds[:, None] * axis
+    v_b, w_b = _body_frame(R, v_s), _body_frame(R, w_s)
+    pose = np.zeros((K, 4, 4))
+    pose[:, :3, :3] = R
+    pose[:, :3, 3] = p0 + p
+    pose[:, 3, 3] = 1.0
+    accel = np.concatenate([_body_frame(R, a_s) - np.cross(w_b, v_b), _body_frame(R, dw_s)],
+                           axis=1)
+    return References(pose, np.concatenate([v_b, w_b], axis=1), accel)
 
 
 class Trajectory:
-    """Base class: ``sample(t) -> Reference``; holds the last pose after ``duration``."""
+    """Base class: ``samples(t) -> References``; holds the last pose after ``duration``."""
 
     duration: float = 0.0
 
-    def sample(self, t: float) -> Reference:  # pragma: no cover - interface
-        """Return the reference at time ``t`` (seconds from the trajectory's start)."""
+    def samples(self, t: np.ndarray) -> References:  # pragma: no cover - interface
+        """Return the references at the times ``t`` (K,) (seconds from the start)."""
         raise NotImplementedError
+
+    def sample(self, t: float) -> Reference:
+        """Return the reference at time ``t`` (seconds from the trajectory's start)."""
+        return self.samples(np.array([float(t)]))[0]
 
 
 class Hold(Trajectory):
@@ -61,9 +102,11 @@ class Hold(Trajectory):
         self.pose = np.array(pose, dtype=float)
         self.duration = 0.0
 
-    def sample(self, t: float) -> Reference:
-        """Return the held pose with zero twist and acceleration."""
-        return Reference(self.pose.copy(), np.zeros(6), np.zeros(6))
+    def samples(self, t: np.ndarray) -> References:
+        """Return the held pose with zero twist and acceleration at every time."""
+        K = np.shape(t)[0]
+        return References(np.repeat(self.pose[None], K, axis=0), np.zeros((K, 6)),
+                          np.zeros((K, 6)))
 
 
 class BlendedTrapezoid:
@@ -94,7 +137,8 @@ class BlendedTrapezoid:
         self.end = (x, v)
 
     @staticmethod
-    def _within(tau: float, T: float, c0: float, c1: float) -> tuple[float, float, float]:
+    def _within(tau: float | np.ndarray, T: float, c0: float,
+                c1: float) -> tuple[float | np.ndarray, ...]:
         """Displacement, velocity change and acceleration ``tau`` into a segment from rest."""
         if c0 == c1:
             return 0.5 * c0 * tau * tau, c0 * tau, c0
@@ -105,23 +149,25 @@ class BlendedTrapezoid:
         pos = 0.5 * c1 * tau * tau + 0.5 * d * (0.5 * tau * tau + (1.0 - np.cos(k * tau)) / k ** 2)
         return pos, vel, acc
 
-    def __call__(self, t: float) -> tuple[float, float, float]:
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        Return ``(s, ds, dds)`` at time ``t``; at rest before 0 and after the end.
+        Return ``(s, ds, dds)`` at the times ``t`` (K,); at rest before 0 and after the end.
 
         Right-continuous at the acceleration steps (``dds(0) = +1``), so a controller sampling
         at ``t_k`` and holding sees the acceleration of the interval it holds over.
         """
-        if t < 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration:
-            return self.end[0], 0.0, 0.0
-        i = int(np.searchsorted([s[0] for s in self.starts], t, side="right")) - 1
-        t0, x0, v0 = self.starts[i]
-        T, c0, c1 = self.segments[i]
-        tau = t - t0
-        dx, dv, acc = self._within(tau, T, c0, c1)
-        return x0 + v0 * tau + dx, v0 + dv, acc
+        t = np.asarray(t, dtype=float)
+        s, ds, dds = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+        seg = np.searchsorted([st[0] for st in self.starts], t, side="right") - 1
+        inside = (t >= 0.0) & (t < self.duration)
+        for i, ((t0, x0, v0), (T, c0, c1)) in enumerate(zip(self.starts, self.segments,
+                                                             strict=True)):
+            m = inside & (seg == i)
+            tau = t[m] - t0
+            dx, dv, acc = self._within(tau, T, c0, c1)
+            s[m], ds[m], dds[m] = x0 + v0 * tau + dx, v0 + dv, acc
+        s[t >= self.duration] = self.end[0]
+        return s, ds, dds
 
 
 class Trapezoid(Trajectory):
@@ -155,18 +201,19 @@ class Trapezoid(Trajectory):
                                  f"{self.profile.duration}, got {return_time}")
             self.duration = return_time + self.profile.duration
 
-    def _s(self, t: float) -> tuple[float, float, float]:
+    def _s(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self.profile(t)
-        if self.return_time is None or t < self.return_time:
+        if self.return_time is None:
             return s
-        back = self.profile(t - self.return_time)
+        back = self.profile(t - self.return_time)  # 0 before return_time: s - 0 is s exactly
         return s[0] - back[0], s[1] - back[1], s[2] - back[2]
 
-    def sample(self, t: float) -> Reference:
-        """Return pose, body twist and body acceleration at ``t``, eqs. of the module doc."""
+    def samples(self, t: np.ndarray) -> References:
+        """Return pose, body twist and body acceleration at the times ``t`` (module doc)."""
         s = self._s(t)
-        dp = (self.a_lin * s[0], self.a_lin * s[1], self.a_lin * s[2])
-        return _reference(self.start[:3, 3], self.start[:3, :3], dp, self.a_ang, s)
+        dp = (s[0][:, None] * self.a_lin, s[1][:, None] * self.a_lin,
+              s[2][:, None] * self.a_lin)
+        return _references(self.start[:3, 3], self.start[:3, :3], dp, self.a_ang, s)
 
 
 def _quintic(T: float, x0: float, v0: float, x1: float) -> np.ndarray:
@@ -177,11 +224,16 @@ def _quintic(T: float, x0: float, v0: float, x1: float) -> np.ndarray:
     return np.concatenate([[x0, v0, 0.0], np.linalg.solve(A, b)])
 
 
-def _poly_eval(c: np.ndarray, t: float) -> tuple[float, float, float]:
-    powers = t ** np.arange(6)
-    d1 = np.arange(1, 6) * c[1:]
-    d2 = np.arange(2, 6) * np.arange(1, 5) * c[2:]
-    return float(c @ powers), float(d1 @ powers[:5]), float(d2 @ powers[:4])
+def _poly_eval(c: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the quintic ``c`` (ascending powers) and its two derivatives at ``t`` (K,).
+
+    Summed term by term in ascending order, so an instant's value does not depend on ``K``.
+    """
+    powers = [t ** j for j in range(6)]
+    return (sum(c[j] * powers[j] for j in range(6)),
+            sum((j * c[j]) * powers[j - 1] for j in range(1, 6)),
+            sum((j * (j - 1) * c[j]) * powers[j - 2] for j in range(2, 6)))
 
 
 class PoseMove(Trajectory):
@@ -212,28 +264,28 @@ class PoseMove(Trajectory):
         dist, angle = float(np.linalg.norm(dp)), float(np.linalg.norm(self.axis))
         T = max(min_duration, 1.875 * dist / v_max, np.sqrt(5.7735 * dist / a_max),
                 1.875 * angle / w_max, np.sqrt(5.7735 * angle / alpha_max))
+        v_bound = max(v_max, float(np.linalg.norm(v0)))  # a faster start only slows down
         for _ in range(60):
             coeffs = [_quintic(T, 0.0, v0[i], dp[i]) for i in range(3)]
             sig = _quintic(T, 0.0, 0.0, 1.0)
             ts = np.linspace(0.0, T, 101)
-            lin = np.array([[_poly_eval(c, t)[1:] for c in coeffs] for t in ts])  # (101, 3, 2)
-            ang = np.array([_poly_eval(sig, t)[1:] for t in ts]) * angle
-            v_bound = max(v_max, float(np.linalg.norm(v0)))  # a faster start only slows down
-            if (np.linalg.norm(lin[:, :, 0], axis=1).max() <= v_bound * (1 + 1e-9)
-                    and np.linalg.norm(lin[:, :, 1], axis=1).max() <= a_max * (1 + 1e-9)
-                    and np.abs(ang[:, 0]).max() <= w_max * (1 + 1e-9)
-                    and np.abs(ang[:, 1]).max() <= alpha_max * (1 + 1e-9)):
+            lin = np.array([_poly_eval(c, ts)[1:] for c in coeffs])  # (3, 2, 101)
+            _, w, alpha = _poly_eval(sig, ts)
+            if (np.linalg.norm(lin[:, 0], axis=0).max() <= v_bound * (1 + 1e-9)
+                    and np.linalg.norm(lin[:, 1], axis=0).max() <= a_max * (1 + 1e-9)
+                    and np.abs(w * angle).max() <= w_max * (1 + 1e-9)
+                    and np.abs(alpha * angle).max() <= alpha_max * (1 + 1e-9)):
                 break
             T *= 1.1
         self.coeffs, self.sigma, self.duration = coeffs, sig, T
         self.goal = goal
 
-    def sample(self, t: float) -> Reference:
-        """Return the move's reference at ``t`` (the goal at rest after ``duration``)."""
-        t = min(max(t, 0.0), self.duration)
-        vals = np.array([_poly_eval(c, t) for c in self.coeffs])  # (3, 3): p, dp, ddp
-        dp = (vals[:, 0], vals[:, 1], vals[:, 2])
-        return _reference(self.p0, self.R0, dp, self.axis, _poly_eval(self.sigma, t))
+    def samples(self, t: np.ndarray) -> References:
+        """Return the move's references at ``t`` (K,) (the goal at rest after ``duration``)."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        vals = np.array([_poly_eval(c, t) for c in self.coeffs])  # (3 axes, p/dp/ddp, K)
+        dp = (vals[:, 0].T, vals[:, 1].T, vals[:, 2].T)
+        return _references(self.p0, self.R0, dp, self.axis, _poly_eval(self.sigma, t))
 
 
 def plan_pose_move(ref_now: Reference, g_goal: np.ndarray, v_max: float = 0.1,
