@@ -206,6 +206,7 @@ def test_saturation_and_non_finite_input(robot):
 def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     """control_numba's kernel and the numpy reference fill the same output vector."""
     pytest.importorskip("numba")
+    from spacemanip_ros.core.control_numba import Scratch as PaperScratch  # noqa: PLC0415 - numba optional
     from spacemanip_ros.core.control_numba import control_law_kernel  # noqa: PLC0415 - numba optional
     from spacemanip_ros.core.control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - numba optional
 
@@ -233,8 +234,9 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
                             z_posture, *args, C._guard_vector(guards), w.m6, w.v6, w.vn, w.m6n,
                             b)
         else:
+            p = PaperScratch(7)
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], *args,
-                               b)
+                               p.m3, p.v3, p.v6, p.m6, p.vn, b)
         assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
     assert b[L.DAMPING] > 0.0  # the second case is damped
     assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp

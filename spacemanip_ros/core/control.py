@@ -292,21 +292,24 @@ def _numba_law() -> Callable | None:
     """Return the compiled control law (paper's or safe kernel), or None without numba."""
     if importlib.util.find_spec("numba") is None:
         return None
+    from .control_numba import Scratch as PaperScratch  # noqa: PLC0415 - optional dependency
     from .control_numba import control_law_kernel  # noqa: PLC0415 - optional dependency
     from .control_safe_numba import Scratch, safe_law_kernel  # noqa: PLC0415 - optional dependency
 
     scratch: dict[int, Scratch] = {}
+    paper_scratch: dict[int, PaperScratch] = {}
 
     def law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
             F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray,
             w_t: float, lambda0: float, literal: bool, guards: Guards | None,
             out: np.ndarray, z_posture: np.ndarray | None = None) -> None:
+        n = dq.shape[0]
         if guards is None:
+            p = paper_scratch.get(n) or paper_scratch.setdefault(n, PaperScratch(n))
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, ref.pose,
                                ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0,
-                               literal, out)
+                               literal, p.m3, p.v3, p.v6, p.m6, p.vn, out)
             return
-        n = dq.shape[0]
         w = scratch.get(n) or scratch.setdefault(n, Scratch(n))
         safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm,
                         w.zeros if z_posture is None else z_posture, ref.pose, ref.twist,
