@@ -2,8 +2,9 @@
 The vectorised sampler (``Trajectory.samples``) against the scalar sampler it replaced.
 
 The oracle below is the per-instant sampler of commit 5a87907, kept verbatim in its arithmetic
-(``_reference``, ``BlendedTrapezoid.__call__``, ``Trapezoid._s``, ``_poly_eval``,
-``PoseMove.sample`` and its duration search), evaluated on the new objects' constants. Every
+(``_reference``, ``BlendedTrapezoid`` and its segments, ``Trapezoid._s``, ``_poly_eval``,
+``PoseMove.sample`` and its duration search), evaluated on the new objects' inputs (segment
+lengths, start pose, quintic coefficients). Every
 shipped scenario, at every control instant, and goal moves planned from three instants of each:
 the numbers are bit-identical.
 """
@@ -38,16 +39,38 @@ def _old_reference(p0, R0, dp, axis, sig):
                         np.concatenate([R.T @ a_s - cross3(w_b, v_b), R.T @ dw_s]))
 
 
+def _old_within(tau, T, c0, c1):
+    if c0 == c1:
+        return 0.5 * c0 * tau * tau, c0 * tau, c0
+    k = np.pi / T
+    d = c0 - c1
+    acc = c1 + 0.5 * d * (1.0 + np.cos(k * tau))
+    vel = c1 * tau + 0.5 * d * (tau + np.sin(k * tau) / k)
+    pos = 0.5 * c1 * tau * tau + 0.5 * d * (0.5 * tau * tau + (1.0 - np.cos(k * tau)) / k ** 2)
+    return pos, vel, acc
+
+
+def _old_segments(prof):
+    """Return the segment starts ``(t, x, v)``, duration and end as the earlier code did."""
+    starts, t, x, v = [], 0.0, 0.0, 0.0
+    for T, c0, c1 in prof.segments:
+        starts.append((t, x, v))
+        xe, ve, _ = _old_within(T, T, c0, c1)
+        t, x, v = t + T, x + v * T + xe, v + ve
+    return starts, t, x
+
+
 def _old_profile(prof, t):
+    starts, duration, end = _old_segments(prof)
     if t < 0.0:
         return 0.0, 0.0, 0.0
-    if t >= prof.duration:
-        return prof.end[0], 0.0, 0.0
-    i = int(np.searchsorted([s[0] for s in prof.starts], t, side="right")) - 1
-    t0, x0, v0 = prof.starts[i]
+    if t >= duration:
+        return end, 0.0, 0.0
+    i = int(np.searchsorted([s[0] for s in starts], t, side="right")) - 1
+    t0, x0, v0 = starts[i]
     T, c0, c1 = prof.segments[i]
     tau = t - t0
-    dx, dv, acc = prof._within(tau, T, c0, c1)
+    dx, dv, acc = _old_within(tau, T, c0, c1)
     return x0 + v0 * tau + dx, v0 + dv, acc
 
 

@@ -47,18 +47,15 @@ class References:
         return Reference(self.pose[k], self.twist[k], self.accel[k])
 
 
-def _body_frame(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Return ``R_k^T v_k`` for every row: R (K, 3, 3), v (K, 3) -> (K, 3)."""
-    return np.matmul(R.transpose(0, 2, 1), v[:, :, None])[:, :, 0]
-
-
 def _references(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
                 sig: tuple) -> References:
     """
     Assemble References from positions (p, dp, ddp; each (K, 3)) and a fixed-axis rotation.
 
     ``sig`` is ``(sigma, dsigma, ddsigma)``, each (K,); ``R = exp(r~ sigma) R_0`` by Rodrigues'
-    formula (eq. 3), then the twist and acceleration of the module doc.
+    formula (eq. 3), then the twist and acceleration of the module doc (``R^T`` times each of
+    ``dp, w_s, ddp, dw_s``, one product per vector: a product of all four at once rounds
+    differently).
     """
     p, v_s, a_s = dp
     s, ds, dds = sig
@@ -70,15 +67,19 @@ def _references(p0: np.ndarray, R0: np.ndarray, dp: tuple, axis: np.ndarray,
         R = (np.eye(3) + np.sin(angle) * w_hat + (1.0 - np.cos(angle)) * (w_hat @ w_hat)) @ R0
     else:
         R = np.broadcast_to(R0, (K, 3, 3))
-    w_s, dw_s = ds[:, None] * axis, dds[:, None] * axis
-    v_b, w_b = _body_frame(R, v_s), _body_frame(R, w_s)
+    Rt = R.transpose(0, 2, 1)
+    body = np.empty((K, 12))
+    for j, vec in enumerate((v_s, ds[:, None] * axis, a_s, dds[:, None] * axis)):
+        body[:, 3 * j:3 * j + 3] = np.matmul(Rt, vec[:, :, None])[:, :, 0]
+    (v1, v2, v3), (w1, w2, w3) = body[:, :3].T, body[:, 3:6].T
+    body[:, 6] -= w2 * v3 - w3 * v2  # w_b x v_b (lie.cross3's formula)
+    body[:, 7] -= w3 * v1 - w1 * v3
+    body[:, 8] -= w1 * v2 - w2 * v1
     pose = np.zeros((K, 4, 4))
     pose[:, :3, :3] = R
     pose[:, :3, 3] = p0 + p
     pose[:, 3, 3] = 1.0
-    accel = np.concatenate([_body_frame(R, a_s) - np.cross(w_b, v_b), _body_frame(R, dw_s)],
-                           axis=1)
-    return References(pose, np.concatenate([v_b, w_b], axis=1), accel)
+    return References(pose, body[:, :6], body[:, 6:])
 
 
 class Trajectory:
@@ -132,21 +133,30 @@ class BlendedTrapezoid:
         for T, c0, c1 in self.segments:
             self.starts.append((t, x, v))
             xe, ve, _ = self._within(T, T, c0, c1)
-            t, x, v = t + T, x + v * T + xe, v + ve
+            t, x, v = t + T, x + v * T + float(xe), v + float(ve)
         self.duration = t
         self.end = (x, v)
+        #: Per segment (columns): start time, position and velocity, then duration, c0, c1.
+        self._table = np.array([st + sg for st, sg in zip(self.starts, self.segments,
+                                                           strict=True)]).T
 
     @staticmethod
-    def _within(tau: float | np.ndarray, T: float, c0: float,
-                c1: float) -> tuple[float | np.ndarray, ...]:
-        """Displacement, velocity change and acceleration ``tau`` into a segment from rest."""
-        if c0 == c1:
-            return 0.5 * c0 * tau * tau, c0 * tau, c0
+    def _within(tau: float | np.ndarray, T: float | np.ndarray, c0: float | np.ndarray,
+                c1: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return displacement, velocity change and acceleration ``tau`` into a segment from rest.
+
+        Elementwise over arrays of times and segment constants: both kinds (constant
+        acceleration, half-cosine blend) are evaluated and ``c0 == c1`` picks one.
+        """
+        flat = c0 == c1
         k = np.pi / T
-        d = c0 - c1  # accel = c1 + d (1 + cos(k tau)) / 2
-        acc = c1 + 0.5 * d * (1.0 + np.cos(k * tau))
-        vel = c1 * tau + 0.5 * d * (tau + np.sin(k * tau) / k)
-        pos = 0.5 * c1 * tau * tau + 0.5 * d * (0.5 * tau * tau + (1.0 - np.cos(k * tau)) / k ** 2)
+        d = c0 - c1  # blend: accel = c1 + d (1 + cos(k tau)) / 2
+        cos = np.cos(k * tau)
+        acc = np.where(flat, c0, c1 + 0.5 * d * (1.0 + cos))
+        vel = np.where(flat, c0 * tau, c1 * tau + 0.5 * d * (tau + np.sin(k * tau) / k))
+        pos = np.where(flat, 0.5 * c0 * tau * tau,
+                       0.5 * c1 * tau * tau + 0.5 * d * (0.5 * tau * tau + (1.0 - cos) / k ** 2))
         return pos, vel, acc
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -157,17 +167,14 @@ class BlendedTrapezoid:
         at ``t_k`` and holding sees the acceleration of the interval it holds over.
         """
         t = np.asarray(t, dtype=float)
-        s, ds, dds = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
-        seg = np.searchsorted([st[0] for st in self.starts], t, side="right") - 1
-        inside = (t >= 0.0) & (t < self.duration)
-        for i, ((t0, x0, v0), (T, c0, c1)) in enumerate(zip(self.starts, self.segments,
-                                                             strict=True)):
-            m = inside & (seg == i)
-            tau = t[m] - t0
-            dx, dv, acc = self._within(tau, T, c0, c1)
-            s[m], ds[m], dds[m] = x0 + v0 * tau + dx, v0 + dv, acc
-        s[t >= self.duration] = self.end[0]
-        return s, ds, dds
+        i = np.clip(np.searchsorted(self._table[0], t, side="right") - 1, 0, None)
+        t0, x0, v0, T, c0, c1 = self._table[:, i]
+        tau = t - t0
+        dx, dv, acc = self._within(tau, T, c0, c1)
+        after = t >= self.duration
+        rest = (t < 0.0) | after
+        s = np.where(rest, np.where(after, self.end[0], 0.0), x0 + v0 * tau + dx)
+        return s, np.where(rest, 0.0, v0 + dv), np.where(rest, 0.0, acc)
 
 
 class Trapezoid(Trajectory):
