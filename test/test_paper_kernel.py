@@ -21,6 +21,8 @@ from spacemanip_ros.core import control_layout as L
 from spacemanip_ros.core.lie import exp_se3_general
 
 numba = pytest.importorskip("numba")
+# The oracle is the earlier kernel as it was, with its products on non-contiguous slices.
+pytestmark = pytest.mark.filterwarnings("ignore::numba.NumbaPerformanceWarning")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
