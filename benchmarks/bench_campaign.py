@@ -3,8 +3,8 @@ Cost of dispersion campaigns (figures, not assertions).
 
 Prints: one offline 10.2.1 run with ``table3_masses`` draws — its real-time factor and the
 per-run breakdown (controller steps, plant steps, set-up of the dispersed plant/controller,
-metrics, the rest of the loop = glue, trajectory sampling included); the offline loop's cost per step
-against its parts (controller step + plant sub-steps, timed interleaved without the loop's
+metrics, the rest of the loop = glue, trajectory sampling included); the offline loop's cost per
+step against its parts (controller step + plant sub-steps, timed interleaved without the loop's
 bookkeeping), with cached trajectory samples (campaigns) and with a trajectory sampled afresh
 (``run_scenario``); then the campaign throughput in runs/s per worker for 1 and 2 local workers
 (``--vs PATH``: the same for another checkout, e.g. ``git worktree add /tmp/main-ref main``,
