@@ -33,8 +33,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
                                 "test", "support"))
 
 from chain_urdf import load_chain
-from support_robots import pinocchio_model
-from test_armature import ARMATURE
+from support_robots import ARMATURE, pinocchio_model
 
 from spacemanip_ros.core.fast import BACKENDS, FastModel
 from spacemanip_ros.core.integrator import make_rk4_step

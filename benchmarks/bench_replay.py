@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, "test")]
+sys.path[:0] = [ROOT, os.path.join(ROOT, "test", "support")]
 
-from test_bag_replay import JS_PERIOD, intervals_ms, make_bag, run_replay  # noqa: E402
+from support_bag_peers import run_replay  # noqa: E402
+from support_bags import JS_PERIOD, intervals_ms, make_bag  # noqa: E402
 
 
 def main() -> None:

@@ -221,19 +221,21 @@ def self_motion(J: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(max(e[0], 0.0))), float(np.sqrt(max(float(dq @ dq) - row, 0.0)))
 
 
-def posture_acceleration(q_error: np.ndarray, dq: np.ndarray, guards: Guards,
-                         out: np.ndarray) -> None:
+def posture_acceleration(q: np.ndarray, q_c: np.ndarray, dq: np.ndarray, k_c: float,
+                         d_c: float, q_error: np.ndarray, out: np.ndarray) -> None:
     """
     Write the posture task's joint acceleration ``z_c = -k_c (q - q_c) - d_c dq`` (eq. R1).
 
-    ``q_error`` is ``q - q_c``.
+    ``q_error`` receives ``q - q_c``, ``out`` the acceleration (the numpy reference of
+    :func:`~spacemanip_ros.core.control_safe_numba.posture_kernel`).
 
     The law adds it to the null-space acceleration of eq. (S3), so it acts through the damped
     projector ``1 - J◇ J*`` only: along the self-motion while ``lambda = 0`` (the output is
     untouched), and as a joint-space PD in the directions the damping gives up.
     """
-    np.multiply(q_error, -guards.posture_gain, out=out)
-    out -= guards.posture_damping * dq
+    np.subtract(q, q_c, out=q_error)
+    np.multiply(q_error, -k_c, out=out)
+    out -= d_c * dq
 
 
 def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
@@ -322,6 +324,15 @@ def _numba_law() -> Callable | None:
     return law
 
 
+def _numba_posture() -> Callable | None:
+    """Return the compiled posture task (eq. R1), or None without numba."""
+    if importlib.util.find_spec("numba") is None:
+        return None
+    from .control_safe_numba import posture_kernel
+
+    return posture_kernel
+
+
 @functools.lru_cache(maxsize=16)
 def _guard_vector(guards: Guards) -> np.ndarray:
     """Return the guards as the compiled kernel's parameter vector."""
@@ -402,6 +413,8 @@ class WorkspaceController:
         self.model: DynamicsModel = dynamics_model(robot, dynamics)
         self.dynamics = self.model.dynamics
         self.law = (_numba_law() if self.dynamics == "numba" else None) or control_law
+        self.posture_term = (_numba_posture() if self.dynamics == "numba" else None
+                             ) or posture_acceleration
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
         self.fixed_posture = None if posture is None else np.asarray(posture, dtype=float)
@@ -527,9 +540,9 @@ class WorkspaceController:
         if self.posture_on:
             if self.posture is None:
                 self.posture = q.copy()
-            q_error = np.subtract(q, self.posture, out=self._q_error)
-            z_posture = self._z_posture
-            posture_acceleration(q_error, dq, self.guards, z_posture)
+            q_error, z_posture = self._q_error, self._z_posture
+            self.posture_term(q, self.posture, dq, self.guards.posture_gain,
+                              self.guards.posture_damping, q_error, z_posture)
             posture_error = math.sqrt(float(q_error @ q_error))
         try:
             self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
@@ -575,7 +588,7 @@ class WorkspaceController:
         info["posture_error"] = posture_error
         disturbance = (np.zeros(self.robot.n_arm) if self.observer is None
                        else self.observer.estimate.copy())
-        info["disturbance_max"] = float(np.abs(disturbance).max())
+        info["disturbance_max"] = max(map(abs, disturbance.tolist()))
         info.update(disturbance=disturbance, saturated=sat, U=out[L.U:L.U + 6].copy(),
                     V_e=out[L.V_E:L.V_E + 6].copy(),
                     g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)

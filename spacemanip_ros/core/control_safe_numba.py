@@ -156,6 +156,15 @@ def _manipulability_gradient(J_b, G, Qg, eg, P, out):  # pragma: no cover - comp
 
 
 @_jit
+def posture_kernel(q, q_c, dq, k_c, d_c, q_error, z):  # pragma: no cover - compiled
+    """Write ``q - q_c`` and ``z_c = -k_c (q - q_c) - d_c dq`` (eq. R1) into ``q_error``, ``z``."""
+    for i in range(q.shape[0]):
+        e = q[i] - q_c[i]
+        q_error[i] = e
+        z[i] = -k_c * e - d_c * dq[i]
+
+
+@_jit
 def _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp, kd, ki, kp_inv, literal,
                        guards, m6, v6):  # pragma: no cover - compiled
     """

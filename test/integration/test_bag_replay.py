@@ -13,38 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import support_bags as sup
 from support_bag_peers import run_replay
-
-from spacemanip_ros.bag.qos import make_profile
-from spacemanip_ros.bag.topics import CONTRACT_TOPICS
-from spacemanip_ros.bag.writer import BagWriter
-
-T0 = 1_700_000_000_000_000_000
-JS_PERIOD = 40_000_000   # ns between /joint_states messages in the bag
-N_JS, N_POSE = 30, 15    # /ee/pose every 80 ms
-
-
-def make_bag(bag_dir: Path) -> list[tuple[str, int, bytes]]:
-    """Write the bag to replay; return its (topic, log_time, payload) in log-time order."""
-    rows = []
-    with BagWriter(bag_dir, chunk_size=4096) as bag:
-        for topic in ("/joint_states", "/ee/pose"):
-            bag.add_topic(topic, CONTRACT_TOPICS[topic], [make_profile()])
-        for i in range(N_JS):
-            items = [("/joint_states", i, T0 + i * JS_PERIOD)]
-            if i % 2 == 0:
-                items.append(("/ee/pose", i // 2, T0 + i * JS_PERIOD + 1_000_000))
-            for topic, k, t in items:
-                data = sup.encode(topic, sup.contract_message(topic, k))
-                bag.write(topic, data, t)
-                rows.append((topic, t, data))
-    return rows
-
-
-def intervals_ms(received: list[dict], topic: str) -> np.ndarray:
-    t = np.array([r["t"] for r in received if r["topic"] == topic], dtype=np.int64)
-    return np.diff(t) * 1e-6
+from support_bags import JS_PERIOD, N_JS, T0, intervals_ms, make_bag
 
 
 @pytest.mark.dds

@@ -238,3 +238,33 @@ def chunk_message_counts(path: Path) -> list[tuple[int, int]]:
         except Exception:  # the truncation point
             pass
     return out
+
+
+# ---- a bag to replay (the replay test and benchmarks/bench_replay.py) ----
+
+T0 = 1_700_000_000_000_000_000
+JS_PERIOD = 40_000_000   # ns between /joint_states messages in the bag
+N_JS, N_POSE = 30, 15    # /ee/pose every 80 ms
+
+
+def make_bag(bag_dir: Path) -> list[tuple[str, int, bytes]]:
+    """Write the bag to replay; return its (topic, log_time, payload) in log-time order."""
+    rows = []
+    with BagWriter(bag_dir, chunk_size=4096) as bag:
+        for topic in ("/joint_states", "/ee/pose"):
+            bag.add_topic(topic, CONTRACT_TOPICS[topic], [make_profile()])
+        for i in range(N_JS):
+            items = [("/joint_states", i, T0 + i * JS_PERIOD)]
+            if i % 2 == 0:
+                items.append(("/ee/pose", i // 2, T0 + i * JS_PERIOD + 1_000_000))
+            for topic, k, t in items:
+                data = encode(topic, contract_message(topic, k))
+                bag.write(topic, data, t)
+                rows.append((topic, t, data))
+    return rows
+
+
+def intervals_ms(received: list[dict], topic: str) -> np.ndarray:
+    """Return the inter-arrival times [ms] of ``topic`` in a replay receiver's records."""
+    t = np.array([r["t"] for r in received if r["topic"] == topic], dtype=np.int64)
+    return np.diff(t) * 1e-6

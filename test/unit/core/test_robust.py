@@ -15,7 +15,9 @@ import pytest
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.closed_loop import run_closed_loop
+from spacemanip_ros.core.control import posture_acceleration
 from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF, Guards
+from spacemanip_ros.core.control_safe_numba import posture_kernel
 from spacemanip_ros.core.errors import GainError
 from spacemanip_ros.core.kinematics import forward_kinematics
 from spacemanip_ros.core.lie import exp_se3_general
@@ -136,6 +138,19 @@ def test_a_gap_in_the_steps_is_neither_integrated_nor_paired():
     assert np.abs(dF_dt).max() > 0.0 and np.abs(dd_dt).max() > 0.0
     assert np.allclose(dF_gap, dF_dt, rtol=1e-12, atol=0.0) and not dd_gap.any()
     assert np.allclose(dF_late, 2.0 * dF_dt, rtol=1e-12) and np.abs(dd_late).max() > 0.0
+
+
+def test_compiled_posture_task_equals_the_numpy_one():
+    """The compiled posture term (eq. R1) writes what the numpy reference writes, bit for bit."""
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q, q_c, dq = rng.normal(size=(3, 7))
+        k_c, d_c = rng.uniform(0.0, 20.0, 2)
+        out = [np.empty((2, 7)) for _ in range(2)]
+        posture_acceleration(q, q_c, dq, k_c, d_c, *out[0])
+        posture_kernel(q, q_c, dq, k_c, d_c, *out[1])
+        assert np.array_equal(out[0], out[1])
+        assert np.array_equal(out[0][1], -k_c * (q - q_c) - d_c * dq)
 
 
 def test_compiled_observer_step_equals_the_numpy_step():
