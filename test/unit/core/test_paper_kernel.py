@@ -5,8 +5,9 @@ It fills the same bits as the kernel of the earlier releases and allocates nothi
 three LAPACK calls.
 
 The oracle is the kernel of commit 5a87907 verbatim (products with ``@`` into fresh arrays),
-compiled here without the cache; both run on random inputs (6- and 7-joint Jacobians, damped and
-undamped, exact and printed gradient) and must fill the output vector with identical bits.
+compiled here (numba's disk cache beside this file: 15 s the first time); both run on random
+inputs (6- and 7-joint Jacobians, damped and undamped, exact and printed gradient) and must
+fill the output vector with identical bits.
 """
 
 import inspect
@@ -27,19 +28,19 @@ pytestmark = pytest.mark.filterwarnings("ignore::numba.NumbaPerformanceWarning")
 
 ROOT = support_paths.ROOT
 
-@numba.njit
+@numba.njit(cache=True)
 def _old_cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _old_sr_apply(J, JJt_damped, x):
     """``J^T (J J^T + lambda 1)^-1 x`` with the damped Gram matrix given (eq. 126)."""
     return J.T @ np.linalg.solve(JJt_damped, x)
 
 
-@numba.njit
+@numba.njit(cache=True)
 def old_kernel(g_out, V_out, J_star, M, h, out_bias, dq, g_ref, V_ref, dV_ref, F_i, kp,
                kd, ki, kp_inv, w_t, lambda0, literal, out):
     """Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`): the paper's law."""
@@ -135,7 +136,7 @@ def test_the_kernel_fills_the_same_bits_as_the_earlier_kernel(n, literal):
     assert damped == 40  # one case of every three is damped
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _lapack_only(a, x):
     """Run the kernel's three LAPACK calls alone (on a 6x6 matrix and a 6-vector)."""
     w, _ = np.linalg.eigh(a)
