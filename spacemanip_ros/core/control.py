@@ -293,13 +293,17 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
     out[L.TAU:] = T.M @ ddq + T.h
 
 
-def _numba_law() -> Callable | None:
-    """Return the compiled control law (paper's or safe kernel), or None without numba."""
+def _numba_law() -> tuple[Callable, Callable] | None:
+    """
+    Return the compiled control law (paper's or safe kernel) and posture term (eq. R1).
+
+    None without numba.
+    """
     if importlib.util.find_spec("numba") is None:
         return None
     from .control_numba import Scratch as PaperScratch
     from .control_numba import control_law_kernel
-    from .control_safe_numba import Scratch, safe_law_kernel
+    from .control_safe_numba import Scratch, posture_kernel, safe_law_kernel
 
     scratch: dict[int, Scratch] = {}
     paper_scratch: dict[int, PaperScratch] = {}
@@ -321,16 +325,7 @@ def _numba_law() -> Callable | None:
                         ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
                         _guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, out)
 
-    return law
-
-
-def _numba_posture() -> Callable | None:
-    """Return the compiled posture task (eq. R1), or None without numba."""
-    if importlib.util.find_spec("numba") is None:
-        return None
-    from .control_safe_numba import posture_kernel
-
-    return posture_kernel
+    return law, posture_kernel
 
 
 @functools.lru_cache(maxsize=16)
@@ -412,9 +407,8 @@ class WorkspaceController:
             raise GainError(f"dynamics must be one of {', '.join(DYNAMICS)}, got '{dynamics}'")
         self.model: DynamicsModel = dynamics_model(robot, dynamics)
         self.dynamics = self.model.dynamics
-        self.law = (_numba_law() if self.dynamics == "numba" else None) or control_law
-        self.posture_term = (_numba_posture() if self.dynamics == "numba" else None
-                             ) or posture_acceleration
+        self.law, self.posture_term = ((_numba_law() if self.dynamics == "numba" else None)
+                                       or (control_law, posture_acceleration))
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
         self.fixed_posture = None if posture is None else np.asarray(posture, dtype=float)
@@ -545,12 +539,10 @@ class WorkspaceController:
                               self.guards.posture_damping, q_error, z_posture)
             posture_error = math.sqrt(float(q_error @ q_error))
         try:
-            self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
-                     self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
+            self._evaluate_law(T, dq, J_arm, ref, z_posture)
             if ascent and J_arm is self._no_jacobian and out[L.DAMPING] > 0.0:
                 J_arm = self.model.output_jacobian(phi)[:, 6:]  # the damping came on: again
-                self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv,
-                         self.w_t, self.lambda0, self.literal, self.guards, out, z_posture)
+                self._evaluate_law(T, dq, J_arm, ref, z_posture)
         except np.linalg.LinAlgError as exc:  # e.g. a huge finite velocity overflows a solve
             return self._safe(f"control law evaluation failed: {exc}")
         self._was_damped = bool(out[L.DAMPING] > 0.0)
@@ -593,6 +585,12 @@ class WorkspaceController:
                     V_e=out[L.V_E:L.V_E + 6].copy(),
                     g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return tau, info
+
+    def _evaluate_law(self, T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
+                      z_posture: np.ndarray | None) -> None:
+        """Fill the output vector with the law at this state and the current gains."""
+        self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
+                 self.lambda0, self.literal, self.guards, self._out, z_posture)
 
     def _safe(self, fault: str) -> tuple[np.ndarray, dict]:
         """Zero torque and NaN telemetry for a step that cannot be computed (``F_i`` kept)."""
