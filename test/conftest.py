@@ -36,7 +36,7 @@ for _path in (ROOT, SUPPORT):
         sys.path.insert(0, _path)
 
 import support_domains  # noqa: E402
-from support_domains import ASSIGNED, SPAN, new_domain  # noqa: E402
+from support_domains import new_domain  # noqa: E402
 from support_tiers import TIERS, tier_of  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
@@ -119,10 +119,3 @@ def pytest_runtest_setup(item) -> None:
     """Tell ``support_domains`` the tier of the test about to run (before its fixtures)."""
     support_domains.RUNNING_DDS_TEST = item.get_closest_marker("dds") is not None
 
-
-def pytest_terminal_summary(terminalreporter) -> None:
-    """Say when a run used more DDS domain ids than the range holds (ids then repeat)."""
-    if len(ASSIGNED) > SPAN:
-        terminalreporter.write_line(
-            f"note: {len(ASSIGNED)} DDS domain ids assigned, more than the {SPAN} of the range: "
-            "ids were reused (support_domains.py)", yellow=True)

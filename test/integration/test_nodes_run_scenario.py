@@ -70,7 +70,10 @@ def test_realtime_run_ends_on_target_without_mixing_instants(domain: int) -> Non
     The joint state and the odometry are two messages and the reference comes after the state;
     the controller brings them to one instant. Before: 80 % of the steps mixed instants and the
     run ended 11 mm off; here 0.0014 mm. Bound: 1 mm / 1 mrad, max |tau| 60 Nm,
-    and the controller's line says no step mixed instants.
+    and the controller's line says no step mixed instants. How many of the run's 345 periods
+    reach a control step depends on the machine's load (at its own rate nothing waits for the
+    controller): 288 with three test workers on two cores, so the run is asked for two thirds of
+    them (230), a closed loop and not a handful of commands.
     """
     out = os.path.join(log_dir("run_scenario_realtime"), "run")
     proc = subprocess.run([PY, "-m", "spacemanip_ros.tools.run_scenario", "trapezoid",
@@ -79,7 +82,7 @@ def test_realtime_run_ends_on_target_without_mixing_instants(domain: int) -> Non
     assert proc.returncode == 0, proc.stdout + proc.stderr
     line = next(ln for ln in proc.stdout.splitlines() if "controller inputs: " in ln)
     steps, aligned = map(int, re.search(r"inputs: (\d+) control steps, (\d+) with", line).groups())
-    assert "none mixing instants" in line and steps >= 300 and aligned > 0, line
+    assert "none mixing instants" in line and steps >= 230 and aligned > 0, line
     run = run_from_bag(os.path.join(out, "bag"))
     pos, rot = pose_errors(run.ref_pose[-1], run.ee_pose[-1])
     print(f"{line.strip()}; final {pos * 1e3:.4f} mm, {rot * 1e3:.4f} mrad")

@@ -9,8 +9,9 @@ first, where one fixture cannot give two ids). The rule:
 - ids come from :data:`LOW`..:data:`HIGH` (101–199: ROS allows 0–232 on Linux; 0 is the default
   domain and ``scripts/ros_env.sh`` gives a shell one of 101–200 for the pytest process, which
   itself never joins DDS);
-- within one run ids are handed out in turn, so no two tests share a domain until a run has
-  used all 99 (the whole suite uses about 70; conftest.py's summary says when a run used more);
+- within one run ids are handed out in turn, so no two tests share a domain until a process has
+  used its whole block (all 99 in a serial run; with pytest-xdist each worker's share; the whole
+  suite uses about 70): :func:`new_domain` warns when a process starts its block again;
 - a run starts at an offset derived from its process id (with pytest-xdist: from the run's
   uid, and each worker takes its own block of the range), so two concurrent runs (two clones
   on one machine) start apart and are unlikely to meet on one id at the same time.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import warnings
 import zlib
 
 #: The range the tests' domain ids come from (inclusive).
@@ -43,12 +45,12 @@ class DomainPool:
     """Ids handed out in turn from one block of the range: ``length`` ids from offset ``start``."""
 
     def __init__(self, start: int, length: int) -> None:
-        self._start, self._length = start, length
+        self._start, self.length = start, length
         self._counter = itertools.count()
 
     def next(self) -> int:
         """Return the next id of the block (after ``length`` ids it starts again)."""
-        return LOW + (self._start + next(self._counter) % self._length) % SPAN
+        return LOW + (self._start + next(self._counter) % self.length) % SPAN
 
 
 #: This process's pool (one per pytest process, a session counter).
@@ -64,4 +66,8 @@ def new_domain() -> int:
     """Return the next domain id of this run (the next in its block of LOW..HIGH)."""
     domain = POOL.next()
     ASSIGNED.append(domain)
+    if len(ASSIGNED) == POOL.length + 1:
+        warnings.warn(f"{len(ASSIGNED)} DDS domain ids assigned in this process, more than its "
+                      f"block of {POOL.length}: ids are reused from here on (support_domains.py)",
+                      stacklevel=2)
     return domain

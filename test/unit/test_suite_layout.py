@@ -19,6 +19,7 @@ import ast
 import glob
 import os
 import re
+import warnings
 
 import pytest
 import support_domains
@@ -251,6 +252,8 @@ def test_a_unit_test_starts_no_dds_process(path: str) -> None:
 
 
 def test_assigned_domains_are_distinct_and_in_range(monkeypatch) -> None:
+    for name in ("PYTEST_XDIST_TESTRUNUID", "PYTEST_XDIST_WORKER", "PYTEST_XDIST_WORKER_COUNT"):
+        monkeypatch.delenv(name, raising=False)  # a serial run's block (this run may be xdist's)
     pool = support_domains.DomainPool(*support_domains._block())  # as the session's, not it
     ids = [pool.next() for _ in range(support_domains.SPAN)]
     assert len(set(ids)) == support_domains.SPAN  # a whole round before any id repeats
@@ -265,6 +268,18 @@ def test_assigned_domains_are_distinct_and_in_range(monkeypatch) -> None:
         blocks.append({(start + i) % support_domains.SPAN for i in range(length)})
     assert all(len(b) == support_domains.SPAN // 3 for b in blocks)
     assert not (blocks[0] & blocks[1] or blocks[1] & blocks[2] or blocks[0] & blocks[2])
+
+
+def test_a_process_past_its_block_of_domains_is_warned_once(monkeypatch) -> None:
+    monkeypatch.setattr(support_domains, "POOL", support_domains.DomainPool(0, 2))
+    monkeypatch.setattr(support_domains, "ASSIGNED", [])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ids = [support_domains.new_domain() for _ in range(4)]
+    assert ids == [101, 102, 101, 102]
+    assert [str(w.message) for w in caught] == [
+        "3 DDS domain ids assigned in this process, more than its block of 2: ids are reused "
+        "from here on (support_domains.py)"]
 
 
 def test_a_dds_child_needs_the_dds_marker() -> None:
