@@ -62,6 +62,7 @@ from .convert import (
     pose_stamped,
     time_to_ns,
 )
+from .graph import other_writers
 from .node_config import ControllerConfig, LiveGains
 from .outputs import ERROR, LEVELS, WARN, plumbing
 from .param_tables import CONTROLLER_PARAMS
@@ -212,14 +213,14 @@ class ControllerNode(LifecycleNode):
             self.get_logger().info(f"{topic}: good input again")
 
     def _check_time(self, topic: str, stamp: int) -> None:
-        """Reset the controller when ``topic``'s stamps go back (validated messages only).
-
-        A simulator reset or restart; the rule and what of the inputs is kept:
-        :meth:`InputAssembler.jumped_back` (a stray message is rejected and resets nothing).
-        """
+        """Reset when ``topic``'s validated stamps go back (:meth:`InputAssembler.jumped_back`)."""
         if self.inputs.jumped_back(topic, stamp):
-            self.get_logger().info("time jumped back (simulator reset): controller reset")
             self.ctrl.reset()
+            note = other_writers(self, topic)  # several writers: WARN; else a simulator reset
+            if note:  # (rclpy: one severity per logging call site)
+                self.get_logger().warn(f"time jumped back: {note}: controller reset")
+            else:
+                self.get_logger().info("time jumped back (simulator reset): controller reset")
             self.theta_prev = None
 
     def _on_js(self, msg: JointState) -> None:

@@ -51,8 +51,14 @@ def rig(module_domain: int):
 
 
 @pytest.fixture(scope="module")
-def rig_latest():
-    yield from _rig(new_domain(), "promises_latest", sync="latest", momentum=MU.tolist())
+def latest_domain() -> int:
+    """Return the domain of :func:`rig_latest` (the module's second rig, beside ``rig``'s)."""
+    return new_domain()
+
+
+@pytest.fixture(scope="module")
+def rig_latest(latest_domain: int):
+    yield from _rig(latest_domain, "promises_latest", sync="latest", momentum=MU.tolist())
 
 
 def _send(probe: Probe, msgs: dict, keys=("js", "odom", "ref")) -> None:
@@ -178,7 +184,34 @@ def test_late_odometry_is_not_a_reset(rig_latest):
                    20.0, "the reset's log line", mark)
     resets = [e for e in probe.seen[mark:]
               if e.get("topic") == "/rosout" and "time jumped back" in e["msg"]]
-    assert len(resets) == 1, resets
+    assert len(resets) == 1 and resets[0]["level"] == 20, resets  # one writer each: INFO
+
+
+def test_a_reset_with_a_second_state_writer_is_warned_naming_both(rig_latest, latest_domain):
+    """
+    Two plants on one domain: the stamps jump back and forth, and the reset says who writes.
+
+    Measured: a main job beside the test suite on one domain reset its controller 11 times in
+    one second and ended 3.4 m off with INFO lines only. With a second probe (a second
+    ``joint_states`` and ``base/odom`` publisher) alive, a reset is a WARN naming both writers
+    of the input whose stamps went back first (the odometry, sent before the joint state);
+    with one writer (the test before) it is an INFO line. The last test of this rig.
+    """
+    probe, scen, robot = rig_latest
+    second = Probe(latest_domain, log_dir("promises_second_writer"), ["/rosout"])
+    try:
+        second.wait_for(lambda e: e.get("event") == "ready", 60.0, "second probe ready")
+        second.send({"op": "wait_matched", "pubs": ["js", "odom"]})  # the controller knows it
+        second.wait_for(lambda e: e.get("event") == "matched", 60.0, "second writer matched")
+        mark = probe.mark()
+        for k in (20, 10):  # forward, then back: a reset (stamps no earlier test answered)
+            _ask(probe, good_messages(scen, robot, k), ("ref", "odom", "js"), k * DT_NS, mark)
+        line = probe.wait_for(lambda e: e.get("topic") == "/rosout"
+                              and "time jumped back" in e["msg"], 20.0, "the reset's line", mark)
+    finally:
+        second.stop()
+    assert "2 publishers on /base/odom (/probe, /probe)" in line["msg"], line  # both named
+    assert "two plants on one ROS domain" in line["msg"] and line["level"] == 30, line  # WARN
 
 
 def test_singular_base_pose_is_an_error_with_zero_torque(rig):

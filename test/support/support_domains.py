@@ -7,8 +7,9 @@ module, for a module-scoped rig) or :func:`new_domain` (a second rig alive besid
 first, where one fixture cannot give two ids). The rule:
 
 - ids come from :data:`LOW`..:data:`HIGH` (101–199: ROS allows 0–232 on Linux; 0 is the default
-  domain and ``scripts/ros_env.sh`` gives a shell one of 101–200 for the pytest process, which
-  itself never joins DDS);
+  domain, and ``scripts/ros_env.sh`` gives a shell one of 1–100, so the nodes of a main job or
+  a shell beside a running suite never meet a test's; the pytest process itself never joins
+  DDS);
 - within one run ids are handed out in turn, so no two tests share a domain until a process has
   used its whole block (all 99 in a serial run; with pytest-xdist each worker's share; the whole
   suite uses about 70): :func:`new_domain` warns when a process starts its block again;

@@ -19,12 +19,13 @@ import ast
 import glob
 import os
 import re
+import subprocess
 import warnings
 
 import pytest
 import support_domains
 import support_nodes
-from support_paths import TEST
+from support_paths import ROOT, TEST
 from support_tiers import DDS_TIERS, SUPPORT_FOLDER, TIERS, tier_of
 
 #: Every Python file of the test tree (support modules, conftest, test modules of every tier).
@@ -280,6 +281,20 @@ def test_a_process_past_its_block_of_domains_is_warned_once(monkeypatch) -> None
     assert [str(w.message) for w in caught] == [
         "3 DDS domain ids assigned in this process, more than its block of 2: ids are reused "
         "from here on (support_domains.py)"]
+
+
+def test_a_shell_domain_never_meets_the_tests_domains() -> None:
+    # scripts/ros_env.sh gives each shell its own ROS_DOMAIN_ID (from its pid); a main job
+    # beside a running suite on one of 101-199 received a test's messages (a 10.2.2 run 3.4 m
+    # off). 40 shells, 40 pids: every id in 1-100, none of the tests'.
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    script = os.path.join(ROOT, "scripts", "ros_env.sh")
+    loop = f'for i in $(seq 40); do bash -c \'source "{script}"; echo $ROS_DOMAIN_ID\'; done'
+    ids = [int(x) for x in subprocess.run(["bash", "-c", loop], env=env, capture_output=True,
+                                          text=True, check=True).stdout.split()]
+    assert len(ids) == 40 and len(set(ids)) > 1, ids
+    assert all(1 <= i <= 100 for i in ids), ids
+    assert not [i for i in ids if support_domains.LOW <= i <= support_domains.HIGH]
 
 
 def test_a_dds_child_needs_the_dds_marker() -> None:
