@@ -42,7 +42,11 @@ def base_coordinates_from_pose(robot: RobotModel, g_s0: np.ndarray,
     Return base coordinates ``theta`` with ``base_pose(theta) = g_s0``, shape (6,).
 
     :param g_s0: Base centre-of-mass pose in the world frame, shape (4, 4).
-    :param theta_hint: Previous coordinates; the angles are unwrapped to lie nearest to them.
+    :param theta_hint: Previous coordinates; the angles are unwrapped to lie nearest to them:
+        the Euler branch and a whole number of turns are chosen by the hint, the bits are not
+        (an angle that needs no turn is returned exactly as without a hint). The controller's
+        hint is the last odometry it received, a re-simulation's the previous stamp's: with
+        rounding that followed the hint, a re-sent odometry changed the last bits of a run.
     :raises SingularBaseError: If the pose sits on the Euler singularity.
     """
     _check_order(robot)
@@ -67,7 +71,7 @@ def base_coordinates_from_pose(robot: RobotModel, g_s0: np.ndarray,
         hint = np.asarray(theta_hint[3:6], dtype=float)
         best = None
         for c in cands:
-            c = hint + (c - hint + np.pi) % (2 * np.pi) - np.pi
+            c = c + 2 * np.pi * np.round((hint - c) / (2 * np.pi))  # + 0.0 where no turn
             if best is None or np.linalg.norm(c - hint) < np.linalg.norm(best - hint):
                 best = c
         angles = best

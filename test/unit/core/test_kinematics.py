@@ -84,6 +84,29 @@ def test_base_pose_and_twist_conversions_round_trip(robot, seed):
     assert np.allclose(base_coordinates_from_pose(robot, g, theta_hint=wrapped), wrapped)
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_the_hint_chooses_branch_and_turns_never_the_bits(robot, seed):
+    """
+    Unwrapping by the hint changes an angle by whole turns (2 pi k) only, bit for bit.
+
+    Before, ``hint + (c - hint + pi) % 2 pi - pi`` rounded with the hint: a controller that
+    received an odometry twice (a re-sent state) got other last bits than a re-simulation
+    of its bag, 2.6e-13 Nm off over 10.2.2.
+    """
+    rng = np.random.default_rng(seed)
+    theta = random_state(robot, seed)[0][:6]
+    g = base_pose(robot, theta)
+    plain = base_coordinates_from_pose(robot, g)
+    for _ in range(20):
+        hint = plain + rng.normal(0.0, 0.3, 6)  # near: no turn, the angles exactly the plain
+        assert np.array_equal(base_coordinates_from_pose(robot, g, theta_hint=hint), plain)
+        turns = rng.integers(-3, 4, 3)
+        far = hint.copy()
+        far[3:] += 2 * np.pi * turns
+        got = base_coordinates_from_pose(robot, g, theta_hint=far)
+        assert np.array_equal(got[3:], plain[3:] + 2 * np.pi * turns)  # the same products
+
+
 def test_singular_base_is_detected(robot):
     phi = np.zeros(13)
     phi[4] = np.pi / 2
