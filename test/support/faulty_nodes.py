@@ -9,9 +9,9 @@ Node executables with one fault each (child processes of the lifecycle tests).
   arrives between a successful configure and the end of the activation.
 - ``hang-in-destroy``: the trajectory node; its ``destroy_node`` sleeps 60 s first, as the
   middleware's node teardown did once.
-- ``behind-its-queue``: the recorder; after its first message it stalls until the graph shows
-  no publisher of its topics any more (they have all sent, been acknowledged and left), as a
-  recorder behind on its queue on a loaded machine.
+- ``behind-its-queue``: the recorder; after its first message, once its graph has shown every
+  topic's publisher, it stalls until the graph shows none of them any more (they have all sent,
+  been acknowledged and left), as a recorder behind on its queue on a loaded machine.
 - ``graph-lag SECONDS``: the recorder (``spacemanip_ros.bag.recorder`` and its arguments); its
   graph shows no publisher until SECONDS after its first message, as DDS discovery under load
   can (the message arrives before the graph knows its publisher).
@@ -75,7 +75,14 @@ class RecorderWithLaggingGraph(recorder.Recorder):
 
 
 class RecorderBehindItsQueue(recorder.Recorder):
-    """The recorder; it takes its second message only once its topics' publishers have left."""
+    """
+    The recorder; it takes its second message only once its topics' publishers have left.
+
+    It stalls once it has seen every topic's publisher (their QoS is then known): on a loaded
+    machine discovery can show one publisher of a process later than another, and a
+    publisher never seen before it left has no QoS to keep (the recorder warns and records
+    none: ``test_first_messages_wait_for_the_graph_to_show_their_publishers``).
+    """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self._stalled = False
@@ -85,6 +92,10 @@ class RecorderBehindItsQueue(recorder.Recorder):
         super()._record(*args)
         if not self._stalled:
             self._stalled = True
+            end = time.monotonic() + 20.0
+            while time.monotonic() < end and not set(self._subs) <= set(self._offered):
+                self._remember_offers()
+                time.sleep(0.05)
             end = time.monotonic() + 20.0
             while time.monotonic() < end and any(
                     self.get_publishers_info_by_topic(t) for t in self._subs):
