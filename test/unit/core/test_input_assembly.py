@@ -178,3 +178,39 @@ def test_a_stamp_going_back_on_one_input_is_a_reset_not_a_late_sample():
     assert a.jumped_back("js", 0)  # the plant restarted at t = 0
     assert a.answered is None and not a.joints and not a.base  # the old run's samples go
     assert not a.jumped_back("odom", 0)  # the other input's first stamp of the new run
+
+
+def test_a_re_sent_state_is_no_reset_and_an_earlier_one_is():
+    """
+    Reset detection (``jumped_back``): only a stamp before the same input's last one resets.
+
+    A lockstep simulator re-sends an unanswered state with its stamp; taken for a reset, each
+    re-send would clear the controller's integral, observer and posture.
+    """
+    a = InputAssembler("exact", 0.01, 0.0)
+    assert not a.jumped_back("joint_states", 30 * MS)  # the first stamp
+    assert not a.jumped_back("joint_states", 30 * MS)  # re-sent
+    assert not a.jumped_back("joint_states", 40 * MS)
+    assert not a.jumped_back("base/odom", 40 * MS)  # another input's own history
+    a.add_joints(40 * MS, np.zeros(7), np.zeros(7))
+    a.add_joints(50 * MS, np.zeros(7), np.zeros(7))
+    assert a.jumped_back("joint_states", 0)  # the plant reset
+    assert 50 * MS not in a.joints and 40 * MS not in a.joints  # the old run's rest dropped
+    assert not a.jumped_back("joint_states", 0) and not a.jumped_back("base/odom", 0)
+
+
+def test_stamps_rounded_to_the_nanosecond_give_the_nominal_period():
+    """A 300 Hz plant's ns stamps alternate 3333333 / 3333334 ns: the period is dt itself."""
+    dt = 1.0 / 300.0
+    a = InputAssembler("exact", dt, 0.0)
+    q = np.zeros(7)
+    periods = []
+    for k in range(1, 8):
+        stamp = round(k * dt * 1e9)
+        a.add_joints(stamp, q, q)
+        a.add_base(stamp, np.zeros(6), np.zeros(6))
+        a.add_reference(stamp, ref_at(k))
+        got = a.next()
+        a.mark_answered(got.stamp, got)
+        periods.append(got.period)
+    assert periods == [dt] * 7  # bit for bit: the integral and the observer use it

@@ -74,6 +74,25 @@ def test_a_set_value_wins_over_the_scenario_even_a_former_sentinel():
     assert c.guards["posture_gain"] == D.Guards(integral_leak=0.5).posture_gain
 
 
+#: Each scalar field: a value set as a parameter, one the scenario gives, the package default.
+FIELDS = {"kp": (80.0, 70.0, D.KP), "kd": (1.0, 20.0, D.KD), "ki": (2.0, 5.0, D.KI),
+          "dt": (0.005, 0.02, D.DT), "w_t": (1.5, 2.0, D.W_T),
+          "lambda0": (50.0, 100.0, D.LAMBDA0),
+          "feedforward": ("corrected", "paper", D.FEEDFORWARD),
+          "dynamics": ("numba", "numpy", D.DYNAMICS), "safety": ("on", "off", D.SAFETY)}
+
+
+@pytest.mark.parametrize("name", FIELDS)
+def test_each_field_is_the_parameter_else_the_scenario_else_the_default(name: str) -> None:
+    set_value, from_scenario, default = FIELDS[name]
+    assert set_value != from_scenario != default  # each rule told from the next
+    assert getattr(ControllerConfig.from_params(controller_values(**{name: set_value}),
+                                                scenario()), name) == set_value
+    assert getattr(ControllerConfig.from_params(controller_values(), scenario()), name) \
+        == from_scenario
+    assert getattr(ControllerConfig.from_params(controller_values(), None), name) == default
+
+
 def test_an_empty_list_is_unset():
     c = ControllerConfig.from_params(controller_values(kp=[], momentum=[], posture=[],
                                                        effort_limits=[]), scenario())
