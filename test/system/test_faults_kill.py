@@ -117,6 +117,10 @@ def test_sigkill_each_process_at_random_times(request: pytest.FixtureRequest,
         elif victim == "trajectory":
             probe.wait_for(lambda e: e.get("topic") == "/ee/desired_pose", 90.0,
                            "references of the restarted trajectory node", mark)
+        elif victim == "recorder":  # recording again (once, under three test workers, the
+            # restarted recorder took no message in the ~15 s left: bag1 empty, cause not found)
+            assert procs[victim].wait_log("first message", 60.0), \
+                "\n".join(procs[victim].output) + procs[victim].log()
         probe.wait_for(cmd_nonzero, 90.0, f"control after {victim} restarted", mark)
     time.sleep(1.0)
     rc = {name: procs.pop(name).stop(signal.SIGINT, timeout=30.0) for name in list(procs)}
