@@ -217,8 +217,8 @@ class ControllerNode(LifecycleNode):
         if self.inputs.jumped_back(topic, stamp):
             self.ctrl.reset()
             note = other_writers(self, topic)  # several writers: WARN; else a simulator reset
-            if note:  # (rclpy: one severity per logging call site)
-                self.get_logger().warn(f"time jumped back: {note}: controller reset")
+            if note:  # (rclpy: one severity per call site; two plants: every step, throttled)
+                self.get_logger().warn(f"time jumped back: {note}: reset", throttle_duration_sec=1)
             else:
                 self.get_logger().info("time jumped back (simulator reset): controller reset")
             self.theta_prev = None
