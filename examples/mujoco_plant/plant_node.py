@@ -69,6 +69,8 @@ class PlantNode(Node):
         self.plant, self.mode, self.dt, self.n_steps = plant, mode, dt, n_steps
         self.k, self.resent, self.done = 0, 0, False
         self.tau = np.zeros(len(plant.joint_names))
+        self.tau_stamp_ns: int | None = None  # the state the held command answers
+        self.ages: list[int] = []  # per step: periods between that state and the current one
         self.started = mode == "lockstep"
         self.js_pub = self.create_publisher(JointState, "joint_states", QOS_STATE)
         self.odom_pub = self.create_publisher(Odometry, "base/odom", QOS_STATE)
@@ -124,18 +126,20 @@ class PlantNode(Node):
         if self.done or len(msg.data) != len(self.tau) or not np.all(np.isfinite(msg.data)):
             return
         if self.mode == "realtime":
-            self.tau = np.array(msg.data)
+            self.tau, self.tau_stamp_ns = np.array(msg.data), command_stamp(msg)
             if not self.started:
                 self.started = True
                 self.tick_timer = self.create_timer(self.dt, self.advance)
         elif command_stamp(msg) == self.stamp_ns():
-            self.tau = np.array(msg.data)
+            self.tau, self.tau_stamp_ns = np.array(msg.data), self.stamp_ns()
             self.advance()
 
     def advance(self) -> None:
         """Step one period holding the command, publish the new state; stop after the last."""
         if self.done:
             return
+        if self.tau_stamp_ns is not None:
+            self.ages.append(round((self.stamp_ns() - self.tau_stamp_ns) / (self.dt * 1e9)))
         self.plant.step(self.tau, self.dt)
         self.k += 1
         self.messages = self.state_messages()
@@ -143,9 +147,17 @@ class PlantNode(Node):
         self.done = self.k >= self.n_steps
 
     def summary(self) -> dict:
-        """Return what the run did and the output frame's final pose (MuJoCo's)."""
+        """
+        Return what the run did and the output frame's final pose (MuJoCo's).
+
+        ``command_age_steps[a]`` counts the steps that held a command answering the state of
+        ``a`` periods before (lockstep: all 0; realtime: 0 when the controller answered within
+        the period, more when it, DDS or this process fell behind).
+        """
         g = self.plant.site_pose("ee_output")
+        ages = np.bincount(self.ages) if self.ages else np.zeros(1, dtype=int)
         return {"mode": self.mode, "t": self.plant.time, "steps": self.k, "resent": self.resent,
+                "command_age_steps": ages.tolist(),
                 "ee_position": g[:3, 3].tolist(), "ee_rotation": g[:3, :3].tolist()}
 
 

@@ -204,6 +204,7 @@ def test_realtime_mujoco_plant_ends_on_target(offline: sm.ClosedLoopResult,
                            _pose(summary["ee_rotation"], summary["ee_position"]))
     print(f"MuJoCo realtime (100 Hz wall clock, sync latest): t = {summary['t']:.2f} s, "
           f"final {pos * 1e3:.4f} mm, {rot * 1e3:.4f} mrad off target "
-          f"(offline: {pose_errors(offline.ref_pose[-1], offline.ee_pose[-1])[0] * 1e3:.4f} mm)")
+          f"(offline: {pose_errors(offline.ref_pose[-1], offline.ee_pose[-1])[0] * 1e3:.4f} mm); "
+          f"steps by command age in periods: {summary['command_age_steps']}")
     assert summary["steps"] == scenario.n_steps, summary
-    assert pos < 1e-3 and rot < 1e-3, (pos, rot)
+    assert pos < 1e-3 and rot < 1e-3, (pos, rot, summary["command_age_steps"])
