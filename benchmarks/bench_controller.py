@@ -21,6 +21,7 @@ import os
 import sys
 import tempfile
 import time
+import unittest.mock
 
 import numpy as np
 
@@ -28,6 +29,7 @@ os.environ.setdefault("NUMBA_NRT_STATS", "1")  # before numba is imported: alloc
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+import numba
 from bench_dynamics import machine, median_seconds, us
 from chain_urdf import load_chain
 from numba.core.runtime import rtsys
@@ -74,8 +76,15 @@ def step_timings(robot: RobotModel, dynamics: str, n: int, safety: str = "on",
     return out
 
 
-def law_allocations(robot: RobotModel, safety: str) -> int:
-    """Allocations of numba's runtime in one call of the compiled control law (damped state)."""
+def law_allocations(robot: RobotModel, safety: str) -> tuple[int, int]:
+    """
+    Allocations of numba's runtime in one call of the compiled control law (damped state).
+
+    :returns: ``(total, boxed)``: all of them, and those numba's dispatcher makes to box the
+        call's array arguments (one NRT meminfo per array, no data copied), counted on a
+        compiled no-op called with the same arguments. ``total - boxed`` is what the law
+        itself allocates.
+    """
     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
     mu, T = ctrl.model.control_terms_measured(phi, dphi)
@@ -85,10 +94,29 @@ def law_allocations(robot: RobotModel, safety: str) -> int:
         ctrl.law(T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,
                  ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
 
-    call()
-    before = rtsys.get_allocation_stats().alloc
-    call()
-    return rtsys.get_allocation_stats().alloc - before
+    def allocations(fn, *args) -> int:
+        fn(*args)
+        before = rtsys.get_allocation_stats().alloc
+        fn(*args)
+        return rtsys.get_allocation_stats().alloc - before
+
+    kernel = "control_law_kernel" if safety == "off" else "safe_law_kernel"
+    seen: list[tuple] = []
+    with unittest.mock.patch(f"spacemanip_ros.core.{KERNEL_MODULES[kernel]}.{kernel}",
+                             lambda *a: seen.append(a)):
+        sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety).law(
+            T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,
+            ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
+    return allocations(call), allocations(_no_op, *seen[0])
+
+
+#: Module of each compiled law kernel.
+KERNEL_MODULES = {"control_law_kernel": "control_numba", "safe_law_kernel": "control_safe_numba"}
+
+
+@numba.njit
+def _no_op(*args) -> None:  # pragma: no cover - compiled
+    """Take any arguments and do nothing (what boxing them costs)."""
 
 
 def controller_table() -> None:
@@ -110,8 +138,10 @@ def controller_table() -> None:
     print(f"speed-up fast vs paper route: "
           f"{med['paper', 'on', 'generic'] / med['fast', 'on', 'generic']:.0f}x")
     for safety in ("off", "on"):
+        total, boxed = law_allocations(robot, safety)
         print(f"numba runtime allocations per compiled law call (safety={safety}, damped): "
-              f"{law_allocations(robot, safety)}")
+              f"{total} = {boxed} array arguments boxed by the dispatcher + {total - boxed} "
+              "inside the law")
 
 
 def interleaved_step_times(ctrls: dict[str, sm.WorkspaceController], state: tuple,
