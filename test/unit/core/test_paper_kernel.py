@@ -172,7 +172,7 @@ def test_the_kernel_allocates_only_in_its_lapack_calls(monkeypatch):
     was_on = nrt.memsys_stats_enabled()
     nrt.memsys_enable_stats()
     try:
-        allocations = law_allocations(sm.load_robot(), "off")
+        allocations, boxed = law_allocations(sm.load_robot(), "off")
         a, x = 2.0 * np.eye(6), np.ones(6)
         lapack = _allocations(lambda: _lapack_only(a, x)) - 2  # less its two arguments
     finally:
@@ -180,4 +180,5 @@ def test_the_kernel_allocates_only_in_its_lapack_calls(monkeypatch):
             nrt.memsys_disable_stats()
     n_args = len(inspect.signature(control_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
-    assert allocations == n_args - n_scalars + lapack
+    assert boxed == n_args - n_scalars
+    assert allocations == boxed + lapack

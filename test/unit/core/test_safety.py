@@ -284,13 +284,14 @@ def test_safe_kernel_body_allocates_nothing(monkeypatch):
     was_on = nrt.memsys_stats_enabled()
     nrt.memsys_enable_stats()
     try:
-        allocations = law_allocations(sm.load_robot(), "on")
+        allocations, boxed = law_allocations(sm.load_robot(), "on")
     finally:
         if not was_on:
             nrt.memsys_disable_stats()
     n_args = len(inspect.signature(safe_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
-    assert allocations == n_args - n_scalars
+    assert boxed == n_args - n_scalars
+    assert allocations == boxed  # the law itself allocates nothing
 
 
 @settings(max_examples=40, deadline=None)
