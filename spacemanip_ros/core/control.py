@@ -317,7 +317,7 @@ def _numba_law() -> tuple[Callable, Callable] | None:
             p = paper_scratch.get(n) or paper_scratch.setdefault(n, PaperScratch(n))
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, ref.pose,
                                ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0,
-                               literal, p.m3, p.v3, p.v6, p.m6, p.vn, out)
+                               literal, p.m3, p.v3, p.v6, p.m6, p.vn, p.la, p.lf, p.li, out)
             return
         w = scratch.get(n) or scratch.setdefault(n, Scratch(n))
         safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm,

@@ -9,10 +9,11 @@ numpy version spends ~200 µs in the overhead of ~80 small array calls, this one
 arithmetic is that of the earlier releases bit for bit (``safety="off"`` reproduces them;
 ``test/unit/core/test_paper_kernel.py``): every product is the same BLAS call on the same operands
 (``np.dot`` into caller-owned scratch, :class:`Scratch`, instead of ``@`` into a fresh array),
-every elementwise step the same expression, and ``eigh``, ``det`` and ``solve`` stay LAPACK's.
-Those three calls are all the kernel allocates (their copies, pivots and results); the safe law
-has its own kernel, allocation-free throughout (:mod:`~spacemanip_ros.core.control_safe_numba`).
-Tested against the numpy version (``test/unit/core/test_control.py``).
+every elementwise step the same expression, and ``eigh``, ``det`` and ``solve`` stay LAPACK's,
+called as numba calls them but into the scratch (:mod:`~spacemanip_ros.core.lapack_numba`), so
+the kernel allocates nothing; the safe law has its own kernel, allocation-free too
+(:mod:`~spacemanip_ros.core.control_safe_numba`). Tested against the numpy version
+(``test/unit/core/test_control.py``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numba
 import numpy as np
 
 from . import control_layout as L
+from . import lapack_numba as lapack
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -34,6 +36,8 @@ class Scratch:
         self.v6 = np.zeros((13, 6))
         self.m6 = np.zeros((6, 6))  # J* J*^T (damped in place)
         self.vn = np.zeros((2, n))
+        lp = lapack.Workspace(6)  # eigh, det and solve of J* J^T (6 x 6)
+        self.la, self.lf, self.li = lp.a, lp.f, lp.i
 
 
 @_jit
@@ -66,7 +70,7 @@ def _adjoint_inv(Rt, q, V, v_in, rv, c, out):  # pragma: no cover - compiled
 
 @_jit
 def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, g_ref, V_ref, dV_ref, F_i, kp,
-                       kd, ki, kp_inv, w_t, lambda0, literal, m3, v3, v6, m6, vn,
+                       kd, ki, kp_inv, w_t, lambda0, literal, m3, v3, v6, m6, vn, la, lf, li,
                        out):  # pragma: no cover - compiled
     """Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`): the paper's law."""
     RrT, R, Re = m3[0], m3[1], m3[2]
@@ -115,27 +119,30 @@ def control_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, g_ref, V_ref, d
         U[i] = -kg[i] - kf[i] - kdv[i] + sign * adW[i] + A[i]  # eqs. (105)-(110)
     JJt = m6
     np.dot(J_star, J_star.T, JJt)
-    eig, Q = np.linalg.eigh(JJt)  # telemetry: sigma_min and the self-motion speed
-    det = np.linalg.det(JJt)
-    wm = np.sqrt(det) if det > 0.0 else 0.0  # eq. (127)
-    lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
-    for i in range(6):
-        x[i] = U[i] - out_bias[i]
-    if lam == 0.0 and J_star.shape[0] == J_star.shape[1]:
-        ddq[:] = np.linalg.solve(J_star, x)
-    else:
-        for i in range(6):
-            JJt[i, i] += lam
-        np.dot(J_star.T, np.linalg.solve(JJt, x), ddq)  # eq. (126), plus sign
-    np.dot(M, ddq, Mddq)
-    for i in range(ddq.shape[0]):
-        out[L.TAU + i] = Mddq[i] + h[i]  # eq. (95)
+    lapack.eigh(JJt, la, lf, li)  # telemetry: sigma_min and the self-motion speed
+    eig, Q = lf[6:12], la
     np.dot(J_star, dq, jdq)
     np.dot(Q.T, jdq, k6)  # the projection of J* dq on the eigenvectors
     row = 0.0
     for i in range(6):
         if eig[i] > 1e-12 * max(eig[5], 1e-300):
             row += k6[i] ** 2 / eig[i]
+    det = lapack.det(JJt, la, li)  # (overwrites Q, used above)
+    wm = np.sqrt(det) if det > 0.0 else 0.0  # eq. (127)
+    lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
+    for i in range(6):
+        x[i] = U[i] - out_bias[i]
+    if lam == 0.0 and J_star.shape[0] == J_star.shape[1]:
+        lapack.solve(J_star, x, la, lf, li)
+        ddq[:] = lf[:6]
+    else:
+        for i in range(6):
+            JJt[i, i] += lam
+        lapack.solve(JJt, x, la, lf, li)
+        np.dot(J_star.T, lf[:6], ddq)  # eq. (126), plus sign
+    np.dot(M, ddq, Mddq)
+    for i in range(ddq.shape[0]):
+        out[L.TAU + i] = Mddq[i] + h[i]  # eq. (95)
     cr = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
     out[L.PSI], out[L.LYAPUNOV], out[L.MANIPULABILITY], out[L.DAMPING] = psi, VL, wm, lam
     out[L.POSITION_ERROR], out[L.ROTATION_ERROR] = np.sqrt(np.dot(pe, pe)), np.arccos(cr)

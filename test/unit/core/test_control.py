@@ -236,7 +236,7 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
         else:
             p = PaperScratch(7)
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], *args,
-                               p.m3, p.v3, p.v6, p.m6, p.vn, b)
+                               p.m3, p.v3, p.v6, p.m6, p.vn, p.la, p.lf, p.li, b)
         assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
     assert b[L.DAMPING] > 0.0  # the second case is damped
     assert b[L.ERROR_CLAMPED] == float(safe)  # the random pose error exceeds the clamp

@@ -1,8 +1,8 @@
 """
-The paper's law kernel (``safety="off"``): the earlier kernel's bits, allocations only in LAPACK.
+The paper's law kernel (``safety="off"``): the earlier kernel's bits, no allocation of its own.
 
-It fills the same bits as the kernel of the earlier releases and allocates nothing outside its
-three LAPACK calls.
+It fills the same bits as the kernel of the earlier releases (whose LAPACK calls went through
+``np.linalg``) and allocates nothing.
 
 The oracle is the kernel of commit 5a87907 verbatim (products with ``@`` into fresh arrays),
 compiled here (numba's disk cache beside this file: 15 s the first time); both run on random
@@ -130,36 +130,19 @@ def test_the_kernel_fills_the_same_bits_as_the_earlier_kernel(n, literal):
             want, got = np.empty(L.size(n)), np.full(L.size(n), np.nan)
             old_kernel(*args, w_t, lambda0, literal, want)
             control_law_kernel(*args, w_t, lambda0, literal, work.m3, work.v3, work.v6, work.m6,
-                               work.vn, got)
+                               work.vn, work.la, work.lf, work.li, got)
             assert np.array_equal(got, want)
             damped += want[L.DAMPING] > 0.0
     assert damped == 40  # one case of every three is damped
 
 
-@numba.njit(cache=True)
-def _lapack_only(a, x):
-    """Run the kernel's three LAPACK calls alone (on a 6x6 matrix and a 6-vector)."""
-    w, _ = np.linalg.eigh(a)
-    return w[0] + np.linalg.det(a) + np.linalg.solve(a, x)[0]
-
-
-def _allocations(call) -> int:
-    """Allocations numba's runtime counts in the second of two calls of ``call``."""
-    from numba.core.runtime import rtsys  # noqa: PLC0415 - numba optional
-
-    call()
-    before = rtsys.get_allocation_stats().alloc
-    call()
-    return rtsys.get_allocation_stats().alloc - before
-
-
-def test_the_kernel_allocates_only_in_its_lapack_calls(monkeypatch):
+def test_the_kernel_allocates_nothing_of_its_own(monkeypatch):
     """
-    One call allocates its array arguments' wrappers and what eigh, det and solve allocate.
+    One call allocates only its array arguments' wrappers (numba boxes each, no data copied).
 
-    Numba's runtime counts one wrapper per array argument of a call; the three LAPACK calls'
-    copies, pivots and results are counted on the bare calls (13 in numba 0.68: 4 + 4 + 5).
-    Counted in this process as test_safety.py counts the safe kernel's.
+    Its LAPACK calls (eigh, det, solve) write into the scratch (``lapack_numba``); through
+    ``np.linalg`` they allocated 13 arrays per call. Counted in this process as test_safety.py
+    counts the safe kernel's.
     """
     from numba.core.runtime import _nrt_python as nrt  # noqa: PLC0415 - numba optional
 
@@ -173,12 +156,10 @@ def test_the_kernel_allocates_only_in_its_lapack_calls(monkeypatch):
     nrt.memsys_enable_stats()
     try:
         allocations, boxed = law_allocations(sm.load_robot(), "off")
-        a, x = 2.0 * np.eye(6), np.ones(6)
-        lapack = _allocations(lambda: _lapack_only(a, x)) - 2  # less its two arguments
     finally:
         if not was_on:
             nrt.memsys_disable_stats()
     n_args = len(inspect.signature(control_law_kernel.py_func).parameters)
     n_scalars = 3  # w_t, lambda0, literal
     assert boxed == n_args - n_scalars
-    assert allocations == boxed + lapack
+    assert allocations == boxed
