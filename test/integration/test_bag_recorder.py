@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -73,8 +74,11 @@ def record_with_faulty_recorder(bag_dir: Path, domain_id: int, fault: list[str],
     """
     Record FAULTY_N messages per FAULTY_TOPICS with a recorder of ``test/support/faulty_nodes.py``.
 
-    ``linger``: the publisher stays in the graph until the recording ends; otherwise it must
-    end by itself first. Returns the recorder's output lines.
+    ``linger``: the publisher stays in the graph until the recording ends, and nothing may be
+    lost; otherwise it ends by itself first, and each topic must hold its first messages in
+    order, at least one: Fast DDS may discard a departed writer's samples that its reader has
+    not taken yet (acknowledged or not; seen once in a series under three test workers: 2, 1
+    and 1 of 20 kept), which no recorder can take back. Returns the recorder's output lines.
     """
     rec = Proc([PY, os.path.join(SUPPORT, "faulty_nodes.py"), *fault,
                 "--output", str(bag_dir), "--topics", *FAULTY_TOPICS], domain_id)
@@ -87,8 +91,17 @@ def record_with_faulty_recorder(bag_dir: Path, domain_id: int, fault: list[str],
     finally:
         pub.kill()
         rec.kill()
-    rows = sup.three_routes(bag_dir)  # nothing lost, whatever the QoS
-    assert {t: len(r) for t, r in rows.items()} == dict.fromkeys(FAULTY_TOPICS, FAULTY_N)
+    rows = sup.three_routes(bag_dir)
+    counts = {t: len(r) for t, r in rows.items()}
+    if linger:  # nothing lost, whatever the QoS
+        assert counts == dict.fromkeys(FAULTY_TOPICS, FAULTY_N)
+        return rec.output
+    assert set(counts) == set(FAULTY_TOPICS) and min(counts.values()) >= 1, counts
+    for topic, items in rows.items():  # a prefix: nothing reordered, doubled or skipped
+        assert [sup.index_of(topic, p) for _, p in items] == list(range(len(items))), topic
+    if counts != dict.fromkeys(FAULTY_TOPICS, FAULTY_N):
+        warnings.warn(f"the departed publisher's samples not taken before it left were "
+                      f"discarded by DDS: recorded {counts} of {FAULTY_N} each", stacklevel=2)
     return rec.output
 
 
