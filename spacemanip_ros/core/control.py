@@ -55,6 +55,8 @@ def law_terms(safety: str, guards: Guards | None) -> str:
                      f"{guards.posture_damping:g}/s)")
     if guards.observer_time_constant > 0.0:
         terms.append(f"torque observer R2 (T_o {guards.observer_time_constant:g} s)")
+    if guards.allocation_weight > 0.0:
+        terms.append(f"inertia-weighted allocation R3 (p {guards.allocation_weight:g})")
     return " + ".join(terms)
 
 
@@ -119,16 +121,34 @@ def damping_factor(w: float, w_t: float, lambda0: float) -> float:
     return lambda0 * (1.0 - w / w_t) ** 2 if w < w_t else 0.0
 
 
-def sr_inverse_apply(J: np.ndarray, lam: float, x: np.ndarray) -> np.ndarray:
+def allocation_scales(M: np.ndarray, p: float) -> np.ndarray:
+    """
+    Return ``s = diag(W)^(-1/2)``, ``W = diag(M_jj / m)^p`` of the weighted inverse (eq. R3).
+
+    ``m`` is the geometric mean of the ``M_jj``, so ``s`` does not depend on the units (a
+    uniform scaling of the inertias leaves it unchanged).
+    """
+    d = np.diag(M)
+    return (d / np.exp(np.mean(np.log(d)))) ** (-0.5 * p)
+
+
+def sr_inverse_apply(J: np.ndarray, lam: float, x: np.ndarray,
+                     s: np.ndarray | None = None) -> np.ndarray:
     """
     Return ``J^diamond x`` with ``J^diamond = J^T (J J^T + lambda 1)^-1`` (eq. 126, sign fixed).
 
     With ``lambda = 0`` this is the Moore–Penrose pseudo-inverse (123), and for a square ``J``
-    (exactly six arm DOF) the plain inverse, which is then used directly.
+    (exactly six arm DOF) the plain inverse, which is then used directly. With column scales
+    ``s`` (:func:`allocation_scales`) it is the weighted inverse of eq. (R3),
+    ``W^-1 J^T (J W^-1 J^T + lambda 1)^-1 = S (J S)^T ((J S)(J S)^T + lambda 1)^-1`` with
+    ``S = diag(s)``: the least-``ddq^T W ddq`` solution of ``J ddq = x`` while undamped.
     """
     if lam == 0.0 and J.shape[0] == J.shape[1]:
         return np.linalg.solve(J, x)
-    return J.T @ np.linalg.solve(J @ J.T + lam * np.eye(J.shape[0]), x)
+    if s is None:
+        return J.T @ np.linalg.solve(J @ J.T + lam * np.eye(J.shape[0]), x)
+    Js = J * s
+    return s * (Js.T @ np.linalg.solve(Js @ Js.T + lam * np.eye(J.shape[0]), x))
 
 
 def as_gain(value: float | np.ndarray, name: str) -> np.ndarray:
@@ -251,8 +271,10 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
     for the torque. The safe law (``guards`` given) adds the error clamp (S1) and the joint
     damping and manipulability ascent through the damped null-space projector (S3–S4), and
     the posture acceleration ``z_posture`` (eq. R1, :func:`posture_acceleration`; None: none)
-    through the same projector. :mod:`~spacemanip_ros.core.control_numba` computes the same in
-    one call.
+    through the same projector, and with ``guards.allocation_weight > 0`` the inverse and the
+    projector weighted by the joints' inertias (eq. R3, :func:`sr_inverse_apply`).
+    :mod:`~spacemanip_ros.core.control_numba` and
+    :mod:`~spacemanip_ros.core.control_safe_numba` compute the same in one call.
     """
     g_e = pose_error(ref.pose, T.g_out)
     psi = error_function(g_e)
@@ -269,7 +291,9 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
     J = T.J_star
     w = manipulability(J)
     lam = damping_factor(w, w_t, lambda0)
-    ddq = sr_inverse_apply(J, lam, U - T.out_bias)
+    s = (allocation_scales(T.M, guards.allocation_weight)
+         if guards is not None and guards.allocation_weight > 0.0 else None)  # eq. (R3)
+    ddq = sr_inverse_apply(J, lam, U - T.out_bias, s)
     k_q = 0.0
     if guards is not None:  # eqs. (S3)-(S4): z through N_lambda = 1 - J^diamond J
         ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
@@ -280,7 +304,7 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
             z = z + z_posture
         if guards.manipulability_gain > 0.0 and ramp > 0.0:  # (S4) acts only while damped
             z = z + guards.manipulability_gain * ramp * manipulability_gradient(J_arm)
-        ddq = ddq + z - sr_inverse_apply(J, lam, J @ z)
+        ddq = ddq + z - sr_inverse_apply(J, lam, J @ z, s)
     R_e = g_e[:3, :3]
     s_min, v_self = self_motion(J, dq)
     out[L.PSI], out[L.LYAPUNOV] = psi, lyapunov(psi, V_e, F_i, kp_inv)
@@ -332,7 +356,7 @@ def _numba_law() -> tuple[Callable, Callable] | None:
 def _guard_vector(guards: Guards) -> np.ndarray:
     """Return the guards as the compiled kernel's parameter vector."""
     return np.array([guards.joint_damping, guards.joint_damping_max, guards.manipulability_gain,
-                     guards.clamp_position, guards.clamp_rotation])
+                     guards.clamp_position, guards.clamp_rotation, guards.allocation_weight])
 
 
 class WorkspaceController:

@@ -34,7 +34,7 @@ SAFETY_CHOICES = ("on", "off")
 @dataclass(frozen=True)
 class Guards:
     """
-    Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R2.
+    Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R3.
 
     The guards are docs/safety.md; the robustness terms docs/robustness.md.
 
@@ -54,6 +54,11 @@ class Guards:
         critically damped while ``lambda = 0``.
     :param observer_time_constant: ``T_o`` [s], time constant of the joint torque-error
         observer (R2); 0 turns the observer off.
+    :param allocation_weight: ``p`` [-], exponent of the inertia-weighted allocation (R3):
+        the damped inverse minimizes ``ddq^T W ddq`` with ``W = diag(M_jj / m)^p`` (``m`` the
+        geometric mean of the ``M_jj``), so the light joints take more of the task; 0 (the
+        default) is the minimum-norm inverse of eq. (126), 1 weights by the joints' inertias.
+        Opt-in: docs/studies/robust_terms.md has what it measured.
     """
 
     joint_damping: float = 0.5
@@ -65,6 +70,7 @@ class Guards:
     posture_gain: float = 1.0
     posture_damping: float = 1.5
     observer_time_constant: float = 0.04
+    allocation_weight: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -75,6 +81,9 @@ class Guards:
             if val < 0.0 or (positive and val == 0.0):
                 raise GainError(f"guard {f.name} must be {'> 0' if positive else '>= 0'}, "
                                 f"got {val}")
+        if self.allocation_weight > 1.0:
+            raise GainError(f"guard allocation_weight must be in [0, 1] (1 weights by the "
+                            f"joints' inertias), got {self.allocation_weight}")
         if self.joint_damping_max < self.joint_damping:
             raise GainError(f"guard joint_damping_max ({self.joint_damping_max}) must be >= "
                             f"joint_damping ({self.joint_damping})")
@@ -84,9 +93,10 @@ class Guards:
         return asdict(self)
 
 
-#: The robustness terms (R1–R2) off: ``safety="on"`` with these guard values is the safe law
+#: The robustness terms (R1–R3) off: ``safety="on"`` with these guard values is the safe law
 #: of S1–S5 alone.
-ROBUST_TERMS_OFF = {"posture_gain": 0.0, "posture_damping": 0.0, "observer_time_constant": 0.0}
+ROBUST_TERMS_OFF = {"posture_gain": 0.0, "posture_damping": 0.0, "observer_time_constant": 0.0,
+                    "allocation_weight": 0.0}
 
 
 def guards_from(values: dict | None) -> Guards:

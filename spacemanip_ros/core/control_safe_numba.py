@@ -5,8 +5,8 @@ Same equations as :func:`~spacemanip_ros.core.control.control_law` with guards: 
 (97–99), psi (103), gradient (107), velocity error (104), V_L (111), feedforward (110), PID
 (105–110) with the error clamp (S1), manipulability (127), damping (128), the damped inverse
 (126) with joint damping and manipulability ascent through the damped null-space projector
-(S3–S4), the posture task through the same projector (R1) and the feedback
-linearization (95). Every intermediate lives in caller-owned scratch
+(S3–S4), the posture task through the same projector (R1), the inverse weighted by the joints'
+inertias (R3) and the feedback linearization (95). Every intermediate lives in caller-owned scratch
 (:class:`Scratch`) and every product is a scalar loop; ``J* J*^T`` and ``J_a J_a^T`` are
 decomposed by cyclic Jacobi rotations (``Q diag(e) Q^T``), which give ``w`` (``sqrt(prod e)``),
 ``sigma_min``, the damped inverse ``Q diag(1/(e + lambda)) Q^T`` and the self-motion speed in one
@@ -29,10 +29,11 @@ class Scratch:
     """Work arrays of :func:`safe_law_kernel` for an ``n``-joint arm (allocated once)."""
 
     def __init__(self, n: int) -> None:
-        self.m6 = np.zeros((6, 6, 6))  # R_e, J* J*^T, its eigenvectors, R_e^T, G, its eigvecs
-        self.v6 = np.zeros((13, 6))
-        self.vn = np.zeros((4, n))
-        self.m6n = np.zeros((6, n))
+        # R_e, J* J*^T, its eigenvectors, R_e^T, G, its eigenvectors, those of J* W^-1 J*^T
+        self.m6 = np.zeros((7, 6, 6))
+        self.v6 = np.zeros((14, 6))
+        self.vn = np.zeros((5, n))
+        self.m6n = np.zeros((2, 6, n))  # G^-1 J_a (S4), J* S (R3)
         self.zeros = np.zeros(n)  # z_posture when the posture task is off
 
 
@@ -97,6 +98,18 @@ def _apply_inverse(Q, e, lam, x, y):  # pragma: no cover - compiled
         c /= e[k] + lam
         for i in range(6):
             y[i] += Q[i, k] * c
+
+
+@_jit
+def _allocation_scales(M, p, s):  # pragma: no cover - compiled
+    """Write ``s = (M_jj / m)^(-p/2)``, ``m`` the M_jj's geometric mean (eq. R3)."""
+    n = s.shape[0]
+    mean_log = 0.0
+    for j in range(n):
+        mean_log += np.log(M[j, j])
+    m = np.exp(mean_log / n)
+    for j in range(n):
+        s[j] = (M[j, j] / m) ** (-0.5 * p)
 
 
 @_jit
@@ -233,21 +246,33 @@ def _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp, kd, ki, kp_i
 
 
 @_jit
-def _joint_acceleration(J_star, out_bias, dq, J_arm, z_posture, w_t, lambda0, guards, m6, v6,
-                        vn, m6n):  # pragma: no cover - compiled
+def _weighted_gram(J_star, M, p, A, Qw, ew, s, Js):  # pragma: no cover - compiled
+    """Decompose ``(J* S)(J* S)^T = Qw diag(ew) Qw^T``, ``S = diag(s)`` of eq. (R3)."""
+    _allocation_scales(M, p, s)
+    for i in range(6):
+        for j in range(J_star.shape[1]):
+            Js[i, j] = J_star[i, j] * s[j]
+    _gram(Js, A)
+    _jacobi_eig(A, Qw, ew)
+
+
+@_jit
+def _joint_acceleration(J_star, M, out_bias, dq, J_arm, z_posture, w_t, lambda0, guards, m6,
+                        v6, vn, m6n):  # pragma: no cover - compiled
     """
     Write the joint acceleration into ``vn[0]`` from ``U`` (``v6[5]``).
 
     Eqs. (127) manipulability, (128) damping, (126) the damped inverse, and the joint damping,
     manipulability ascent (S3–S4) and posture acceleration (R1) through the damped null-space
-    projector. ``J* J*^T = Q diag(e) Q^T`` is left in ``m6[2]``, ``v6[8]`` for the caller.
+    projector; with ``guards[5] = p > 0`` the inverse and projector weighted by the joints'
+    inertias (R3). ``J* J*^T = Q diag(e) Q^T`` is left in ``m6[2]``, ``v6[8]`` for the caller.
 
     :returns: ``(w, lambda, k_q, e_min, e_max)``.
     """
     n = J_star.shape[1]
     A, Qa, G, Qg = m6[1], m6[2], m6[4], m6[5]
     U, x, y, e, eg = v6[5], v6[6], v6[7], v6[8], v6[12]
-    ddq, z, gw, tn = vn[0], vn[1], vn[2], vn[3]
+    ddq, z, gw, tn, s = vn[0], vn[1], vn[2], vn[3], vn[4]
     _gram(J_star, A)
     _jacobi_eig(A, Qa, e)
     prod = 1.0
@@ -259,20 +284,31 @@ def _joint_acceleration(J_star, out_bias, dq, J_arm, z_posture, w_t, lambda0, gu
     lam = lambda0 * (1.0 - wm / w_t) ** 2 if wm < w_t else 0.0  # eq. (128)
     ramp = lam / lambda0 if lambda0 > 0.0 else 0.0
     k_q = guards[0] + (guards[1] - guards[0]) * ramp
+    weighted = guards[5] > 0.0
+    Qi, ei, Ji = Qa, e, J_star  # the inverse's decomposition: J* J*^T, or (J* S)(J* S)^T
+    if weighted:
+        Qi, ei, Ji = m6[6], v6[13], m6n[1]
+        _weighted_gram(J_star, M, guards[5], A, Qi, ei, s, Ji)
     for i in range(6):
         x[i] = U[i] - out_bias[i]
-    _apply_inverse(Qa, e, lam, x, y)
-    _mat_vec(J_star.T, y, ddq)  # eq. (126): J^T (J J^T + lambda 1)^-1 x
+    _apply_inverse(Qi, ei, lam, x, y)
+    _mat_vec(Ji.T, y, ddq)  # eq. (126): J^T (J J^T + lambda 1)^-1 x; (R3): S (J S)^T (...)^-1 x
+    if weighted:
+        for i in range(n):
+            ddq[i] *= s[i]
     if not (lam == 0.0 and n == 6):  # eqs. (S3)-(S4); square and undamped: projector 0
         for i in range(n):
             z[i] = -k_q * dq[i] + z_posture[i]
         if guards[2] > 0.0 and ramp > 0.0:  # (S4) acts only while damped
-            _manipulability_gradient(J_arm, G, Qg, eg, m6n, gw)
+            _manipulability_gradient(J_arm, G, Qg, eg, m6n[0], gw)
             for i in range(n):
                 z[i] += guards[2] * ramp * gw[i]
         _mat_vec(J_star, z, x)
-        _apply_inverse(Qa, e, lam, x, y)
-        _mat_vec(J_star.T, y, tn)
+        _apply_inverse(Qi, ei, lam, x, y)
+        _mat_vec(Ji.T, y, tn)
+        if weighted:
+            for i in range(n):
+                tn[i] *= s[i]
         for i in range(n):
             ddq[i] += z[i] - tn[i]
     return wm, lam, k_q, e_min, e_max
@@ -285,7 +321,7 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
     """
     Fill ``out`` (layout of :mod:`~spacemanip_ros.core.control_layout`) with the safe law.
 
-    ``guards = [k_q0, k_q1, k_w, e_p, e_r]``; ``z_posture`` (n,): the posture task's
+    ``guards = [k_q0, k_q1, k_w, e_p, e_r, p]``; ``z_posture`` (n,): the posture task's
     acceleration (eq. R1; zeros: none), added to the null-space term; ``J_arm``: the arm's
     output body Jacobian, read only while the damping is on (S4); ``m6, v6, vn, m6n``: a
     :class:`Scratch`.
@@ -293,7 +329,7 @@ def safe_law_kernel(g_out, V_out, J_star, M, h, out_bias, dq, J_arm, z_posture, 
     n = J_star.shape[1]
     psi, VL, pp, tr, clamped = _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp,
                                                   kd, ki, kp_inv, literal, guards, m6, v6)
-    wm, lam, k_q, e_min, e_max = _joint_acceleration(J_star, out_bias, dq, J_arm, z_posture,
+    wm, lam, k_q, e_min, e_max = _joint_acceleration(J_star, M, out_bias, dq, J_arm, z_posture,
                                                      w_t, lambda0, guards, m6, v6, vn, m6n)
     Qa, x, e, ddq = m6[2], v6[6], v6[8], vn[0]
     _mat_vec(J_star, dq, x)  # self-motion speed: |dq|^2 - (J dq)^T (J J^T)^+ (J dq)

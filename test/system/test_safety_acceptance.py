@@ -63,9 +63,10 @@ def test_singularity_return_reconverges_to_the_start(variant):
     assert r.telemetry["damping"][-1] == 0.0 and r.telemetry["out_of_reach"][-1] == 0.0
 
 
-@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("variant", [*VARIANTS, "weighted allocation (R3)"])
 def test_trapezoid_keeps_the_papers_accuracy(variant):
-    r = _run("trapezoid", variant)
+    r = (_run("trapezoid", guards={"allocation_weight": 0.25}) if "R3" in variant
+         else _run("trapezoid", variant))
     err = r.ee_pose[:, :3, 3] - r.ref_pose[:, :3, 3]
     assert r.stopped == "" and np.linalg.norm(err[-1]) <= 1e-5
     assert np.abs(err[:, 0]).max() <= 0.026  # undershoot along x

@@ -200,11 +200,12 @@ def test_saturation_and_non_finite_input(robot):
     assert np.all(tau == 0.0) and info["fault"]
 
 
-@pytest.mark.parametrize("safe", [False, True])
+@pytest.mark.parametrize("law", ["paper", "safe", "safe, weighted (R3)"])
 @pytest.mark.parametrize("literal", [False, True])
 @pytest.mark.parametrize("seed", range(3))
-def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
-    """control_numba's kernel and the numpy reference fill the same output vector."""
+def test_compiled_law_equals_numpy_law(robot, seed, literal, law):
+    """The compiled kernels and the numpy reference fill the same output vector."""
+    safe = law != "paper"
     pytest.importorskip("numba")
     from spacemanip_ros.core.control_numba import Scratch as PaperScratch  # noqa: PLC0415 - numba optional
     from spacemanip_ros.core.control_numba import control_law_kernel  # noqa: PLC0415 - numba optional
@@ -220,7 +221,7 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, safe):
     F_i = rng.normal(size=6)
     kp = np.diag(rng.uniform(30, 60, 6))
     kd, ki = np.diag(rng.uniform(15, 20, 6)), np.diag(rng.uniform(1, 10, 6))
-    guards = Guards() if safe else None
+    guards = None if not safe else Guards(allocation_weight=0.5 if "R3" in law else 0.0)
     z_posture = rng.normal(0.0, 0.5, 7) if safe else None  # the posture task's acceleration (R1)
     w = Scratch(7)
     for lambda0, w_t in ((200.0, 10 ** 0.5), (200.0, 50.0)):  # undamped, then damped

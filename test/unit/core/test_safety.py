@@ -21,7 +21,7 @@ from support_paths import ROOT
 import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
 from spacemanip_ros.core import control_layout as L
-from spacemanip_ros.core.control_defaults import Guards, guards_from
+from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF, Guards, guards_from
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
@@ -71,13 +71,19 @@ def _step_pair(robot, phi, dphi, ref, **on_kw):
 
 
 @pytest.mark.parametrize("posture", ["first measured", "given"])
-def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_terms(robot, posture):
-    """Lambda = 0, error below the clamp: the default law is the paper's plus null-space terms.
+@pytest.mark.parametrize("weight", [0.0, 0.25, 1.0])
+def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_terms(robot, posture, weight):
+    """
+    Lambda = 0, error below the clamp: the default law is the paper's, weighted, plus more.
 
-    tau_on - tau_off = M N z with N = 1 - J^+ J and z = -(k_q0 + d_c) dq - k_c (q - q_c) (eqs.
-    S3 and R1): the joint damping and the posture task. The posture q_c is the first measured q
-    by default (no stiffness term at the first step) or given; the output acceleration J* ddq is
-    the paper's. The observer (R2) has no previous period at a first step: it adds nothing.
+    The paper's output acceleration, allocated by the inertia-weighted inverse, plus
+    null-space terms:
+    tau_on - tau_off = M ((J_W - J^+) x + N_W z) with J_W = W^-1 J^T (J W^-1 J^T)^-1 (eq. R3;
+    W = 1 and J_W = J^+ for p = 0), W = diag(M_jj / m)^p, N_W = 1 - J_W J, x = U - out_bias
+    and z = -(k_q0 + d_c) dq - k_c (q - q_c) (eqs. S3 and R1): the joint damping and the
+    posture task. The posture q_c is the first measured q by default (no stiffness term at the
+    first step) or given; the output acceleration J* ddq is the paper's. The observer (R2) has
+    no previous period at a first step: it adds nothing.
     """
     phi = np.zeros(13)
     phi[8], phi[9] = np.deg2rad(60.0), np.deg2rad(-90.0)
@@ -85,23 +91,58 @@ def test_undamped_unclamped_safe_law_is_the_papers_plus_null_space_terms(robot, 
     g = sm.forward_kinematics(robot, phi)
     ref = sm.Reference(g @ exp_se3_general(np.full(6, 0.005)), np.full(6, 0.02), np.zeros(6))
     q_c = phi[6:] + np.deg2rad(np.linspace(-20.0, 20.0, 7)) if posture == "given" else None
-    (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref, posture=q_c)
+    (tau_on, i_on), (tau_off, i_off) = _step_pair(robot, phi, dphi, ref, posture=q_c,
+                                                  guards={"allocation_weight": weight})
     assert i_on["damping"] == 0.0 and i_on["error_clamped"] == 0.0 and not i_on["saturated"]
     T = sm.WorkspaceController(robot, **GAINS).model.control_terms_measured(phi, dphi)[1]
-    N = np.eye(7) - np.linalg.pinv(T.J_star) @ T.J_star
+    d = np.diag(T.M)
+    W_inv = np.diag((d / np.exp(np.log(d).mean())) ** -weight)
+    J = T.J_star
+    J_W = W_inv @ J.T @ np.linalg.inv(J @ W_inv @ J.T)
+    N = np.eye(7) - J_W @ J
     G = Guards()
     z = -(G.joint_damping + G.posture_damping) * dphi[6:]
     if q_c is not None:
         z -= G.posture_gain * (phi[6:] - q_c)
-    expected = T.M @ N @ z
-    assert np.abs(expected).max() > 1e-4  # the always-on terms are not nothing
-    assert np.allclose(tau_on - tau_off, expected, atol=1e-10)
+    x = i_off["U"] - T.out_bias
+    expected = T.M @ ((J_W - np.linalg.pinv(J)) @ x + N @ z)
+    assert np.abs(T.M @ N @ z).max() > 1e-4  # the always-on terms are not nothing
+    assert np.allclose(tau_on - tau_off, expected, atol=1e-9)
     ddq = np.linalg.solve(T.M, tau_on - T.h)
     assert np.allclose(T.J_star @ ddq + T.out_bias, i_off["U"], atol=1e-9)
     assert i_on["joint_damping"] == G.joint_damping and i_off["joint_damping"] == 0.0
     assert i_on["posture_error"] == (0.0 if q_c is None
                                      else pytest.approx(np.linalg.norm(phi[6:] - q_c)))
     assert i_on["disturbance_max"] == 0.0 and i_off["posture_error"] == 0.0
+
+
+def test_weighted_inverse_is_the_least_weighted_norm_solution():
+    """Eq. (R3): J_W x solves J ddq = x with the least ddq^T W ddq, W = S^-2; p = 0: J^+ x.
+
+    A null-space step n changes ddq^T W ddq to first order by 2 ddq^T W n, which must vanish;
+    it does not for the minimum-norm solution (so the weight is not silently 1), nor with the
+    weight inverted. The scales do not depend on the inertias' units.
+    """
+    rng = np.random.default_rng(4)
+    J, x = rng.normal(size=(6, 7)), rng.normal(size=6)
+    M = np.diag([6.8, 1.9, 3.0, 1.5, 2.4e-4, 1.2e-3, 5e-4])
+    s = C.allocation_scales(M, 0.5)
+    assert np.allclose(C.allocation_scales(1e3 * M, 0.5), s, rtol=1e-12)
+    assert np.allclose(C.allocation_scales(M, 0.0), 1.0)
+    assert s[4] > s[0]  # the light wrist takes more than the heavy shoulder
+    W = np.diag(s ** -2.0)
+    null = np.linalg.svd(J)[2][-1]
+    y = C.sr_inverse_apply(J, 0.0, x, s)
+    assert np.allclose(J @ y, x, atol=1e-12)
+    assert abs(y @ W @ null) < 1e-10 * np.linalg.norm(y) * np.linalg.norm(W)
+    y0 = C.sr_inverse_apply(J, 0.0, x)
+    assert np.allclose(y0, np.linalg.pinv(J) @ x) and abs(y0 @ W @ null) > 1e-3
+    y_inv = C.sr_inverse_apply(J, 0.0, x, 1.0 / s)
+    assert abs(y_inv @ W @ null) > 1e-3
+    damped = C.sr_inverse_apply(J, 5.0, x, s)  # damped: W^-1 J^T (J W^-1 J^T + lambda 1)^-1 x
+    W_inv = np.diag(s ** 2)
+    want = W_inv @ J.T @ np.linalg.solve(J @ W_inv @ J.T + 5.0 * np.eye(6), x)
+    assert np.allclose(damped, want)
 
 
 def test_error_clamp_keeps_the_direction_and_freezes_the_integral(robot):
@@ -326,3 +367,20 @@ def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elb
                     w.m6, w.v6, w.vn, w.m6n, b)
     assert np.all(np.isfinite(b))
     assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a).max()))
+
+
+def test_law_terms_names_the_terms_in_use():
+    """What a campaign summary says: each robust term named only when it is on."""
+    assert C.law_terms("off", Guards()) == "the paper's law (eqs. 95-128)"
+    default = C.law_terms("on", Guards())
+    assert "R1" in default and "R2" in default and "R3" not in default
+    weighted = C.law_terms("on", Guards(allocation_weight=0.25))
+    assert weighted.endswith("inertia-weighted allocation R3 (p 0.25)")
+    assert C.law_terms("on", guards_from({**ROBUST_TERMS_OFF})) == "the paper's law + guards S1-S5"
+
+
+def test_allocation_weight_is_validated():
+    with pytest.raises(sm.GainError, match="allocation_weight must be in"):
+        Guards(allocation_weight=1.5)
+    with pytest.raises(sm.GainError, match="allocation_weight must be >= 0"):
+        Guards(allocation_weight=-0.1)
