@@ -5,7 +5,7 @@ The tiers are the folders ``unit/``, ``integration/`` and ``system/`` (declared 
 ``support/support_tiers.py``): each test gets its tier's marker from its folder. ``dds`` (the
 test starts ROS 2 processes over DDS) and ``slow`` are markers across the tiers (``setup.cfg``):
 every ``dds`` test gets the compiled kernels (compiled once per session before the first DDS
-test starts node processes) and is retried up to :data:`DDS_RERUNS` times.
+test starts node processes) and is retried :data:`DDS_RERUNS` times (default none).
 
 ``test/support/`` (the harness) and the repository root are on ``sys.path`` (set here), so tests
 import their helpers by module name from the support modules (``support_*.py``; a test module is
@@ -84,10 +84,10 @@ def compiled_kernels() -> None:
 
 
 #: Retries of a failed DDS process test (pytest-rerunfailures; each retry is reported as RERUN).
-#: Separate processes on two shared cores meet discovery and scheduling delays that no bound
-#: in the test removes entirely; a failure that repeats DDS_RERUNS + 1 times still fails.
-#: ``SPACEMANIP_DDS_RERUNS`` overrides it (0 to see every flake).
-DDS_RERUNS = int(os.environ.get("SPACEMANIP_DDS_RERUNS", "2"))
+#: None by default: every flake found was fixed at its cause, and the suite passed 10 runs in a
+#: row without retries (docs/faults.md). ``SPACEMANIP_DDS_RERUNS=N`` turns N retries on, a
+#: safety net for a machine whose load the tests' bounds do not foresee (an unknown CI).
+DDS_RERUNS = int(os.environ.get("SPACEMANIP_DDS_RERUNS", "0"))
 
 
 def pytest_configure(config) -> None:
@@ -100,7 +100,7 @@ def pytest_collection_modifyitems(items) -> None:
     """
     Mark every test with its tier (from its folder).
 
-    Every DDS test uses :func:`compiled_kernels` and is retried up to DDS_RERUNS times.
+    Every DDS test uses :func:`compiled_kernels` and is retried DDS_RERUNS times (default 0).
     """
     for item in items:
         tier = tier_of(str(item.path))
