@@ -11,8 +11,8 @@ the campaign's success rate and what the variant costs on the paper's scenarios:
   ``robust``: the default law (safe + R1 + R2 with their default gains);
 * ``key=value,...``: the default law with guard values changed, keys ``kq`` (joint_damping
   k_q0, 1/s), ``kc`` (posture_gain, 1/s^2), ``dc`` (posture_damping, 1/s), ``To``
-  (observer_time_constant, s; 0 = off) and ``p`` (allocation_weight of R3), e.g. ``To=0``
-  (posture only) or ``kc=0,dc=0`` (observer only);
+  (observer_time_constant, s; 0 = off), ``p`` (allocation_weight of R3) and ``m``
+  (latency_steps of R4), e.g. ``To=0`` (posture only) or ``kc=0,dc=0`` (observer only);
 * ``oracle`` / ``oracle-safe`` / ``oracle-paper``: the robust / safe / paper's law given the
   draw's true plant model (no model error, the draw's sensors and actuators kept).
 
@@ -58,7 +58,7 @@ from spacemanip_ros.tools import campaign_report
 DEFAULT_VARIANTS = ("paper", "safe", "robust", "To=0", "kc=0,dc=0", "oracle", "oracle-safe")
 #: Short keys of the variant names and the guard they set.
 KEYS = {"kq": "joint_damping", "kc": "posture_gain", "dc": "posture_damping",
-        "To": "observer_time_constant", "p": "allocation_weight"}
+        "To": "observer_time_constant", "p": "allocation_weight", "m": "latency_steps"}
 
 
 def parse_variant(name: str) -> dict:

@@ -30,6 +30,7 @@ from .lie import Ad_inv, ad, inv_se3, vee3
 from .model import DynamicsModel, dynamics_model
 from .observer import TorqueObserver
 from .robot import RobotModel
+from .state_prediction import StatePredictor
 from .terms import DYNAMICS, ControlTerms
 from .trajectory import Reference
 
@@ -57,6 +58,8 @@ def law_terms(safety: str, guards: Guards | None) -> str:
         terms.append(f"torque observer R2 (T_o {guards.observer_time_constant:g} s)")
     if guards.allocation_weight > 0.0:
         terms.append(f"inertia-weighted allocation R3 (p {guards.allocation_weight:g})")
+    if guards.latency_steps > 0.0:
+        terms.append(f"latency compensation R4 ({guards.latency_steps:g} periods)")
     return " + ".join(terms)
 
 
@@ -446,6 +449,8 @@ class WorkspaceController:
         self._q_error = np.zeros(robot.n_arm)
         self.observer = (TorqueObserver(robot.n_arm, self.dt, g.observer_time_constant)
                          if g is not None and g.observer_time_constant > 0.0 else None)
+        self.predictor = (StatePredictor(robot, self.dt, int(g.latency_steps), dynamics)
+                          if g is not None and g.latency_steps > 0.0 else None)
         self.reset()
 
     def set_gains(self, kp: float | np.ndarray | None = None, kd: float | np.ndarray | None = None,
@@ -498,7 +503,7 @@ class WorkspaceController:
 
     def reset(self) -> None:
         """
-        Clear the integral ``F_i`` (eq. 109) and the observer's estimate (R2).
+        Clear the integral ``F_i`` (109), the observer's estimate (R2), the torques of R4.
 
         The posture of the task (R1) becomes the next measured joints unless one was given.
         """
@@ -507,6 +512,8 @@ class WorkspaceController:
         self._was_damped = True  # the first step evaluates the arm's Jacobian for S4
         if self.observer is not None:
             self.observer.reset()
+        if self.predictor is not None:
+            self.predictor.forget()
 
     def step(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference,
              period: float | None = None) -> tuple[np.ndarray, dict]:
@@ -539,6 +546,10 @@ class WorkspaceController:
         if not math.isfinite(phi.sum() + dphi.sum() + ref.pose.sum() + ref.twist.sum()
                              + ref.accel.sum()):
             return self._safe("non-finite measurement or reference")
+        dq_measured = dphi[6:]
+        if self.predictor is not None:  # eq. (R4): the state of now, for the law
+            d_hat = None if self.observer is None else self.observer.estimate
+            phi, dphi = self.predictor.predict(phi, dphi, d_hat)
         try:
             if self.fixed_mu is not None:
                 mu, T = self.fixed_mu, self.model.control_terms(phi, dphi[6:], self.fixed_mu)
@@ -578,11 +589,15 @@ class WorkspaceController:
             dt = self.dt
             if self.observer is not None:
                 self.observer.forget_previous()
-        if self.observer is not None:  # eq. (R2): tau = tau_law - d_hat
-            tau_demand -= self.observer.update(dq, self.tau_max, dt)
+            if self.predictor is not None:
+                self.predictor.forget()
+        if self.observer is not None:  # eq. (R2): tau = tau_law - d_hat, on the measured rates
+            tau_demand -= self.observer.update(dq_measured, self.tau_max, dt)
         tau = np.minimum(np.maximum(tau_demand, -self.tau_max), self.tau_max)
         if self.observer is not None:
-            self.observer.remember(dq, T.M, T.h, tau)
+            self.observer.remember(dq_measured, T.M, T.h, tau)
+        if self.predictor is not None:
+            self.predictor.remember(tau)
         over = np.abs(tau_demand) > self.tau_max
         damped, clamped = out[L.DAMPING] > 0.0, out[L.ERROR_CLAMPED] > 0.0
         # eq. (S2): the safe law integrates only where the paper's law runs unmodified.
@@ -621,6 +636,8 @@ class WorkspaceController:
         zeros = np.zeros(self.robot.n_arm)
         if self.observer is not None:
             self.observer.forget_previous()
+        if self.predictor is not None:
+            self.predictor.forget()
         info = {f: float("nan") for f in TELEMETRY_FIELDS}
         info.update(disturbance=np.full(self.robot.n_arm, np.nan), saturated=[],
                     U=np.full(6, np.nan), V_e=np.full(6, np.nan),

@@ -23,6 +23,9 @@ DT = 0.01
 MAX_STEP_PERIODS = 2.5
 #: The plant's largest RK4 sub-step [s] when a scenario gives none (plant.substep).
 SUBSTEP = 1e-3
+#: Largest measurement latency [control periods] the rate prediction (R4) is asked to span: it
+#: holds the previous step's model terms over the whole latency (first order in its length).
+MAX_LATENCY_STEPS = 10
 W_T = math.sqrt(10.0)
 LAMBDA0 = 200.0
 FEEDFORWARD = "corrected"
@@ -34,7 +37,7 @@ SAFETY_CHOICES = ("on", "off")
 @dataclass(frozen=True)
 class Guards:
     """
-    Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R3.
+    Gains of what ``safety="on"`` adds to the paper's law: guards S1–S5 and terms R1–R4.
 
     The guards are docs/safety.md; the robustness terms docs/robustness.md.
 
@@ -59,6 +62,10 @@ class Guards:
         geometric mean of the ``M_jj``), so the light joints take more of the task; 0 (the
         default) is the minimum-norm inverse of eq. (126), 1 weights by the joints' inertias.
         Opt-in: docs/studies/robust_terms.md has what it measured.
+    :param latency_steps: ``m`` [control periods], the sensor chain's latency that the law's
+        arm rates are predicted over with the torques sent since (R4, ``core/rate_prediction``);
+        an integer in [0, 10], 0 (the default) uses the rates as measured. Opt-in: set it to
+        the latency of the measurements the controller receives (docs/robustness.md).
     """
 
     joint_damping: float = 0.5
@@ -71,6 +78,7 @@ class Guards:
     posture_damping: float = 1.5
     observer_time_constant: float = 0.04
     allocation_weight: float = 0.0
+    latency_steps: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -84,6 +92,9 @@ class Guards:
         if self.allocation_weight > 1.0:
             raise GainError(f"guard allocation_weight must be in [0, 1] (1 weights by the "
                             f"joints' inertias), got {self.allocation_weight}")
+        if self.latency_steps != int(self.latency_steps) or self.latency_steps > MAX_LATENCY_STEPS:
+            raise GainError(f"guard latency_steps must be an integer in [0, {MAX_LATENCY_STEPS}] "
+                            f"(control periods), got {self.latency_steps}")
         if self.joint_damping_max < self.joint_damping:
             raise GainError(f"guard joint_damping_max ({self.joint_damping_max}) must be >= "
                             f"joint_damping ({self.joint_damping})")
@@ -93,10 +104,10 @@ class Guards:
         return asdict(self)
 
 
-#: The robustness terms (R1–R3) off: ``safety="on"`` with these guard values is the safe law
+#: The robustness terms (R1–R4) off: ``safety="on"`` with these guard values is the safe law
 #: of S1–S5 alone.
 ROBUST_TERMS_OFF = {"posture_gain": 0.0, "posture_damping": 0.0, "observer_time_constant": 0.0,
-                    "allocation_weight": 0.0}
+                    "allocation_weight": 0.0, "latency_steps": 0.0}
 
 
 def guards_from(values: dict | None) -> Guards:
