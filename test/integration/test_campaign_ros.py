@@ -14,6 +14,8 @@ from support_campaigns import write
 from support_paths import ROOT
 
 import spacemanip_ros as sm
+from spacemanip_ros.core.control import law_terms
+from spacemanip_ros.core.dispersion import run_draw
 from spacemanip_ros.core.dispersion_file import load_dispersions
 from spacemanip_ros.tools import campaign
 
@@ -65,3 +67,37 @@ def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch, domain):
     spec = load_dispersions(path, scen.plant_robot())
     assert spec.sensors and spec.draw(task.seed, 1).armature  # sensors and rotor inertia drawn
     assert os.path.isfile(os.path.join(res["bag"], "metadata.yaml"))
+
+
+@pytest.mark.dds
+def test_ros_replay_with_latency_compensation_matches_the_offline_replay(tmp_path, monkeypatch,
+                                                                         domain):
+    """The same through the nodes with R4 on (``latency_steps`` 1, the draw's delay 1).
+
+    The controller node takes ``guards.latency_steps`` from the scenario file as the offline
+    controller does, and predicts from the same measured states and torques sent.
+    """
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    path = write(tmp_path, "everything.yaml", EVERYTHING)
+    with open(os.path.join(ROOT, "config", "scenarios", "trapezoid_geared.yaml")) as f:
+        text = f.read().replace('  safety: "on"', '  guards: {latency_steps: 1}\n  safety: "on"',
+                                1)
+    scenario = write(tmp_path, "geared_latency.yaml", text)
+    scen = sm.load_scenario(scenario)
+    assert "latency compensation R4" in law_terms(scen.safety, scen.guards)
+    out = os.path.join(tmp_path, "camp")
+    campaign.run_campaign(scenario, path, 2, seed=4, output=out, workers=1, duration=0.5,
+                          figures=False)
+    task = campaign.task_of(out)
+    res = campaign.replay_ros(task, 1, os.path.join(out, "replay-1"))
+    assert res["steps"] == res["offline_steps"] == 50
+    assert res["max_torque_difference"] <= 1e-9, res
+    # R4 acts: the same draw without it gives other torques.
+    _, offline = campaign.replay_offline(task, 1)
+    spec = load_dispersions(path, scen.plant_robot())
+    without = scen.make_controller(guards={**scen.guards.as_dict(), "latency_steps": 0})
+    plain, _ = run_draw(scen, spec.draw(task.seed, 1), n_steps=50,
+                        nominal_plant=spec.nominal_plant, controller=without)
+    assert float(np.abs(plain.tau - offline.tau).max()) > 1e-3
