@@ -453,6 +453,11 @@ class WorkspaceController:
                           if g is not None and g.latency_steps > 0.0 else None)
         self.reset()
 
+    @property
+    def terms(self) -> str:
+        """The terms of the law in use, for people (:func:`law_terms`)."""
+        return law_terms(self.safety, self.guards)
+
     def set_gains(self, kp: float | np.ndarray | None = None, kd: float | np.ndarray | None = None,
                   ki: float | np.ndarray | None = None, w_t: float | None = None,
                   lambda0: float | None = None, effort_limits: float | np.ndarray | None = None,

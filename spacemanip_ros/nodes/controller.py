@@ -155,7 +155,7 @@ class ControllerNode(LifecycleNode):
                                hinted=self.answers is not None and self.answers.hinted)
         return configured(self, f"{self.robot.n_arm}-joint arm, output "
                                 f"'{self.robot.output_frame}', sync={self.params['sync']}, "
-                                f"safety={self.ctrl.safety}")
+                                f"safety={self.ctrl.safety} ({self.ctrl.terms})")
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Start computing."""
