@@ -59,7 +59,8 @@ def law_terms(safety: str, guards: Guards | None) -> str:
     if guards.allocation_weight > 0.0:
         terms.append(f"inertia-weighted allocation R3 (p {guards.allocation_weight:g})")
     if guards.latency_steps > 0.0:
-        terms.append(f"latency compensation R4 ({guards.latency_steps:g} periods)")
+        m = guards.latency_steps
+        terms.append(f"latency compensation R4 ({m:g} period{'' if m == 1 else 's'})")
     return " + ".join(terms)
 
 

@@ -122,4 +122,4 @@ def test_latency_steps_is_validated_and_named():
     assert "R4" not in law_terms("on", Guards())
     scen = sm.load_scenario("trapezoid")  # what the controller node logs at configure
     on = scen.make_controller(guards={**scen.guards.as_dict(), "latency_steps": 1})
-    assert on.terms == law_terms("on", on.guards) and on.terms.endswith("R4 (1 periods)")
+    assert on.terms == law_terms("on", on.guards) and on.terms.endswith("R4 (1 period)")
