@@ -62,9 +62,10 @@ class Guards:
         geometric mean of the ``M_jj``), so the light joints take more of the task; 0 (the
         default) is the minimum-norm inverse of eq. (126), 1 weights by the joints' inertias.
         Opt-in: docs/studies/robust_terms.md has what it measured.
-    :param latency_steps: ``m`` [control periods], the sensor chain's latency that the law's
-        arm rates are predicted over with the torques sent since (R4, ``core/rate_prediction``);
-        an integer in [0, 10], 0 (the default) uses the rates as measured. Opt-in: set it to
+    :param latency_steps: ``m`` [control periods], the sensor chain's latency that the measured
+        state is predicted over with the controller's model and the torques sent since (R4,
+        ``core/state_prediction``); an integer in [0, 10], 0 (the default) uses the state as
+        measured. Opt-in: set it to
         the latency of the measurements the controller receives (docs/robustness.md).
     """
 

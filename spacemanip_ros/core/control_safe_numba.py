@@ -246,6 +246,20 @@ def _task_acceleration(g_out, V_out, g_ref, V_ref, dV_ref, F_i, kp, kd, ki, kp_i
 
 
 @_jit
+def _damped_inverse(Q, e, lam, J, s, weighted, x, y, out):  # pragma: no cover - compiled
+    """
+    ``out = J^T (J J^T + lam 1)^-1 x`` from ``J J^T = Q diag(e) Q^T`` (eq. 126; ``y`` scratch).
+
+    With ``weighted``, ``J`` is ``J* S`` and ``out`` is scaled by ``s``: eq. (R3).
+    """
+    _apply_inverse(Q, e, lam, x, y)
+    _mat_vec(J.T, y, out)
+    if weighted:
+        for i in range(out.shape[0]):
+            out[i] *= s[i]
+
+
+@_jit
 def _weighted_gram(J_star, M, p, A, Qw, ew, s, Js):  # pragma: no cover - compiled
     """Decompose ``(J* S)(J* S)^T = Qw diag(ew) Qw^T``, ``S = diag(s)`` of eq. (R3)."""
     _allocation_scales(M, p, s)
@@ -291,11 +305,7 @@ def _joint_acceleration(J_star, M, out_bias, dq, J_arm, z_posture, w_t, lambda0,
         _weighted_gram(J_star, M, guards[5], A, Qi, ei, s, Ji)
     for i in range(6):
         x[i] = U[i] - out_bias[i]
-    _apply_inverse(Qi, ei, lam, x, y)
-    _mat_vec(Ji.T, y, ddq)  # eq. (126): J^T (J J^T + lambda 1)^-1 x; (R3): S (J S)^T (...)^-1 x
-    if weighted:
-        for i in range(n):
-            ddq[i] *= s[i]
+    _damped_inverse(Qi, ei, lam, Ji, s, weighted, x, y, ddq)  # eq. (126) / (R3)
     if not (lam == 0.0 and n == 6):  # eqs. (S3)-(S4); square and undamped: projector 0
         for i in range(n):
             z[i] = -k_q * dq[i] + z_posture[i]
@@ -304,11 +314,7 @@ def _joint_acceleration(J_star, M, out_bias, dq, J_arm, z_posture, w_t, lambda0,
             for i in range(n):
                 z[i] += guards[2] * ramp * gw[i]
         _mat_vec(J_star, z, x)
-        _apply_inverse(Qi, ei, lam, x, y)
-        _mat_vec(Ji.T, y, tn)
-        if weighted:
-            for i in range(n):
-                tn[i] *= s[i]
+        _damped_inverse(Qi, ei, lam, Ji, s, weighted, x, y, tn)
         for i in range(n):
             ddq[i] += z[i] - tn[i]
     return wm, lam, k_q, e_min, e_max

@@ -11,6 +11,7 @@ import os
 import numpy as np
 import pytest
 from support_campaigns import write
+from support_nodes import dds_env
 from support_paths import ROOT
 
 import spacemanip_ros as sm
@@ -44,11 +45,16 @@ joints:
 """
 
 
+def _local_ros(monkeypatch, domain: int) -> None:
+    """Give this process the DDS child environment (the replay's nodes inherit it)."""
+    for key, value in dds_env(domain).items():
+        monkeypatch.setenv(key, value)
+    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+
+
 @pytest.mark.dds
 def test_ros_replay_matches_the_offline_replay(tmp_path, monkeypatch, domain):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    _local_ros(monkeypatch, domain)
     path = write(tmp_path, "everything.yaml", EVERYTHING)
     out = os.path.join(tmp_path, "camp")
     # The geared arm: the controller's model has the drives' rotor inertia, the plant the drawn.
@@ -77,9 +83,7 @@ def test_ros_replay_with_latency_compensation_matches_the_offline_replay(tmp_pat
     The controller node takes ``guards.latency_steps`` from the scenario file as the offline
     controller does, and predicts from the same measured states and torques sent.
     """
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("PYTHONPATH", ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    _local_ros(monkeypatch, domain)
     path = write(tmp_path, "everything.yaml", EVERYTHING)
     with open(os.path.join(ROOT, "config", "scenarios", "trapezoid_geared.yaml")) as f:
         text = f.read().replace('  safety: "on"', '  guards: {latency_steps: 1}\n  safety: "on"',
