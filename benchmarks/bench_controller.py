@@ -21,7 +21,6 @@ import os
 import sys
 import tempfile
 import time
-import unittest.mock
 
 import numpy as np
 
@@ -37,6 +36,10 @@ from pinocchio_controller import PinocchioController
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
+from spacemanip_ros.core.control_numba import Scratch as PaperScratch
+from spacemanip_ros.core.control_numba import control_law_kernel
+from spacemanip_ros.core.control_safe_numba import Scratch as SafeScratch
+from spacemanip_ros.core.control_safe_numba import safe_law_kernel
 from spacemanip_ros.core.robot import RobotModel
 
 CHAIN_DOFS = (7, 14, 28, 56)
@@ -89,29 +92,36 @@ def law_allocations(robot: RobotModel, safety: str) -> tuple[int, int]:
     phi, dphi, ref = damped_state(robot)
     mu, T = ctrl.model.control_terms_measured(phi, dphi)
     J_arm, dq = ctrl.model.output_jacobian(phi)[:, 6:].copy(), dphi[6:].copy()
-
-    def call() -> None:
-        ctrl.law(T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,
-                 ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
-
-    def allocations(fn, *args) -> int:
-        fn(*args)
-        before = rtsys.get_allocation_stats().alloc
-        fn(*args)
-        return rtsys.get_allocation_stats().alloc - before
-
-    kernel = "control_law_kernel" if safety == "off" else "safe_law_kernel"
-    seen: list[tuple] = []
-    with unittest.mock.patch(f"spacemanip_ros.core.{KERNEL_MODULES[kernel]}.{kernel}",
-                             lambda *a: seen.append(a)):
-        sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety).law(
-            T, dq, J_arm, ref, ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t,
-            ctrl.lambda0, ctrl.literal, ctrl.guards, ctrl._out)
-    return allocations(call), allocations(_no_op, *seen[0])
+    terms = (T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq)
+    gains = (ctrl.F_i, ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t, ctrl.lambda0,
+             ctrl.literal)
+    targets = (ref.pose, ref.twist, ref.accel)
+    if safety == "off":
+        p = PaperScratch(robot.n_arm)
+        kernel, args = control_law_kernel, (*terms, *targets, *gains, p.m3, p.v3, p.v6, p.m6,
+                                             p.vn, p.la, p.lf, p.li, ctrl._out)
+    else:
+        w = SafeScratch(robot.n_arm)
+        kernel, args = safe_law_kernel, (*terms, J_arm, w.zeros, *targets, *gains,
+                                         np.array(ctrl.guards.kernel_vector()), w.m6, w.v6, w.vn,
+                                         w.m6n, ctrl._out)
+    return allocations(kernel, *args), allocations(_no_op, *args)
 
 
-#: Module of each compiled law kernel.
-KERNEL_MODULES = {"control_law_kernel": "control_numba", "safe_law_kernel": "control_safe_numba"}
+def period_allocations(robot: RobotModel, safety: str) -> int:
+    """Allocations of numba's runtime in one compiled controller period (``step``'s kernel)."""
+    ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
+    phi, dphi, ref = damped_state(robot)
+    c = ctrl.compiled
+    return allocations(lambda: c.run(ctrl, phi, dphi, dphi[6:], ref, ctrl.dt))
+
+
+def allocations(fn: object, *args: object) -> int:
+    """Return the NRT allocations of the second call ``fn(*args)`` (the first compiles)."""
+    fn(*args)
+    before = rtsys.get_allocation_stats().alloc
+    fn(*args)
+    return rtsys.get_allocation_stats().alloc - before
 
 
 @numba.njit
@@ -141,7 +151,8 @@ def controller_table() -> None:
         total, boxed = law_allocations(robot, safety)
         print(f"numba runtime allocations per compiled law call (safety={safety}, damped): "
               f"{total} = {boxed} array arguments boxed by the dispatcher + {total - boxed} "
-              "inside the law")
+              "inside the law; per compiled controller period (terms, law, observer, "
+              f"integral): {period_allocations(robot, safety)}")
 
 
 def interleaved_step_times(ctrls: dict[str, sm.WorkspaceController], state: tuple,

@@ -14,17 +14,23 @@ Errata applied by default (``feedforward="corrected"``; ``"paper"`` keeps (107)/
 
 from __future__ import annotations
 
-import functools
-import importlib.util
 import math
 import warnings
-from collections.abc import Callable
 
 import numpy as np
 
 from . import control_defaults as D
 from . import control_layout as L
 from .control_defaults import Guards, guards_from
+from .control_layout import (
+    EXTRAS,
+    FAULT_INPUT,
+    FAULT_SINGULAR_BASE,
+    GAP,
+    STAGE,
+    STAGE_MODEL,
+    STEP_DONE,
+)
 from .errors import GainError, SingularBaseError
 from .lie import Ad_inv, ad, inv_se3, vee3
 from .model import DynamicsModel, dynamics_model
@@ -321,48 +327,6 @@ def control_law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Referen
     out[L.TAU:] = T.M @ ddq + T.h
 
 
-def _numba_law() -> tuple[Callable, Callable] | None:
-    """
-    Return the compiled control law (paper's or safe kernel) and posture term (eq. R1).
-
-    None without numba.
-    """
-    if importlib.util.find_spec("numba") is None:
-        return None
-    from .control_numba import Scratch as PaperScratch
-    from .control_numba import control_law_kernel
-    from .control_safe_numba import Scratch, posture_kernel, safe_law_kernel
-
-    scratch: dict[int, Scratch] = {}
-    paper_scratch: dict[int, PaperScratch] = {}
-
-    def law(T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
-            F_i: np.ndarray, kp: np.ndarray, kd: np.ndarray, ki: np.ndarray, kp_inv: np.ndarray,
-            w_t: float, lambda0: float, literal: bool, guards: Guards | None,
-            out: np.ndarray, z_posture: np.ndarray | None = None) -> None:
-        n = dq.shape[0]
-        if guards is None:
-            p = paper_scratch.get(n) or paper_scratch.setdefault(n, PaperScratch(n))
-            control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, ref.pose,
-                               ref.twist, ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0,
-                               literal, p.m3, p.v3, p.v6, p.m6, p.vn, p.la, p.lf, p.li, out)
-            return
-        w = scratch.get(n) or scratch.setdefault(n, Scratch(n))
-        safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dq, J_arm,
-                        w.zeros if z_posture is None else z_posture, ref.pose, ref.twist,
-                        ref.accel, F_i, kp, kd, ki, kp_inv, w_t, lambda0, literal,
-                        _guard_vector(guards), w.m6, w.v6, w.vn, w.m6n, out)
-
-    return law, posture_kernel
-
-
-@functools.lru_cache(maxsize=16)
-def _guard_vector(guards: Guards) -> np.ndarray:
-    """Return the guards as the compiled kernel's parameter vector."""
-    return np.array([guards.joint_damping, guards.joint_damping_max, guards.manipulability_gain,
-                     guards.clamp_position, guards.clamp_rotation, guards.allocation_weight])
-
-
 class WorkspaceController:
     """
     The paper's output-tracking controller, one call per control period.
@@ -435,8 +399,6 @@ class WorkspaceController:
             raise GainError(f"dynamics must be one of {', '.join(DYNAMICS)}, got '{dynamics}'")
         self.model: DynamicsModel = dynamics_model(robot, dynamics)
         self.dynamics = self.model.dynamics
-        self.law, self.posture_term = ((_numba_law() if self.dynamics == "numba" else None)
-                                       or (control_law, posture_acceleration))
         self._out = np.empty(L.size(robot.n_arm))
         self._no_jacobian = np.zeros((6, robot.n_arm))
         self.fixed_posture = None if posture is None else np.asarray(posture, dtype=float)
@@ -452,6 +414,12 @@ class WorkspaceController:
                          if g is not None and g.observer_time_constant > 0.0 else None)
         self.predictor = (StatePredictor(robot, self.dt, int(g.latency_steps), dynamics)
                           if g is not None and g.latency_steps > 0.0 else None)
+        #: The compiled period (:mod:`~.control_step_numba`) on the numba route, else None.
+        self.compiled = None
+        if self.dynamics == "numba":
+            from .control_compiled import CompiledStep  # needs numba
+
+            self.compiled = CompiledStep(self)
         self.reset()
 
     @property
@@ -548,14 +516,59 @@ class WorkspaceController:
         if phi.shape != (n,) or dphi.shape != (n,):
             raise ValueError(f"phi and dphi must have shape ({n},), got {phi.shape}, "
                              f"{dphi.shape}")
-        # One sum per array: NaN or Inf anywhere makes it non-finite (cheaper than isfinite).
-        if not math.isfinite(phi.sum() + dphi.sum() + ref.pose.sum() + ref.twist.sum()
-                             + ref.accel.sum()):
+        period = self.dt if period is None else float(period)
+        if self.compiled is not None:
+            return self._step_compiled(np.ascontiguousarray(phi), np.ascontiguousarray(dphi),
+                                       ref, period)
+        return self._step_python(phi, dphi, ref, period)
+
+    @staticmethod
+    def _finite(phi: np.ndarray, dphi: np.ndarray, ref: Reference) -> bool:
+        """Return whether the inputs are finite (one sum per array: NaN or Inf makes it not)."""
+        return math.isfinite(phi.sum() + dphi.sum() + ref.pose.sum() + ref.twist.sum()
+                             + ref.accel.sum())
+
+    def _predicted(self, phi: np.ndarray, dphi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the state of now for the law: predicted (R4) if set, else as measured."""
+        if self.predictor is None:
+            return phi, dphi
+        d_hat = None if self.observer is None else self.observer.estimate
+        return self.predictor.predict(phi, dphi, d_hat)
+
+    def _step_compiled(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference,
+                       period: float) -> tuple[np.ndarray, dict]:
+        """:meth:`step` as one compiled period (:mod:`.control_step_numba`), R4 around it."""
+        if self.predictor is not None and not self._finite(phi, dphi, ref):
             return self._safe("non-finite measurement or reference")
         dq_measured = dphi[6:]
-        if self.predictor is not None:  # eq. (R4): the state of now, for the law
-            d_hat = None if self.observer is None else self.observer.estimate
-            phi, dphi = self.predictor.predict(phi, dphi, d_hat)
+        phi, dphi = self._predicted(phi, dphi)
+        c = self.compiled
+        try:
+            code = c.run(self, phi, dphi, dq_measured, ref, period)
+        except np.linalg.LinAlgError as exc:
+            stage = "model" if c.flags[STAGE] == STAGE_MODEL else "control law"
+            return self._safe(f"{stage} evaluation failed: {exc}")
+        if code == FAULT_SINGULAR_BASE:
+            rot = self.robot.base_rot_index
+            return self._safe(f"model evaluation failed: {SingularBaseError(float(phi[rot]))}")
+        if code != STEP_DONE:
+            return self._safe("non-finite measurement or reference" if code == FAULT_INPUT
+                              else "non-finite torque demand")
+        tau = c.tau.copy()
+        if self.predictor is not None:
+            if c.flags[GAP]:
+                self.predictor.forget()
+            self.predictor.remember(tau)
+        return tau, self._info(c.extras.tolist(), c.tau_demand.copy(), c.g_out.copy(),
+                               c.V_out.copy(), c.mu.copy())
+
+    def _step_python(self, phi: np.ndarray, dphi: np.ndarray, ref: Reference,
+                     period: float) -> tuple[np.ndarray, dict]:
+        """:meth:`step` in Python (numpy and paper routes): the compiled period's reference."""
+        if not self._finite(phi, dphi, ref):
+            return self._safe("non-finite measurement or reference")
+        dq_measured = dphi[6:]
+        phi, dphi = self._predicted(phi, dphi)
         try:
             if self.fixed_mu is not None:
                 mu, T = self.fixed_mu, self.model.control_terms(phi, dphi[6:], self.fixed_mu)
@@ -576,8 +589,8 @@ class WorkspaceController:
             if self.posture is None:
                 self.posture = q.copy()
             q_error, z_posture = self._q_error, self._z_posture
-            self.posture_term(q, self.posture, dq, self.guards.posture_gain,
-                              self.guards.posture_damping, q_error, z_posture)
+            posture_acceleration(q, self.posture, dq, self.guards.posture_gain,
+                                 self.guards.posture_damping, q_error, z_posture)
             posture_error = math.sqrt(float(q_error @ q_error))
         try:
             self._evaluate_law(T, dq, J_arm, ref, z_posture)
@@ -590,7 +603,7 @@ class WorkspaceController:
         if not math.isfinite(out.sum()):
             return self._safe("non-finite torque demand")
         tau_demand = out[L.TAU:].copy()
-        dt = self.dt if period is None else float(period)
+        dt = period
         if dt > D.MAX_STEP_PERIODS * self.dt:  # a gap: nothing to integrate or pair across it
             dt = self.dt
             if self.observer is not None:
@@ -614,27 +627,33 @@ class WorkspaceController:
                                         + self.kd @ out[L.V_E:L.V_E + 6])
         elif self.guards is not None:  # eq. (S2): a frozen integral bleeds off
             self.F_i = self.F_i * (1.0 - dt * self.guards.integral_leak)
-        names = self.robot.arm_joint_names
-        sat = [n for n, o in zip(names, over, strict=True) if o] if over.any() else []
+        disturbance_max = (0.0 if self.observer is None
+                           else max(map(abs, self.observer.estimate.tolist())))
+        extras = [float(np.abs(tau_demand).max()), float(over.sum()), float(frozen),
+                  float(damped and clamped), posture_error, disturbance_max]
+        return tau, self._info(extras, tau_demand, T.g_out, T.V_out, mu)
+
+    def _info(self, extras: list, tau_demand: np.ndarray, g_out: np.ndarray,
+              V_out: np.ndarray, mu: np.ndarray) -> dict:
+        """Return a step's ``info`` from the law's vector, the :data:`EXTRAS` and the arrays."""
+        out = self._out
         info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist(), strict=True))
         info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist(), strict=True))
-        info["torque_demand_max"] = float(np.abs(tau_demand).max())
-        info["saturated_count"] = float(len(sat))
-        info["integral_frozen"] = float(frozen)
-        info["out_of_reach"] = float(damped and clamped)
-        info["posture_error"] = posture_error
+        info.update(zip(EXTRAS, extras, strict=True))
+        over = np.abs(tau_demand) > self.tau_max
+        names = self.robot.arm_joint_names
         disturbance = (np.zeros(self.robot.n_arm) if self.observer is None
                        else self.observer.estimate.copy())
-        info["disturbance_max"] = max(map(abs, disturbance.tolist()))
-        info.update(disturbance=disturbance, saturated=sat, U=out[L.U:L.U + 6].copy(),
-                    V_e=out[L.V_E:L.V_E + 6].copy(),
-                    g_out=T.g_out, V_out=T.V_out, mu=mu, tau_demand=tau_demand, fault=None)
-        return tau, info
+        info.update(disturbance=disturbance,
+                    saturated=[n for n, o in zip(names, over, strict=True) if o],
+                    U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(), g_out=g_out,
+                    V_out=V_out, mu=mu, tau_demand=tau_demand, fault=None)
+        return info
 
     def _evaluate_law(self, T: ControlTerms, dq: np.ndarray, J_arm: np.ndarray, ref: Reference,
                       z_posture: np.ndarray | None) -> None:
         """Fill the output vector with the law at this state and the current gains."""
-        self.law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
+        control_law(T, dq, J_arm, ref, self.F_i, self.kp, self.kd, self.ki, self.kp_inv, self.w_t,
                  self.lambda0, self.literal, self.guards, self._out, z_posture)
 
     def _safe(self, fault: str) -> tuple[np.ndarray, dict]:

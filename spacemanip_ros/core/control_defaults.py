@@ -81,6 +81,11 @@ class Guards:
     allocation_weight: float = 0.0
     latency_steps: float = 0.0
 
+    def kernel_vector(self) -> tuple[float, ...]:
+        """Return ``(k_q0, k_q1, k_w, e_p, e_r, p)``: the compiled safe law's ``guards``."""
+        return (self.joint_damping, self.joint_damping_max, self.manipulability_gain,
+                self.clamp_position, self.clamp_rotation, self.allocation_weight)
+
     def __post_init__(self) -> None:
         for f in fields(self):
             val = getattr(self, f.name)

@@ -27,3 +27,16 @@ TAU = GRAD + 6
 def size(n_arm: int) -> int:
     """Return the length of the output vector for an ``n_arm``-joint arm."""
     return TAU + n_arm
+
+
+#: Return codes of the compiled period (:func:`~.control_step_numba.controller_step`).
+STEP_DONE, FAULT_INPUT, FAULT_SINGULAR_BASE, FAULT_TORQUE = range(4)
+#: Entries of its flags array (floats: 0 or 1, but ``stage`` and ``jacobians``, the number of
+#: evaluations of the arm's Jacobian in the step, 0 to 2).
+FLAGS = ("was_damped", "observer_paired", "posture_set", "stage", "gap", "jacobians")
+WAS_DAMPED, OBSERVER_PAIRED, POSTURE_SET, STAGE, GAP, JACOBIANS = range(len(FLAGS))
+#: ``flags[STAGE]`` while the model terms / the law are evaluated (what a LAPACK error meant).
+STAGE_MODEL, STAGE_LAW = 1.0, 2.0
+#: Entries of its extras array: a step's telemetry that the law's vector does not hold.
+EXTRAS = ("torque_demand_max", "saturated_count", "integral_frozen", "out_of_reach",
+          "posture_error", "disturbance_max")

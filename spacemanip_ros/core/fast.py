@@ -381,6 +381,19 @@ class FastModel:
             return None
         return self._data.substeps(self._rot, BASE_SINGULARITY_COS, dissipation)
 
+    def step_arrays(self) -> tuple | None:
+        """
+        Return this robot's arrays for compiled callers, None on the numpy backend.
+
+        ``(rot, cos_min, out_l, out_g0) + dyn_args``: the base Euler angle's index and singular
+        bound, the output frame and ``NumbaData.dyn_args``, the argument order of
+        :func:`~spacemanip_ros.core.control_step_numba.controller_step`'s ``model``. The
+        work arrays among them are this model's: one caller at a time.
+        """
+        if self.dynamics != "numba":
+            return None
+        return (self._rot, BASE_SINGULARITY_COS, *self._data.out, *self._data.dyn_args)
+
     def forward_dynamics(self, phi: np.ndarray, dphi: np.ndarray,
                          tau_arm: np.ndarray) -> np.ndarray:
         """

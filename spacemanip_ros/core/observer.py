@@ -52,19 +52,7 @@ def _compiled_step() -> Callable | None:
     """Return the compiled :func:`observer_step` (one call, no temporaries), None without numba."""
     if importlib.util.find_spec("numba") is None:
         return None
-    import numba
-
-    @numba.njit(cache=True, nogil=True)
-    def step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits, sample):
-        n = estimate.shape[0]
-        for i in range(n):
-            sample[i] = (dq[i] - dq_prev[i]) * inv_dt
-        for i in range(n):
-            r = h[i] - tau[i]
-            for j in range(n):
-                r += M[i, j] * sample[j]
-            e = estimate[i] + alpha * (r - estimate[i])
-            estimate[i] = min(max(e, -limits[i]), limits[i])
+    from .control_step_numba import observer_step as step
 
     return step
 
@@ -92,19 +80,30 @@ class TorqueObserver:
         self._M, self._h = np.zeros((n, n)), np.zeros(n)
         self._dq, self._tau = np.zeros(n), np.zeros(n)
         self._sample = np.zeros(n)
-        self._have_previous = False
+        #: Whether the previous period is remembered (an update pairs a sample with it).
+        self.paired = False
         if compiled and TorqueObserver._compiled is None:
             TorqueObserver._compiled = _compiled_step() or observer_step
         self._step = TorqueObserver._compiled if compiled else observer_step
 
+    def arrays(self) -> tuple:
+        """Return ``(estimate, M, h, dq, tau, sample, T_o, alpha)`` for a compiled step to update.
+
+        The arrays are this observer's own (the previous period's terms, rates and torque), so
+        the compiled controller step (:mod:`~.control_step_numba`) advances this observer; it
+        keeps :attr:`paired` in its flags, which the controller copies back.
+        """
+        return (self.estimate, self._M, self._h, self._dq, self._tau, self._sample,
+                self.time_constant, self.alpha)
+
     def reset(self) -> None:
         """Forget the estimate and the previous period (a new run, or a controller reset)."""
         self.estimate[:] = 0.0
-        self._have_previous = False
+        self.paired = False
 
     def forget_previous(self) -> None:
         """Keep the estimate but pair no sample across a gap (a faulted or skipped step)."""
-        self._have_previous = False
+        self.paired = False
 
     def update(self, dq: np.ndarray, limits: np.ndarray, period: float | None = None
                ) -> np.ndarray:
@@ -118,7 +117,7 @@ class TorqueObserver:
         period (the first step, after a reset or a gap) the
         estimate is kept as it is.
         """
-        if self._have_previous:
+        if self.paired:
             if period is None or period == self.dt:
                 inv_dt, alpha = 1.0 / self.dt, self.alpha
             else:
@@ -131,4 +130,4 @@ class TorqueObserver:
                  ) -> None:
         """Keep this period's rates, model terms and the torque sent, for the next update."""
         self._dq[:], self._M[:], self._h[:], self._tau[:] = dq, M, h, tau_sent
-        self._have_previous = True
+        self.paired = True

@@ -232,8 +232,8 @@ def test_compiled_law_equals_numpy_law(robot, seed, literal, law):
                       lambda0, literal, guards, a, z_posture)
         if safe:
             safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
-                            z_posture, *args, C._guard_vector(guards), w.m6, w.v6, w.vn, w.m6n,
-                            b)
+                            z_posture, *args, np.array(guards.kernel_vector()), w.m6, w.v6,
+                            w.vn, w.m6n, b)
         else:
             p = PaperScratch(7)
             control_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], *args,

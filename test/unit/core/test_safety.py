@@ -22,6 +22,7 @@ import spacemanip_ros as sm
 from spacemanip_ros.core import control as C
 from spacemanip_ros.core import control_layout as L
 from spacemanip_ros.core.control_defaults import ROBUST_TERMS_OFF, Guards, guards_from
+from spacemanip_ros.core.control_layout import JACOBIANS
 from spacemanip_ros.core.kinematics import Kinematics
 from spacemanip_ros.core.lie import exp_se3_general
 from spacemanip_ros.core.reduction import control_terms_paper
@@ -207,13 +208,15 @@ def test_arm_jacobian_evaluated_only_while_damped_changes_nothing(dynamics):
     lazy, eager = (scen.make_controller(dynamics=dynamics) for _ in range(2))
     calls = []
     jac = lazy.model.output_jacobian
-    lazy.model.output_jacobian = lambda phi: (calls.append(1), jac(phi))[1]
+    lazy.model.output_jacobian = lambda phi: (calls.append(1), jac(phi))[1]  # the Python step
     plant = sm.Plant(scen.plant_robot(), scen.phi0, scen.dphi0, scen.substep)
     damped = 0
     for k in range(260):
         ref = traj.sample(k * scen.dt)
         eager._was_damped = True
         tau, info = lazy.step(plant.phi, plant.dphi, ref)
+        if lazy.compiled is not None:  # the compiled period counts its evaluations
+            calls.extend([1] * int(lazy.compiled.flags[JACOBIANS]))
         tau_e, _ = eager.step(plant.phi, plant.dphi, ref)
         assert np.array_equal(tau, tau_e), k
         damped += info["damping"] > 0.0
@@ -363,7 +366,7 @@ def test_compiled_safe_law_equals_numpy_near_the_straight_elbow(robot, seed, elb
                   200.0, False, Guards(), a, z_posture)
     safe_law_kernel(T.g_out, T.V_out, T.J_star, T.M, T.h, T.out_bias, dphi[6:], J_arm,
                     z_posture, ref.pose, ref.twist, ref.accel, F_i, kp, kd, ki,
-                    np.linalg.inv(kp), 10 ** 0.5, 200.0, False, C._guard_vector(Guards()),
+                    np.linalg.inv(kp), 10 ** 0.5, 200.0, False, np.array(Guards().kernel_vector()),
                     w.m6, w.v6, w.vn, w.m6n, b)
     assert np.all(np.isfinite(b))
     assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a).max()))
