@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import control_layout as L
 from .control import TELEMETRY_FIELDS, WorkspaceController
 from .kinematics import forward_kinematics
 from .measurement import SensorActuator
@@ -93,6 +94,10 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController,
     Run ``n_steps`` control periods of ``dt`` and return every instant's arrays.
 
     Each step writes into the arrays allocated up front (:func:`_empty_result`), row ``k``.
+    Where the controller's period and the plant's sub-steps are both compiled and nothing
+    stands between them (no sensor model, no state prediction R4), the steps run as one
+    compiled call (:mod:`.closed_loop_numba`, the same kernels in the same order: the same
+    bits); a step that is not plain (a fault, a stop) is taken over by the Python step.
 
     :param trajectory: The reference, or its samples at the run's instants already
         (:func:`sample_run`, e.g. shared by a campaign's runs; at least ``n_steps`` of them).
@@ -107,7 +112,37 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController,
     refs = References(refs.pose[:n_steps], refs.twist[:n_steps], refs.accel[:n_steps])
     out, tel = _empty_result(refs, plant.robot.n_dof, plant.robot.n_arm, dt, name)
     out.mu_true[:] = plant.mu  # conserved: the plant projects every sub-step onto it
-    for k in range(n_steps):
+    compiled = (controller.compiled is not None and controller.predictor is None
+                and sensor is None and plant.compiled_substeps is not None
+                and not plant.stopped)
+    k = 0
+    while k < n_steps:
+        controlled = False
+        if compiled:
+            k, controlled, integrated = _compiled_steps(plant, controller, refs, k, n_steps,
+                                                        dt, out, tel)
+            if k == n_steps:
+                break
+            if integrated:  # a joint over its velocity limit: the stop below
+                reason = plant.out_of_range()
+                out.stopped, out.stopped_at = reason, k * dt + dt
+                out.truncate(k + 1)
+                break
+        if _python_step(plant, controller, refs, k, dt, out, tel, sensor, controlled):
+            break
+        k += 1
+    return out
+
+
+def _python_step(plant: Plant, controller: WorkspaceController, refs: References, k: int,
+                 dt: float, out: ClosedLoopResult, tel: np.ndarray,
+                 sensor: SensorActuator | None, controlled: bool) -> bool:
+    """
+    Run step ``k`` (from its plant step on if ``controlled``); return whether the run stopped.
+
+    A stop truncates ``out`` after row ``k``.
+    """
+    if not controlled:
         out.phi[k], out.dphi[k] = plant.phi, plant.dphi
         phi_m, dphi_m = ((plant.phi, plant.dphi) if sensor is None
                          else sensor.measure(k, plant.phi, plant.dphi))
@@ -116,13 +151,56 @@ def run_closed_loop(plant: Plant, controller: WorkspaceController,
         out.ee_pose[k], out.ee_twist[k] = info["g_out"], info["V_out"]
         out.mu_estimate[k] = info["mu"]
         tel[k] = _telemetry_of(info)  # every field in one write
-        plant.step(tau if sensor is None else sensor.actuate(tau), dt)
-        reason = plant.out_of_range()
-        if reason:
-            out.stopped, out.stopped_at = reason, k * dt + dt
-            out.truncate(k + 1)
-            break
-    return out
+    tau = out.tau[k]
+    plant.step(tau if sensor is None else sensor.actuate(tau), dt)
+    reason = plant.out_of_range()
+    if reason:
+        out.stopped, out.stopped_at = reason, k * dt + dt
+        out.truncate(k + 1)
+    return bool(reason)
+
+
+#: For each telemetry column, its index in the law's vector, or ``-1 - j`` for ``EXTRAS[j]``.
+_TEL_SOURCE = np.array([
+    L.SCALAR_FIELDS.index(f) if f in L.SCALAR_FIELDS
+    else L.V_E + TELEMETRY_FIELDS[6:12].index(f) if f in TELEMETRY_FIELDS[6:12]
+    else -1 - L.EXTRAS.index(f) for f in TELEMETRY_FIELDS], dtype=np.int64)
+
+
+def _compiled_steps(plant: Plant, controller: WorkspaceController, refs: References, k0: int,
+                    n_steps: int, dt: float, out: ClosedLoopResult,
+                    tel: np.ndarray) -> tuple[int, bool, bool]:
+    """
+    Run steps from ``k0`` as one compiled call; return where it stopped and how far.
+
+    ``(k, controlled, integrated)``: ``k`` is ``n_steps``, or the step the Python step takes
+    over: from its start, from its plant step (``controlled``: its rows are written), or only
+    its stop (``integrated``: the plant state is that after it). The plant's state and time and
+    the controller's flags are those of the steps done.
+    """
+    from .closed_loop_numba import CONTROLLED, INTEGRATED, run_steps  # needs numba
+
+    c = controller.compiled
+    phi, dphi = plant.phi.copy(), plant.dphi.copy()
+    h, n_sub = plant.substep_plan(dt)
+    progress = np.zeros(2, dtype=np.int64)
+    plant_args = (plant.compiled_substeps, np.empty((2, phi.size)), phi, dphi, plant.mu,
+                  plant.project, np.ascontiguousarray(plant.robot.velocity_limits, dtype=float))
+    rows = (out.phi, out.dphi, out.tau, out.tau_demand, out.ee_pose, out.ee_twist,
+            out.mu_estimate, tel)
+    try:
+        run_steps(k0, n_steps, dt, h, n_sub, refs.pose, refs.twist, refs.accel,
+                  c.arguments(controller, controller.dt), plant_args, _TEL_SOURCE, rows,
+                  progress)
+    except (np.linalg.LinAlgError, ZeroDivisionError):
+        pass  # the Python step takes the step over and meets the error where it handles it
+    finally:
+        c.copy_back(controller)
+    k, stage = int(progress[0]), int(progress[1])
+    for _ in range(k0, k + (stage == INTEGRATED)):  # the time as plant.step adds it up
+        plant.t += dt
+    plant.phi, plant.dphi = phi, dphi
+    return k, stage == CONTROLLED, stage == INTEGRATED
 
 
 def run_scenario(scenario: Scenario, **controller_overrides: object) -> ClosedLoopResult:

@@ -60,6 +60,31 @@ class CompiledStep:
         """Return the kernel's ``gains`` tuple from ``ctrl``'s current gains and limits."""
         return (ctrl.kp, ctrl.kd, ctrl.ki, ctrl.kp_inv, ctrl.w_t, ctrl.lambda0, ctrl.tau_max)
 
+    def arguments(self, ctrl: WorkspaceController, period: float) -> tuple:
+        """
+        Return the kernel's arguments after the call's state, with ``ctrl``'s state flagged.
+
+        ``(period, F_i, posture, flags, model, gains, config, observer, scratch, out, tau,
+        tau_demand, g_out, V_out, mu, extras)``; call :meth:`copy_back` after the kernel.
+        """
+        f, obs = self.flags, ctrl.observer
+        f[WAS_DAMPED] = ctrl._was_damped
+        f[POSTURE_SET] = ctrl.posture is not None
+        f[OBSERVER_PAIRED] = obs is not None and obs.paired
+        posture = self._posture if ctrl.posture is None else ctrl.posture
+        return (period, ctrl.F_i, posture, f, self.model, self.gains(ctrl), self.config,
+                self.observer, self.scratch, ctrl._out, self.tau, self.tau_demand, self.g_out,
+                self.V_out, self.mu, self.extras)
+
+    def copy_back(self, ctrl: WorkspaceController) -> None:
+        """Set ``ctrl``'s damped flag, posture and observer pairing from the kernel's flags."""
+        f = self.flags
+        ctrl._was_damped = bool(f[WAS_DAMPED])
+        if ctrl.posture is None and f[POSTURE_SET]:
+            ctrl.posture = self._posture.copy()
+        if ctrl.observer is not None:
+            ctrl.observer.paired = bool(f[OBSERVER_PAIRED])
+
     def run(self, ctrl: WorkspaceController, phi: np.ndarray, dphi: np.ndarray,
             dq_measured: np.ndarray, ref: object, period: float) -> int:
         """
@@ -68,22 +93,11 @@ class CompiledStep:
         ``ctrl``'s ``F_i`` and observer are updated in place; its damped flag, posture and the
         observer's pairing are copied back, also when the kernel raises.
         """
-        f, obs = self.flags, ctrl.observer
-        f[WAS_DAMPED] = ctrl._was_damped
-        f[POSTURE_SET] = ctrl.posture is not None
-        f[OBSERVER_PAIRED] = obs is not None and obs.paired
-        posture = self._posture if ctrl.posture is None else ctrl.posture
+        args = self.arguments(ctrl, period)
         try:
-            return controller_step(
-                phi, dphi, dq_measured, np.ascontiguousarray(ref.pose, dtype=float),
-                np.ascontiguousarray(ref.twist, dtype=float),
-                np.ascontiguousarray(ref.accel, dtype=float), period, ctrl.F_i, posture, f,
-                self.model, self.gains(ctrl), self.config, self.observer, self.scratch,
-                ctrl._out, self.tau, self.tau_demand, self.g_out, self.V_out, self.mu,
-                self.extras)
+            return controller_step(phi, dphi, dq_measured,
+                                   np.ascontiguousarray(ref.pose, dtype=float),
+                                   np.ascontiguousarray(ref.twist, dtype=float),
+                                   np.ascontiguousarray(ref.accel, dtype=float), *args)
         finally:
-            ctrl._was_damped = bool(f[WAS_DAMPED])
-            if ctrl.posture is None and f[POSTURE_SET]:
-                ctrl.posture = self._posture.copy()
-            if obs is not None:
-                obs.paired = bool(f[OBSERVER_PAIRED])
+            self.copy_back(ctrl)

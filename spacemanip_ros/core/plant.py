@@ -168,9 +168,9 @@ class Plant:
         tau = np.ascontiguousarray(tau_arm, dtype=float)
         if tau.shape != self._tau_shape:
             raise self._torque_error(tau)
-        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
+        h, n_sub = self.substep_plan(dt)
         try:
-            code = self._integrate(tau, dt / n_sub, n_sub)
+            code = self._integrate(tau, h, n_sub)
         except (np.linalg.LinAlgError, SingularBaseError, ZeroDivisionError) as exc:
             self.stopped = f"plant diverged at t = {self.t:.2f} s: {exc}"
             return
@@ -182,6 +182,22 @@ class Plant:
         new = self._state.copy()  # fresh arrays: callers may keep the previous state's
         self.phi, self.dphi = new[0], new[1]
         self.t += dt
+
+    def substep_plan(self, dt: float) -> tuple[float, int]:
+        """Return ``(h, n_sub)``: the sub-step and the number of them :meth:`step` takes."""
+        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
+        return dt / n_sub, n_sub
+
+    @property
+    def compiled_substeps(self) -> tuple | None:
+        """
+        The compiled sub-steps' bound arguments (robot arrays, constants), None if not compiled.
+
+        The leading arguments of :func:`~spacemanip_ros.core.fast_numba._substeps` that
+        :meth:`step` calls it with, for a compiled loop to call it the same way
+        (:mod:`~spacemanip_ros.core.closed_loop_numba`).
+        """
+        return None if self._substeps is None else self._substeps.args
 
     def _torque_error(self, tau: np.ndarray) -> ValueError:
         """Return the error that refuses ``tau`` (wrong shape or not finite)."""
