@@ -31,7 +31,7 @@ sys.path.insert(0, os.environ.get("SPACEMANIP_BENCH_TREE",
                                   os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 sys.path.insert(1, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_dynamics import machine
+from bench_machine import machine
 
 import spacemanip_ros
 from spacemanip_ros.core import closed_loop, dispersion
@@ -147,7 +147,10 @@ def throughput_table(runs: int, other: str | None, rounds: int) -> None:
                     [sys.executable, os.path.abspath(__file__), "--child-throughput",
                      str(workers), "--runs", str(runs)], check=True, capture_output=True,
                     text=True, env={**os.environ, "SPACEMANIP_BENCH_TREE": tree}).stdout
-                rates[name].append(json.loads(out.splitlines()[-1])["runs_per_s"])
+                child = json.loads(out.splitlines()[-1])
+                if os.path.realpath(child["tree"]) != os.path.realpath(tree):
+                    raise RuntimeError(f"the child for {tree} measured {child['tree']}")
+                rates[name].append(child["runs_per_s"])
         med = {name: statistics.median(r) for name, r in rates.items()}
         line = ", ".join(f"{name}: {m:.2f} runs/s ({m / workers:.2f} per worker)"
                          for name, m in med.items())
@@ -194,7 +197,8 @@ def main() -> None:
     ap.add_argument("--child-throughput", type=int, metavar="WORKERS", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child_throughput:  # one figure for throughput_table, on SPACEMANIP_BENCH_TREE
-        print(json.dumps({"runs_per_s": throughput(args.runs, args.child_throughput)}))
+        print(json.dumps({"runs_per_s": throughput(args.runs, args.child_throughput),
+                          "tree": TREE}))
         return
     print(machine())
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")

@@ -29,7 +29,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numba
-from bench_dynamics import machine, median_seconds, us
+from bench_dynamics import median_seconds, us
+from bench_machine import machine
 from chain_urdf import load_chain
 from numba.core.runtime import rtsys
 from pinocchio_controller import PinocchioController

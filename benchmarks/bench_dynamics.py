@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -25,13 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
-import scipy
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                 "test", "support"))
 
+from bench_machine import machine
 from chain_urdf import load_chain
 from support_robots import ARMATURE, pinocchio_model
 
@@ -84,26 +83,6 @@ def interleaved_medians(fs: dict[str, Callable[[], object]], budget: float,
                 f()
             times[name].append((time.perf_counter() - t0) / number[name])
     return {name: statistics.median(t) for name, t in times.items()}
-
-
-def machine() -> str:
-    """Return the CPU model, core count and library versions."""
-    cpu = platform.processor() or "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f
-                       if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    try:
-        import numba  # noqa: PLC0415 - optional: reported as "not installed"
-
-        numba_version = numba.__version__
-    except ImportError:
-        numba_version = "not installed"
-    return (f"cpu: {cpu}, {os.cpu_count()} logical cores\n"
-            f"python {platform.python_version()}, numpy {np.__version__}, "
-            f"scipy {scipy.__version__}, numba {numba_version}")
 
 
 def state(robot: RobotModel, seed: int = 0) -> tuple[np.ndarray, ...]:

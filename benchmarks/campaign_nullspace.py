@@ -40,7 +40,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_dynamics import machine
+from bench_machine import machine
 
 import spacemanip_ros as sm
 from spacemanip_ros.core import control_defaults as D
