@@ -71,9 +71,19 @@ def forward_kinematics(robot: RobotModel, phi: np.ndarray) -> np.ndarray:
     """
     Return the output frame pose ``g_sN(phi)``, eqs. (14)–(15), shape (4, 4).
 
+    The product of exponentials up to the output frame only, in the order and with the
+    products of :class:`Kinematics` (whose ``g_out`` it equals bit for bit), without the
+    Jacobians.
+
     :param phi: Generalized coordinates ``[theta; q]``, shape (n_dof,).
     """
-    return Kinematics(robot, phi).g_out
+    phi = np.asarray(phi, dtype=float)
+    if phi.shape != (robot.n_dof,):
+        raise ValueError(f"phi has shape {phi.shape}, expected ({robot.n_dof},)")
+    P = np.eye(4)
+    for i in range(robot.out_l):
+        P = P @ exp_se3(robot.xi[i], phi[i])
+    return P @ robot.out_g0
 
 
 def arm_reach(robot: RobotModel) -> float:

@@ -133,3 +133,16 @@ def test_arm_reach_bounds_the_output_distance_from_the_first_joint():
     assert worst <= bound + 1e-12 and zero <= bound
     assert zero > 0.9 * bound  # the straight arm nearly attains it (offsets of 0.1 m aside)
     assert bound == pytest.approx(4.28)  # the paper arm: 0.1 + 0.1 + 2 + 2 + 0.04 + 0.04
+
+
+@pytest.mark.parametrize("masses", ["table2", "table3"])
+def test_forward_kinematics_is_the_kinematics_output_pose_bit_for_bit(masses):
+    """The lean product of exponentials (no Jacobians) is Kinematics' g_out, same products."""
+    robot = sm.load_robot(masses=masses)  # the masses move the world frame (eq. 130)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        phi = rng.uniform(-1.2, 1.2, robot.n_dof)
+        np.testing.assert_array_equal(forward_kinematics(robot, phi),
+                                      Kinematics(robot, phi).g_out)
+    with pytest.raises(ValueError, match=r"phi has shape \(3,\)"):
+        forward_kinematics(robot, np.zeros(3))
