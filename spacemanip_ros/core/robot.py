@@ -13,6 +13,7 @@ report errors that name the file and the link or joint.
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -127,14 +128,14 @@ class RobotModel:
 
 def _floats(text: str | None, n: int, path: str, what: str, default: str) -> np.ndarray:
     try:
-        vals = np.array([float(s) for s in (text if text is not None else default).split()])
+        vals = [float(s) for s in (text if text is not None else default).split()]
     except ValueError as exc:
         raise URDFError(path, what, f"cannot read numbers from {text!r}") from exc
-    if vals.shape != (n,):
+    if len(vals) != n:
         raise URDFError(path, what, f"expected {n} numbers, got {text!r}")
-    if not np.all(np.isfinite(vals)):
+    if not all(map(math.isfinite, vals)):
         raise URDFError(path, what, f"non-finite value in {text!r}")
-    return vals
+    return np.array(vals)
 
 
 def _origin(elem: ET.Element | None, path: str, what: str) -> np.ndarray:
@@ -142,7 +143,9 @@ def _origin(elem: ET.Element | None, path: str, what: str) -> np.ndarray:
     if elem is None:
         return g
     g[:3, 3] = _floats(elem.get("xyz"), 3, path, what + " origin xyz", "0 0 0")
-    g[:3, :3] = rot_from_rpy(_floats(elem.get("rpy"), 3, path, what + " origin rpy", "0 0 0"))
+    rpy = _floats(elem.get("rpy"), 3, path, what + " origin rpy", "0 0 0")
+    if rpy.any():  # rot_from_rpy of zeros is the identity exactly
+        g[:3, :3] = rot_from_rpy(rpy)
     return g
 
 
