@@ -192,6 +192,8 @@ def main() -> None:
     ap.add_argument("--vs", metavar="PATH", help="another checkout to measure alongside")
     ap.add_argument("--rounds", type=int, default=1, help="alternations of the trees")
     ap.add_argument("--repeats", type=int, default=7, help="interleaved loop timings")
+    ap.add_argument("--throughput-runs", type=int, default=200,
+                    help="runs of each throughput figure (each worker's start-up is in it)")
     ap.add_argument("--throughput-only", action="store_true",
                     help="only the runs/s table (1 and 2 workers)")
     ap.add_argument("--child-throughput", type=int, metavar="WORKERS", help=argparse.SUPPRESS)
@@ -202,7 +204,7 @@ def main() -> None:
         return
     print(machine())
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    throughput_table(min(args.runs, 200), args.vs, args.rounds)
+    throughput_table(args.throughput_runs, args.vs, args.rounds)
     if args.throughput_only:
         return
     breakdown(args.single)

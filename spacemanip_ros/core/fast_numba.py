@@ -22,6 +22,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
+from . import lapack_numba as lapack
 from .integrator import (
     STEP_BAD_TORQUE,
     STEP_NOT_FINITE,
@@ -220,7 +221,8 @@ def _output(P, out_l, out_g0):  # pragma: no cover - compiled
 
 @_jit
 def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P,
-             J, I_body, I_comp, F, VA, f_comp, armature):  # pragma: no cover - compiled
+             J, I_body, I_comp, F, VA, f_comp, armature, la, lf,
+             li):  # pragma: no cover - compiled
     """
     Compute the level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``.
 
@@ -259,8 +261,14 @@ def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, f
 
 @_jit
 def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-             I_comp, F, VA, f_comp, armature):  # pragma: no cover - compiled
-    """``ddphi = bar M^-1 ([0; tau_m] - bar C dphi)``, eq. (51): CRBA + RNEA + one solve."""
+             I_comp, F, VA, f_comp, armature, la, lf, li):  # pragma: no cover - compiled
+    """
+    ``ddphi = bar M^-1 ([0; tau_m] - bar C dphi)``, eq. (51): CRBA + RNEA + one solve.
+
+    The solve is LAPACK's ``dgesv`` into the workspace ``la, lf, li``
+    (:mod:`~spacemanip_ros.core.lapack_numba`: ``np.linalg.solve``'s bits, nothing allocated
+    but the result).
+    """
     n = phi.shape[0]
     _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     rhs = np.empty(n)
@@ -269,13 +277,14 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
     _mass(J, F, armature, 0, M)
     rhs[:6] = -rhs[:6]
     rhs[6:] = tau_arm - rhs[6:]
-    return np.linalg.solve(M, rhs)
+    lapack.solve(M, rhs, la, lf, li)
+    return lf[:n].copy()
 
 
 @_jit
 def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, body_l, c0,
                          mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
-                         armature):  # pragma: no cover - compiled
+                         armature, la, lf, li):  # pragma: no cover - compiled
     """
     Return :func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation.
 
@@ -285,7 +294,7 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
     dq = dphi[6:]
     tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
     return _forward(phi, dphi, tau, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-                    I_comp, F, VA, f_comp, armature)
+                    I_comp, F, VA, f_comp, armature, la, lf, li)
 
 
 #: The one RK4 step compiled around each forward dynamics (closures: compiled into the cached
@@ -320,8 +329,8 @@ def _project(phi, dphi, mu, xi, body_l, c0, mass, I_com, first_body, P, J, I_bod
 
 @_jit
 def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
-              armature, rot, cos_min, dissipative, damping, friction, v_friction, state, phi,
-              dphi, tau_arm, h, n_sub, mu, project):  # pragma: no cover - compiled
+              armature, la, lf, li, rot, cos_min, dissipative, damping, friction, v_friction,
+              state, phi, dphi, tau_arm, h, n_sub, mu, project):  # pragma: no cover - compiled
     """
     Take ``n_sub`` RK4 steps of eq. (51), write ``[phi; dphi]`` to ``state`` and return a code.
 
@@ -337,7 +346,8 @@ def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, 
     """
     if not _all_finite(tau_arm):
         return STEP_BAD_TORQUE
-    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature)
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature,
+         la, lf, li)
     code = STEP_OK
     for _ in range(n_sub):
         if dissipative:
@@ -382,7 +392,10 @@ class NumbaData:
                      self.J, self.I_body, self.I_comp, self.F)
         #: The armature on ``bar M``'s diagonal, zeros on the base coordinates (``_mass``).
         self.armature = np.concatenate([np.zeros(6), robot.joint_armature])
-        self.dyn_args = self.args + (self.VA, self.f_comp, self.armature)
+        #: The workspace of the forward dynamics' solve (``lapack_numba``, n x n).
+        self.lapack = lapack.Workspace(n)
+        self.dyn_args = self.args + (self.VA, self.f_comp, self.armature, self.lapack.a,
+                                     self.lapack.f, self.lapack.i)
         self.rnea_args = (body_l, self.first_body, self.I_body, self.VA, self.f_comp)
         self._warm_up()
 
