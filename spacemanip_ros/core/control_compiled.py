@@ -55,6 +55,23 @@ class CompiledStep:
         self.tau, self.tau_demand = np.zeros(n), np.zeros(n)
         self.g_out, self.V_out, self.mu = np.zeros((4, 4)), np.zeros(6), np.zeros(6)
         self.extras = np.zeros(len(EXTRAS))
+        self._warm_up(ctrl)
+
+    def _warm_up(self, ctrl: WorkspaceController) -> None:
+        """
+        Compile (or load from numba's cache) the kernel now, not in a control loop.
+
+        One call at the zero state on copies of every array the kernel updates, so that
+        ``ctrl``'s integral, posture, flags and observer are untouched.
+        """
+        n = ctrl.robot.n_dof
+        zeros = np.zeros(n)
+        observer = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in self.observer)
+        controller_step(zeros, zeros, zeros[6:], np.eye(4), np.zeros(6), np.zeros(6), ctrl.dt,
+                        np.zeros(6), self._posture.copy(), self.flags.copy(), self.model,
+                        self.gains(ctrl), self.config, observer, self.scratch, ctrl._out,
+                        self.tau, self.tau_demand, self.g_out, self.V_out, self.mu,
+                        self.extras)
 
     def gains(self, ctrl: WorkspaceController) -> tuple:
         """Return the kernel's ``gains`` tuple from ``ctrl``'s current gains and limits."""
