@@ -2,8 +2,9 @@
 Cost of dispersion campaigns (figures, not assertions).
 
 Prints: one offline 10.2.1 run with ``table3_masses`` draws — its real-time factor and the
-per-run breakdown (controller steps, plant steps, set-up of the dispersed plant/controller,
-metrics, the rest of the loop = glue, trajectory sampling included); the offline loop's cost per
+per-run breakdown (the compiled steps, controller and plant steps taken in Python, set-up of
+the dispersed plant/controller, metrics, the rest of the loop = glue, trajectory sampling
+included); the offline loop's cost per
 step against its parts (controller step + plant sub-steps, timed interleaved without the loop's
 bookkeeping), with cached trajectory samples (campaigns) and with a trajectory sampled afresh
 (``run_scenario``); then the campaign throughput in runs/s per worker for 1 and 2 local workers
@@ -68,6 +69,9 @@ def breakdown(count: int) -> None:
     spent: dict = defaultdict(float)
     _timed(WorkspaceController, "step", "controller", spent)
     _timed(Plant, "step", "plant", spent)
+    if hasattr(closed_loop, "_compiled_steps"):  # the compiled loop (absent in older trees)
+        _timed(closed_loop, "_compiled_steps", "compiled steps (controller + plant, one call)",
+               spent)
     _timed(closed_loop, "run_closed_loop", "loop", spent)
     _timed(campaign_report, "run_metrics", "metrics", spent)
     dispersion.run_closed_loop = closed_loop.run_closed_loop  # imported there by name
@@ -77,7 +81,7 @@ def breakdown(count: int) -> None:
         simulated += res.t.size * scen.dt
     total = time.perf_counter() - t0
     loop = spent.pop("loop")
-    glue = loop - spent["controller"] - spent["plant"]
+    glue = loop - sum(sec for name, sec in spent.items() if name != "metrics")
     print(f"offline single run ({count} draws of {DISPERSIONS}, {simulated / count:.2f} s "
           f"simulated each): {1e3 * total / count:.1f} ms per run, "
           f"{simulated / total:.0f}x real time")
