@@ -36,10 +36,22 @@ for _path in (ROOT, SUPPORT):
         sys.path.insert(0, _path)
 
 import support_domains  # noqa: E402
+import support_paths  # noqa: E402
 from support_domains import new_domain  # noqa: E402
 from support_tiers import TIERS, tier_of  # noqa: E402
 
 import spacemanip_ros as sm  # noqa: E402
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scratch_under_basetemp(tmp_path_factory) -> None:
+    """
+    Put the tests' log and scratch folders under pytest's base temporary directory.
+
+    ``support_paths.scratch_dir`` makes them there; pytest prunes it to the last three runs, so
+    a run leaves no folders in the system's temporary folder (it left ~130 per run there).
+    """
+    support_paths.SCRATCH_ROOT = str(tmp_path_factory.mktemp("scratch"))
 
 
 @pytest.fixture(scope="session")

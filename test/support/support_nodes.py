@@ -20,13 +20,13 @@ import queue
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
 import numpy as np
 import rclpy
 import support_domains
+import support_paths
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from lifecycle_msgs.srv import ChangeState
@@ -57,7 +57,7 @@ PY = sys.executable
 
 def log_dir(name: str) -> str:
     """Return a fresh folder for the logs of one test's processes (kept after the test)."""
-    return tempfile.mkdtemp(prefix=f"spacemanip_nodes_{name}_")
+    return support_paths.scratch_dir(f"spacemanip_nodes_{name}_")
 
 
 def dds_env(domain_id: int) -> dict:

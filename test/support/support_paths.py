@@ -8,6 +8,7 @@ Every path a test or a support module needs is built from these (never from a te
 from __future__ import annotations
 
 import os
+import tempfile
 
 #: ``test/support/``: the harness (this folder; on ``sys.path``, set by ``test/conftest.py``).
 SUPPORT = os.path.dirname(os.path.abspath(__file__))
@@ -17,3 +18,12 @@ TEST = os.path.dirname(SUPPORT)
 ROOT = os.path.dirname(TEST)
 #: ``test/data/``: fixed inputs of the tests (the paper's excerpt, recorded arrays).
 DATA = os.path.join(TEST, "data")
+#: Where :func:`scratch_dir` makes its folders: set by ``test/conftest.py`` to a folder under
+#: pytest's base temporary directory (pytest keeps the last three runs' and removes older ones);
+#: None (outside pytest, e.g. a benchmark using the harness): the system's temporary folder.
+SCRATCH_ROOT: str | None = None
+
+
+def scratch_dir(prefix: str) -> str:
+    """Return a fresh folder for one test's files and its processes' logs (kept after it)."""
+    return tempfile.mkdtemp(prefix=prefix, dir=SCRATCH_ROOT)

@@ -13,9 +13,9 @@ cases run is printed. The defects the fuzzer found are pinned by explicit tests.
 
 from __future__ import annotations
 
+import functools
 import os
 import re
-import tempfile
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -24,6 +24,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support_numerics import fuzz_budget
+from support_paths import scratch_dir
 
 from spacemanip_ros.core.errors import ScenarioError, SpacemanipError, URDFError
 from spacemanip_ros.core.robot import config_path, load_robot
@@ -40,7 +41,6 @@ FUZZ = settings(deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 TOKENS = ["nan", "inf", "-inf", "1e308", "-1", "0", "", "abc", "1 2", "1 2 3 4", "1e-300",
           "-0", "0x10", "NaN NaN NaN", "1,2,3"]
-WORK = tempfile.mkdtemp(prefix="spacemanip_fuzz_")
 
 
 def _attributes(root: ET.Element) -> list[tuple[ET.Element, str]]:
@@ -66,8 +66,14 @@ def urdf_mutations(draw: st.DrawFn) -> tuple[str, str]:
     return ET.tostring(root, encoding="unicode"), f"<{elem.tag} {key}={token!r}>"
 
 
+@functools.cache
+def _work() -> str:
+    """Return the module's folder for the mutated files (one per worker, made on first use)."""
+    return scratch_dir("spacemanip_fuzz_")
+
+
 def write(name: str, text: str) -> str:
-    path = os.path.join(WORK, name)
+    path = os.path.join(_work(), name)
     with open(path, "w", encoding="utf-8") as f:
         f.write(text)
     return path
