@@ -41,6 +41,7 @@ from spacemanip_ros.core.control_numba import Scratch as PaperScratch
 from spacemanip_ros.core.control_numba import control_law_kernel
 from spacemanip_ros.core.control_safe_numba import Scratch as SafeScratch
 from spacemanip_ros.core.control_safe_numba import safe_law_kernel
+from spacemanip_ros.core.control_step_numba import controller_step
 from spacemanip_ros.core.robot import RobotModel
 
 CHAIN_DOFS = (7, 14, 28, 56)
@@ -109,12 +110,18 @@ def law_allocations(robot: RobotModel, safety: str) -> tuple[int, int]:
     return allocations(kernel, *args), allocations(_no_op, *args)
 
 
-def period_allocations(robot: RobotModel, safety: str) -> int:
-    """Allocations of numba's runtime in one compiled controller period (``step``'s kernel)."""
+def period_allocations(robot: RobotModel, safety: str) -> tuple[int, int]:
+    """
+    Allocations of numba's runtime in one compiled controller period (``step``'s kernel).
+
+    :returns: ``(total, boxed)`` as :func:`law_allocations`: the kernel called from Python,
+        and the boxing of its arguments alone (``total - boxed``: what the period allocates).
+    """
     ctrl = sm.WorkspaceController(robot, D.KP, D.KD, D.KI, safety=safety)
     phi, dphi, ref = damped_state(robot)
-    c = ctrl.compiled
-    return allocations(lambda: c.run(ctrl, phi, dphi, dphi[6:], ref, ctrl.dt))
+    args = (phi, dphi, dphi[6:], ref.pose, ref.twist, ref.accel,
+            *ctrl.compiled.arguments(ctrl, ctrl.dt))
+    return allocations(controller_step, *args), allocations(_no_op, *args)
 
 
 def allocations(fn: object, *args: object) -> int:
@@ -152,8 +159,10 @@ def controller_table() -> None:
         total, boxed = law_allocations(robot, safety)
         print(f"numba runtime allocations per compiled law call (safety={safety}, damped): "
               f"{total} = {boxed} array arguments boxed by the dispatcher + {total - boxed} "
-              "inside the law; per compiled controller period (terms, law, observer, "
-              f"integral): {period_allocations(robot, safety)}")
+              "inside the law")
+        total, boxed = period_allocations(robot, safety)
+        print(f"  per compiled controller period (terms, law, observer, integral) called from "
+              f"Python: {total} = {boxed} boxed + {total - boxed} inside the period")
 
 
 def interleaved_step_times(ctrls: dict[str, sm.WorkspaceController], state: tuple,

@@ -20,6 +20,7 @@ from .control_layout import EXTRAS, FLAGS, OBSERVER_PAIRED, POSTURE_SET, WAS_DAM
 from .control_numba import Scratch as PaperScratch
 from .control_safe_numba import Scratch as SafeScratch
 from .control_step_numba import controller_step
+from .fast_numba import ControlWork
 
 if TYPE_CHECKING:
     from .control import WorkspaceController
@@ -44,10 +45,15 @@ class CompiledStep:
                          (np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(n),
                           np.zeros(n), 1.0, 1.0))
         safe, paper = SafeScratch(n), PaperScratch(n)
+        terms = ControlWork(ctrl.robot.n_dof)
+        out_l = int(ctrl.robot.out_l)
+        jacobian = (np.zeros((4, 4)), np.zeros((6, 6)), np.zeros(3), np.zeros((6, out_l)),
+                    np.zeros((6, out_l)))
         self.scratch = (safe.m6, safe.v6, safe.vn, safe.m6n, paper.m3, paper.v3, paper.v6,
                         paper.m6, paper.vn, paper.la, paper.lf, paper.li, np.zeros(n),
                         np.zeros(n), np.zeros(n), np.zeros((6, n)), np.zeros((6, n)),
-                        np.zeros(6))
+                        np.zeros(6), terms.terms, terms.work, jacobian, np.zeros(n),
+                        np.zeros(6), np.zeros(6))
         #: The kernel's flags (:data:`~.control_layout.FLAGS`) after the last call.
         self.flags = np.zeros(len(FLAGS))
         self._posture = np.zeros(n)  # the posture the first step sets, until it is kept

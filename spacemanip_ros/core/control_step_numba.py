@@ -42,7 +42,7 @@ from .control_layout import (
 )
 from .control_numba import control_law_kernel
 from .control_safe_numba import posture_kernel, safe_law_kernel
-from .fast_numba import _control, _kinematics, _output
+from .fast_numba import _control_into, _kinematics, _output_into
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -62,12 +62,23 @@ def observer_step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits,
 
 
 @_jit
-def _arm_jacobian(phi, out_l, out_g0, xi, P, J, J_arm):  # pragma: no cover - compiled
-    """Write the arm's columns of ``J_N^b`` (eq. 27) into ``J_arm`` (6, n_arm)."""
+def _arm_jacobian(phi, out_l, out_g0, xi, P, J, work, J_arm):  # pragma: no cover - compiled
+    """
+    Write the arm's columns of ``J_N^b`` (eq. 27) into ``J_arm`` (6, n_arm).
+
+    ``work``: ``(g (4, 4), Ad (6, 6), u (3), J^T (6, out_l), product (6, out_l))``; the product
+    is ``np.dot`` on the operands of ``NumbaData.output_jacobian``'s ``@`` (the same bits).
+    """
+    g, A, u, JT, R = work
     _kinematics(phi, xi, P, J)
-    full = np.zeros((6, phi.shape[0]))
-    full[:, :out_l] = _output(P, out_l, out_g0)[1] @ np.ascontiguousarray(J[:out_l].T)
-    J_arm[:] = full[:, 6:]
+    _output_into(P, out_l, out_g0, g, A, u)
+    for a in range(6):
+        for j in range(out_l):
+            JT[a, j] = J[j, a]
+    np.dot(A, JT, R)
+    for a in range(6):
+        for j in range(J_arm.shape[1]):
+            J_arm[a, j] = R[a, 6 + j] if 6 + j < out_l else 0.0
 
 
 @_jit
@@ -116,7 +127,9 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
         period's terms, rates and torque).
     :param scratch: The safe kernel's ``m6, v6, vn, m6n``, the paper's kernel's ``m3, v3, v6,
         m6, vn, la, lf, li``, then ``q_error, z_posture, zeros (n_arm), J_arm, no_jacobian
-        (6, n_arm), zeros (6)``.
+        (6, n_arm), zeros (6)``, the control terms' ``terms`` and ``work``
+        (:class:`~.fast_numba.ControlWork`), :func:`_arm_jacobian`'s work, ``v_arm``
+        (n_arm) and two 6-vectors: every array the period writes, so that it allocates nothing.
     :returns: The code; ``out`` holds the law's vector, ``tau`` the saturated torque,
         ``tau_demand`` the demand (observer's estimate off), ``g_out_o``, ``V_out_o``,
         ``mu_o`` the output pose, twist and momentum, ``extras`` the
@@ -128,26 +141,28 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     (_, safe, guards, leak, hold, posture_on, k_c, d_c, fixed_mu_on, fixed_mu, dt, max_periods,
      observer_on) = config
     estimate, M_prev, h_prev, dq_prev, tau_prev, sample, T_o, alpha = observer
-    q_error, z_posture, zeros, J_arm, no_jacobian, zero6 = scratch[12:]
+    (q_error, z_posture, zeros, J_arm, no_jacobian, zero6, terms, control_work, jacobian_work,
+     v_arm, t6a, t6b) = scratch[12:]
     if not np.isfinite(_sum(phi) + _sum(dphi) + _sum(g_ref) + _sum(V_ref) + _sum(dV_ref)):
         return FAULT_INPUT
     if abs(np.cos(phi[rot])) < cos_min:
         return FAULT_SINGULAR_BASE
     flags[STAGE] = STAGE_MODEL
+    n = dq_measured.shape[0]
     if fixed_mu_on:
-        M, h, J_star, out_bias, V_out, g_out, _, mu = _control(
-            phi, np.ascontiguousarray(dphi[6:]), fixed_mu, False, out_l, out_g0, *dyn)
-        mu = fixed_mu
+        for i in range(n):
+            v_arm[i] = dphi[6 + i]
+        _control_into(phi, v_arm, fixed_mu, False, out_l, out_g0, *dyn, terms, control_work)
     else:
-        M, h, J_star, out_bias, V_out, g_out, _, mu = _control(phi, dphi, zero6, True, out_l,
-                                                               out_g0, *dyn)
+        _control_into(phi, dphi, zero6, True, out_l, out_g0, *dyn, terms, control_work)
+    M, h, J_star, out_bias, V_out, g_out, _, mu = terms
     T = (M, h, J_star, out_bias, V_out, g_out)
     q, dq = phi[6:], dphi[6:]
     ascent = safe and guards[2] > 0.0 and lambda0 > 0.0
     jacobian = no_jacobian
     flags[JACOBIANS] = 0.0
     if ascent and flags[WAS_DAMPED] > 0.0:
-        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], J_arm)
+        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], jacobian_work, J_arm)
         jacobian = J_arm
         flags[JACOBIANS] = 1.0
     z, posture_error = zeros, 0.0
@@ -160,7 +175,7 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     flags[STAGE] = STAGE_LAW
     _law(safe, T, dq, jacobian, z, g_ref, V_ref, dV_ref, F_i, gains, config, scratch, out)
     if ascent and flags[WAS_DAMPED] == 0.0 and out[L.DAMPING] > 0.0:  # the damping came on
-        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], J_arm)
+        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], jacobian_work, J_arm)
         flags[JACOBIANS] += 1.0
         _law(safe, T, dq, J_arm, z, g_ref, V_ref, dV_ref, F_i, gains, config, scratch, out)
     flags[STAGE] = 0.0
@@ -168,7 +183,6 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     flags[WAS_DAMPED] = 1.0 if damped else 0.0
     if not np.isfinite(_sum(out)):
         return FAULT_TORQUE
-    n = dq.shape[0]
     for i in range(n):
         tau_demand[i] = out[L.TAU + i]
     step = period
@@ -201,7 +215,10 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     # eq. (S2): the safe law integrates only where the paper's law runs unmodified.
     frozen = (hold and damped) or (safe and (damped or clamped or over > 0))
     if not frozen:  # eq. (109), explicit Euler
-        F_i += step * (np.dot(kp, out[L.GRAD:L.GRAD + 6]) + np.dot(kd, out[L.V_E:L.V_E + 6]))
+        np.dot(kp, out[L.GRAD:L.GRAD + 6], t6a)
+        np.dot(kd, out[L.V_E:L.V_E + 6], t6b)
+        for i in range(6):
+            F_i[i] += step * (t6a[i] + t6b[i])
     elif safe:  # eq. (S2): a frozen integral bleeds off
         F_i *= 1.0 - step * leak
     g_out_o[:], V_out_o[:], mu_o[:] = g_out, V_out, mu

@@ -205,58 +205,109 @@ def _mass(J, F, armature, lo, out):  # pragma: no cover - compiled
 
 
 @_jit
-def _output(P, out_l, out_g0):  # pragma: no cover - compiled
-    """``g_out = P[l_N] g_N(0)`` (eq. 14) and ``Ad_{g_out^-1} = [[R^T, -R^T p~], [0, R^T]]``."""
-    g = P[out_l] @ out_g0
-    A = np.zeros((6, 6))
-    u = np.empty(3)
+def _output_into(P, out_l, out_g0, g, A, u):  # pragma: no cover - compiled
+    """Write ``g_out = P[l_N] g_N(0)`` (eq. 14) and ``Ad_{g_out^-1}`` into ``g``, ``A``."""
+    np.dot(P[out_l], out_g0, g)
+    A[:] = 0.0
     for a in range(3):
         for b in range(3):
             A[a, b] = g[b, a]
             A[3 + a, 3 + b] = g[b, a]
         _cross(g[:3, 3], g[:3, a], u)  # row a of -R^T p~ is (p x R e_a)^T
         A[a, 3:] = u
-    return g, A
 
 
 @_jit
-def _control(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com, first_body, P,
-             J, I_body, I_comp, F, VA, f_comp, armature, la, lf,
-             li):  # pragma: no cover - compiled
+def _output(P, out_l, out_g0):  # pragma: no cover - compiled
+    """``g_out = P[l_N] g_N(0)`` (eq. 14) and ``Ad_{g_out^-1} = [[R^T, -R^T p~], [0, R^T]]``."""
+    g, A = np.empty((4, 4)), np.empty((6, 6))
+    _output_into(P, out_l, out_g0, g, A, np.empty(3))
+    return g, A
+
+
+class ControlWork:
+    """
+    Caller-owned arrays of :func:`_control_into` for an ``n``-coordinate robot.
+
+    ``terms``: its outputs ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)``; ``work``: its
+    intermediates, with two 6 x 6 LAPACK workspaces (``I^c_0``'s inverse, the base rows' solve).
+    """
+
+    def __init__(self, n: int) -> None:
+        na = n - 6
+        self.terms = (np.empty((na, na)), np.empty(na), np.empty((6, na)), np.empty(6),
+                      np.empty(6), np.empty((4, 4)), np.empty(n), np.empty(6))
+        inverse, solve = lapack.Workspace(6), lapack.Workspace(6)
+        self.work = (np.empty((6, na)), np.empty((6, na)), np.empty((6, n)), np.empty(n),
+                     np.empty(6), np.empty((na, na)), np.empty(na), np.empty((6, na + 2)),
+                     np.empty((6, na + 2)), np.empty((6, 6)), np.empty(3), np.empty(6),
+                     np.empty(6), np.empty((6, 6)), inverse.a, inverse.f, inverse.i, solve.a,
+                     solve.f, solve.i)
+
+    def fresh_terms(self) -> tuple:
+        """Return new arrays shaped as :attr:`terms` (results that alias nothing)."""
+        return tuple(np.empty_like(t) for t in self.terms)
+
+
+@_jit
+def _control_into(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com,
+                  first_body, P, J, I_body, I_comp, F, VA, f_comp, armature, la, lf, li, terms,
+                  work):  # pragma: no cover - compiled
     """
     Compute the level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``.
 
     ``v`` is ``dq`` with ``mu`` given, or (``measured``) the measured ``dphi``, whose momentum
     ``sum F_i dphi_i`` (eq. 65) is then ``mu`` and which is on that level set by construction.
+    Writes ``(M, h, J_star, out_bias, V_out, g_out, dphi, mu)`` into ``terms`` and allocates
+    nothing (:class:`ControlWork`): every product is ``np.dot`` into a work array on the
+    operands ``@`` had, the inverse and the solve are ``lapack_numba``'s, so the bits are those
+    of ``@`` and ``np.linalg`` (tests).
     """
     n = phi.shape[0]
     na = n - 6
+    M, h, J_star, out_bias, V_out, g, dphi, mu_out = terms
+    FmT, Y, FT, b, y0, FmY, Fmy0, X, AX, A, u, t6, s6, J0T, wa, wf, wi, sa, sf, si = work
     _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
-    I0_inv = np.linalg.inv(I_comp[0])
-    Y = I0_inv @ np.ascontiguousarray(F[6:].T)  # J_0 S
-    dphi = np.empty(n)
+    lapack.inv(I_comp[0], wa, wf, wi)  # I0_inv, Fortran-ordered (as np.linalg.inv's)
+    for a in range(6):
+        for j in range(na):
+            FmT[a, j] = F[6 + j, a]
+    np.dot(wa, FmT, Y)  # J_0 S
     if measured:
         dphi[:] = v
-        mu = np.ascontiguousarray(F.T) @ v
+        for a in range(6):
+            for j in range(n):
+                FT[a, j] = F[j, a]
+        np.dot(FT, v, mu_out)
     else:
         dphi[6:] = v
-        dphi[:6] = np.linalg.solve(np.ascontiguousarray(J[:6].T), I0_inv @ mu - Y @ v)
-    b = np.empty(n)
+        mu_out[:] = mu
+        np.dot(wa, mu, t6)
+        np.dot(Y, v, s6)
+        for a in range(6):
+            t6[a] -= s6[a]
+            for c in range(6):
+                J0T[a, c] = J[c, a]
+        lapack.solve(J0T, t6, sa, sf, si)
+        dphi[:6] = sf[:6]
     _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
-    y0 = I0_inv @ f_comp[0]  # -J_0 ddtheta at ddq = 0
-    M = np.empty((na, na))
+    np.dot(wa, f_comp[0], y0)  # -J_0 ddtheta at ddq = 0
     _mass(J, F, armature, 6, M)
-    M -= F[6:] @ Y
-    h = b[6:] - F[6:] @ y0
-    g, Ad_inv = _output(P, out_l, out_g0)
-    X = np.empty((6, na + 2))
+    np.dot(F[6:], Y, FmY)
+    M -= FmY
+    np.dot(F[6:], y0, Fmy0)
+    for j in range(na):
+        h[j] = b[6 + j] - Fmy0[j]
+    _output_into(P, out_l, out_g0, g, A, u)
     for a in range(6):
         for j in range(na):
             X[a, j] = -Y[a, j] + (J[6 + j, a] if 6 + j < out_l else 0.0)
         X[a, na] = VA[out_l, a, 0]
         X[a, na + 1] = VA[out_l, a, 1] - y0[a]
-    out = Ad_inv @ X
-    return M, h, out[:, :na].copy(), out[:, na + 1].copy(), out[:, na].copy(), g, dphi, mu
+    np.dot(A, X, AX)
+    J_star[:] = AX[:, :na]
+    out_bias[:] = AX[:, na + 1]
+    V_out[:] = AX[:, na]
 
 
 @_jit
@@ -397,6 +448,8 @@ class NumbaData:
         self.dyn_args = self.args + (self.VA, self.f_comp, self.armature, self.lapack.a,
                                      self.lapack.f, self.lapack.i)
         self.rnea_args = (body_l, self.first_body, self.I_body, self.VA, self.f_comp)
+        #: The control terms' caller-owned intermediates (:func:`_control_into`).
+        self.control_work = ControlWork(n)
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -449,8 +502,10 @@ class NumbaData:
         ``v`` is ``dq`` with ``mu`` given, or the measured ``dphi`` with ``mu=None``.
         """
         measured = mu is None
-        return _control(phi, v, self._zero6 if measured else mu, measured, *self.out,
-                        *self.dyn_args)
+        terms = self.control_work.fresh_terms()
+        _control_into(phi, v, self._zero6 if measured else mu, measured, *self.out,
+                      *self.dyn_args, terms, self.control_work.work)
+        return terms
 
     def substeps(self, rot: int, cos_min: float, dissipation: tuple) -> Callable:
         """

@@ -1,8 +1,8 @@
 """
-LAPACK's ``dgetrf``, ``dgesv`` and ``dsyevd`` called from compiled code into caller-owned arrays.
+LAPACK's ``dgetrf``, ``dgetri``, ``dgesv``, ``dsyevd`` from compiled code into caller-owned arrays.
 
-``np.linalg.det``, ``solve`` and ``eigh`` in numba copy their operands and allocate pivots and
-results on every call, and ``eigh`` also mallocs its workspace. These helpers make the same
+``np.linalg.det``, ``inv``, ``solve``, ``eigh`` in numba copy their operands and allocate pivots
+and results on every call, and ``eigh`` also mallocs its workspace. These helpers make the same
 LAPACK calls — the same routines (SciPy's ``cython_lapack``, which numba itself calls), the
 same Fortran-ordered copies, the same ``lwork`` (queried once, as numba queries it per call),
 the same sign and log-sum for the determinant — into a :class:`Workspace`'s three arrays, so
@@ -45,6 +45,7 @@ def _lapack(name: str, n_args: int) -> types.ExternalFunction:
 _dgetrf = _lapack("dgetrf", 6)  # m, n, a, lda, ipiv, info
 _dgesv = _lapack("dgesv", 8)  # n, nrhs, a, lda, ipiv, b, ldb, info
 _dsyevd = _lapack("dsyevd", 11)  # jobz, uplo, n, a, lda, w, work, lwork, iwork, liwork, info
+_dgetri = _lapack("dgetri", 7)  # n, a, lda, ipiv, work, lwork, info
 
 
 class Workspace:
@@ -129,6 +130,31 @@ def solve(src, x, a, f, i):  # pragma: no cover - compiled
            i[N:].ctypes, i[INFO:].ctypes)
     if i[INFO] < 0:
         raise ValueError("dgesv: invalid argument")
+    if i[INFO] > 0:
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+
+
+@_jit
+def inv(src, a, f, i):  # pragma: no cover - compiled
+    """
+    Write ``np.linalg.inv(src)`` into ``a`` (Fortran order, as numba returns it).
+
+    ``dgetrf`` then ``dgetri``, as numba's ``inv``; ``dgetri``'s work is ``f[2n:]``
+    (``eigh``'s, at least ``n``: below its block size of 64 ``dgetri`` runs unblocked, so its
+    result does not depend on the work's length).
+    """
+    n = src.shape[0]
+    _copy_finite(src, a)
+    _dgetrf(i[N:].ctypes, i[N:].ctypes, a.ctypes, i[N:].ctypes, i[PIVOTS:].ctypes,
+            i[INFO:].ctypes)
+    if i[INFO] < 0:
+        raise ValueError("dgetrf: invalid argument")
+    if i[INFO] > 0:
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+    _dgetri(i[N:].ctypes, a.ctypes, i[N:].ctypes, i[PIVOTS:].ctypes, f[2 * n:].ctypes,
+            i[LWORK:].ctypes, i[INFO:].ctypes)
+    if i[INFO] < 0:
+        raise ValueError("dgetri: invalid argument")
     if i[INFO] > 0:
         raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
 

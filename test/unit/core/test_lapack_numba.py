@@ -86,3 +86,25 @@ def test_a_call_allocates_nothing():
             nrt.memsys_disable_stats()
     assert d == pytest.approx(64.0)
     assert allocated == 5  # the five array arguments' wrappers, nothing inside
+
+
+@numba.njit(cache=True)
+def _numba_inv(m):
+    return np.linalg.inv(m)
+
+
+@pytest.mark.parametrize("n", [3, 6])
+def test_inv_equals_numba_bit_for_bit(n):
+    """``inv`` (dgetrf + dgetri into the workspace) is numba's ``np.linalg.inv``, F-ordered."""
+    rng = np.random.default_rng(10 + n)
+    ws = K.Workspace(n)
+    for trial in range(300):
+        A = rng.normal(size=(n, n + 1)) * rng.uniform(0.01, 10.0)
+        m = A @ A.T + (trial % 3) * np.eye(n)  # as the base's composite inertia I^c_0
+        if trial % 4 == 0:
+            m = rng.normal(size=(n, n))  # general
+        want = _numba_inv(m)
+        K.inv(m, ws.a, ws.f, ws.i)
+        assert np.array_equal(ws.a, want) and want.flags.f_contiguous, trial
+    with pytest.raises(np.linalg.LinAlgError, match="singular"):
+        K.inv(np.ones((n, n)), ws.a, ws.f, ws.i)
