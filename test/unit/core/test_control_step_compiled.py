@@ -11,8 +11,12 @@ leaves the damping (S3–S4, the Jacobian's re-evaluation), saturates and freeze
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
 import pytest
+from support_paths import ROOT
 
 import spacemanip_ros as sm
 from spacemanip_ros.core.control_layout import JACOBIANS
@@ -129,3 +133,29 @@ def test_faults_equal_the_python_step_and_keep_the_state(bad):
     np.testing.assert_array_equal(ctrl.F_i, F_i)
     np.testing.assert_array_equal(ctrl.observer.estimate, d_hat)
     assert ctrl.observer.paired is False  # nothing is paired across a faulted step
+
+
+@pytest.mark.parametrize("safety", ["off", "on"])
+def test_the_period_allocates_nothing_of_its_own(safety, monkeypatch):
+    """
+    One compiled period at a damped state allocates only the boxing of its arguments.
+
+    The state evaluates S4's Jacobian; the control terms, the Jacobian, the law, the observer
+    and the integral write into caller-owned arrays. Counted as test_safety.py counts the safe
+    kernel's.
+    """
+    from numba.core.runtime import _nrt_python as nrt  # noqa: PLC0415 - numba optional
+
+    monkeypatch.setenv("NUMBA_NRT_STATS", "1")
+    monkeypatch.setattr(sys, "path", [os.path.join(ROOT, "benchmarks"), *sys.path])
+    from bench_controller import period_allocations  # noqa: PLC0415 - benchmarks/ on sys.path
+
+    was_on = nrt.memsys_stats_enabled()
+    nrt.memsys_enable_stats()
+    try:
+        allocations, boxed = period_allocations(sm.load_robot(), safety)
+    finally:
+        if not was_on:
+            nrt.memsys_disable_stats()
+    assert boxed > 50  # every array argument, tuples' members included, is boxed once
+    assert allocations == boxed
