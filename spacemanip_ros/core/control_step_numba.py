@@ -62,8 +62,7 @@ def observer_step(estimate, M, h, tau, dq_prev, dq, inv_dt, alpha, limits,
 
 
 @_jit
-def _arm_jacobian(phi, out_l, out_g0, xi, P, J, small, work,
-                  J_arm):  # pragma: no cover - compiled
+def _arm_jacobian(phi, out_l, out_g0, xi, P, J, work, J_arm):  # pragma: no cover - compiled
     """
     Write the arm's columns of ``J_N^b`` (eq. 27) into ``J_arm`` (6, n_arm).
 
@@ -71,7 +70,7 @@ def _arm_jacobian(phi, out_l, out_g0, xi, P, J, small, work,
     is ``np.dot`` on the operands of ``NumbaData.output_jacobian``'s ``@`` (the same bits).
     """
     g, A, u, JT, R = work
-    _kinematics(phi, xi, P, J, small)
+    _kinematics(phi, xi, P, J)
     _output_into(P, out_l, out_g0, g, A, u)
     for a in range(6):
         for j in range(out_l):
@@ -163,8 +162,7 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     jacobian = no_jacobian
     flags[JACOBIANS] = 0.0
     if ascent and flags[WAS_DAMPED] > 0.0:
-        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], dyn[11], jacobian_work,
-                      J_arm)
+        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], jacobian_work, J_arm)
         jacobian = J_arm
         flags[JACOBIANS] = 1.0
     z, posture_error = zeros, 0.0
@@ -177,8 +175,7 @@ def controller_step(phi, dphi, dq_measured, g_ref, V_ref, dV_ref, period, F_i, p
     flags[STAGE] = STAGE_LAW
     _law(safe, T, dq, jacobian, z, g_ref, V_ref, dV_ref, F_i, gains, config, scratch, out)
     if ascent and flags[WAS_DAMPED] == 0.0 and out[L.DAMPING] > 0.0:  # the damping came on
-        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], dyn[11], jacobian_work,
-                      J_arm)
+        _arm_jacobian(phi, out_l, out_g0, dyn[0], dyn[6], dyn[7], jacobian_work, J_arm)
         flags[JACOBIANS] += 1.0
         _law(safe, T, dq, J_arm, z, g_ref, V_ref, dV_ref, F_i, gains, config, scratch, out)
     flags[STAGE] = 0.0

@@ -43,19 +43,15 @@ def _cross(a, b, out):  # pragma: no cover - compiled
 
 
 @_jit
-def _kinematics(phi, xi, P, J, small):  # pragma: no cover - compiled
-    """
-    Prefix products ``P[i] = E_1 ... E_i`` (eqs. 5, 14) and spatial Jacobian rows (20).
-
-    ``small``: the recursions' small work arrays (:func:`small_work`).
-    """
+def _kinematics(phi, xi, P, J):  # pragma: no cover - compiled
+    """Prefix products ``P[i] = E_1 ... E_i`` (eqs. 5, 14) and spatial Jacobian rows (20)."""
     n = phi.shape[0]
     P[0] = 0.0
     for a in range(4):
         P[0, a, a] = 1.0
-    E, u = small[0], small[1]
-    E[:] = 0.0
+    E = np.zeros((4, 4))
     E[3, 3] = 1.0
+    u = np.empty(3)
     for i in range(n):
         v, w = xi[i, :3], xi[i, 3:]
         R, p = P[i, :3, :3], P[i, :3, 3]
@@ -89,12 +85,13 @@ def _kinematics(phi, xi, P, J, small):  # pragma: no cover - compiled
 
 
 @_jit
-def _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
-          small):  # pragma: no cover - compiled
+def _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp,
+          F):  # pragma: no cover - compiled
     """Kinematics, world inertias, composite inertias and ``F_i = I^c_i J_i`` (CRBA)."""
-    _kinematics(phi, xi, P, J, small)
+    _kinematics(phi, xi, P, J)
     nb = body_l.shape[0]
-    c, RI = small[2], small[3]
+    c = np.empty(3)
+    RI = np.empty((3, 3))
     for k in range(nb):
         g = P[body_l[k]]
         for a in range(3):
@@ -133,12 +130,13 @@ def _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F,
 
 
 @_jit
-def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out, small):  # pragma: no cover
+def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out):  # pragma: no cover
     """``out = bar C dphi`` by RNEA with zero acceleration (eq. 48); fills ``VA``, ``f_comp``."""
     n = J.shape[0]
-    V, A, u, u2, h, f = small[4], small[5], small[6], small[7], small[8], small[9]
-    V[:] = 0.0
-    A[:] = 0.0
+    V = np.zeros(6)
+    A = np.zeros(6)
+    u = np.empty(3)
+    u2 = np.empty(3)
     for i in range(n):
         VA[i, :, 0] = V
         VA[i, :, 1] = A
@@ -156,6 +154,8 @@ def _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, out, small):  # pragm
     VA[n, :, 0] = V
     VA[n, :, 1] = A
     nb = body_l.shape[0]
+    h = np.empty(6)
+    f = np.empty(6)
     f_comp[nb] = 0.0
     for k in range(nb - 1, -1, -1):
         Ik = I_body[k]
@@ -225,17 +225,6 @@ def _output(P, out_l, out_g0):  # pragma: no cover - compiled
     return g, A
 
 
-def small_work() -> tuple:
-    """
-    Return the small work arrays of the recursions, allocated once per model.
-
-    ``(E (4, 4), u (3))`` of :func:`_kinematics`, ``(c (3), R I (3, 3))`` of :func:`_crba`,
-    ``(V, A (6), u, u2 (3), h, f (6))`` of :func:`_rnea`: with them a call allocates nothing.
-    """
-    return (np.zeros((4, 4)), np.zeros(3), np.zeros(3), np.zeros((3, 3)), np.zeros(6),
-            np.zeros(6), np.zeros(3), np.zeros(3), np.zeros(6), np.zeros(6))
-
-
 class ControlWork:
     """
     Caller-owned arrays of :func:`_control_into` for an ``n``-coordinate robot.
@@ -262,8 +251,8 @@ class ControlWork:
 
 @_jit
 def _control_into(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_com,
-                  first_body, P, J, I_body, I_comp, F, small, VA, f_comp, armature, la, lf, li,
-                  terms, work):  # pragma: no cover - compiled
+                  first_body, P, J, I_body, I_comp, F, VA, f_comp, armature, la, lf, li, terms,
+                  work):  # pragma: no cover - compiled
     """
     Compute the level-set reduction, eqs. (68), (83)–(91): see ``FastModel.control_terms``.
 
@@ -278,7 +267,7 @@ def _control_into(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_c
     na = n - 6
     M, h, J_star, out_bias, V_out, g, dphi, mu_out = terms
     FmT, Y, FT, b, y0, FmY, Fmy0, X, AX, A, u, t6, s6, J0T, wa, wf, wi, sa, sf, si = work
-    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, small)
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     lapack.inv(I_comp[0], wa, wf, wi)  # I0_inv, Fortran-ordered (as np.linalg.inv's)
     for a in range(6):
         for j in range(na):
@@ -301,7 +290,7 @@ def _control_into(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_c
                 J0T[a, c] = J[c, a]
         lapack.solve(J0T, t6, sa, sf, si)
         dphi[:6] = sf[:6]
-    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b, small)
+    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, b)
     np.dot(wa, f_comp[0], y0)  # -J_0 ddtheta at ddq = 0
     _mass(J, F, armature, 6, M)
     np.dot(F[6:], Y, FmY)
@@ -323,8 +312,7 @@ def _control_into(phi, v, mu, measured, out_l, out_g0, xi, body_l, c0, mass, I_c
 
 @_jit
 def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-             I_comp, F, small, VA, f_comp, armature, la, lf,
-             li):  # pragma: no cover - compiled
+             I_comp, F, VA, f_comp, armature, la, lf, li):  # pragma: no cover - compiled
     """
     ``ddphi = bar M^-1 ([0; tau_m] - bar C dphi)``, eq. (51): CRBA + RNEA + one solve.
 
@@ -333,9 +321,9 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
     but the result).
     """
     n = phi.shape[0]
-    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, small)
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     rhs = np.empty(n)
-    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, rhs, small)
+    _rnea(J, dphi, body_l, first_body, I_body, VA, f_comp, rhs)
     M = np.empty((n, n))
     _mass(J, F, armature, 0, M)
     rhs[:6] = -rhs[:6]
@@ -346,7 +334,7 @@ def _forward(phi, dphi, tau_arm, xi, body_l, c0, mass, I_com, first_body, P, J, 
 
 @_jit
 def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, body_l, c0,
-                         mass, I_com, first_body, P, J, I_body, I_comp, F, small, VA, f_comp,
+                         mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
                          armature, la, lf, li):  # pragma: no cover - compiled
     """
     Return :func:`_forward` with the joint torque ``tau_arm`` minus the joint dissipation.
@@ -357,7 +345,7 @@ def _forward_dissipative(phi, dphi, tau_arm, damping, friction, v_friction, xi, 
     dq = dphi[6:]
     tau = tau_arm - damping * dq - friction * np.tanh(dq / v_friction)
     return _forward(phi, dphi, tau, xi, body_l, c0, mass, I_com, first_body, P, J, I_body,
-                    I_comp, F, small, VA, f_comp, armature, la, lf, li)
+                    I_comp, F, VA, f_comp, armature, la, lf, li)
 
 
 #: The one RK4 step compiled around each forward dynamics (closures: compiled into the cached
@@ -378,23 +366,22 @@ def _all_finite(x):  # pragma: no cover - compiled
 
 @_jit
 def _project(phi, dphi, mu, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp,
-             F, small):  # pragma: no cover - compiled
+             F):  # pragma: no cover - compiled
     """
     Set ``dphi``'s base part on the level set of ``mu``: eq. (68), ``dtheta = B - S dq``.
 
     As ``FastModel.momentum_map``: ``dtheta = (I^c_0 J_0^T)^-1 (mu - F_m^T dq)``.
     """
     n = phi.shape[0]
-    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, small)
+    _crba(phi, xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F)
     rhs = mu - np.ascontiguousarray(F[6:n].T) @ dphi[6:]
     dphi[:6] = np.linalg.solve(I_comp[0] @ np.ascontiguousarray(J[:6].T), rhs)
 
 
 @_jit
-def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, small, VA,
-              f_comp, armature, la, lf, li, rot, cos_min, dissipative, damping, friction,
-              v_friction, state, phi, dphi, tau_arm, h, n_sub, mu,
-              project):  # pragma: no cover - compiled
+def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp,
+              armature, la, lf, li, rot, cos_min, dissipative, damping, friction, v_friction,
+              state, phi, dphi, tau_arm, h, n_sub, mu, project):  # pragma: no cover - compiled
     """
     Take ``n_sub`` RK4 steps of eq. (51), write ``[phi; dphi]`` to ``state`` and return a code.
 
@@ -410,8 +397,8 @@ def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, 
     """
     if not _all_finite(tau_arm):
         return STEP_BAD_TORQUE
-    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, small, VA, f_comp,
-         armature, la, lf, li)
+    a = (xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, VA, f_comp, armature,
+         la, lf, li)
     code = STEP_OK
     for _ in range(n_sub):
         if dissipative:
@@ -423,7 +410,7 @@ def _substeps(xi, body_l, c0, mass, I_com, first_body, P, J, I_body, I_comp, F, 
             if abs(np.cos(phi[rot])) < cos_min:
                 code = STEP_SINGULAR_BASE
                 break
-            _project(phi, dphi, mu, *a[:12])
+            _project(phi, dphi, mu, *a[:11])
     state[0] = phi
     state[1] = dphi
     if code == STEP_OK and not (_all_finite(phi) and _all_finite(dphi)):
@@ -449,12 +436,11 @@ class NumbaData:
         self.P = np.empty((n + 1, 4, 4))
         self._zero6 = np.zeros(6)
         self._zero_arm = np.zeros(self.n_arm)
-        self.small = small_work()
         self.args = (np.ascontiguousarray(robot.xi, dtype=float), body_l,
                      np.ascontiguousarray(robot.body_g0[:, :3, 3]),
                      np.ascontiguousarray(robot.body_D[:, 0, 0]),
                      np.ascontiguousarray(robot.body_D[:, 3:, 3:]), self.first_body, self.P,
-                     self.J, self.I_body, self.I_comp, self.F, self.small)
+                     self.J, self.I_body, self.I_comp, self.F)
         #: The armature on ``bar M``'s diagonal, zeros on the base coordinates (``_mass``).
         self.armature = np.concatenate([np.zeros(6), robot.joint_armature])
         #: The workspace of the forward dynamics' solve (``lapack_numba``, n x n).
@@ -493,12 +479,12 @@ class NumbaData:
         """Return ``bar C dphi`` (RNEA), shape (n,)."""
         _crba(phi, *self.args)
         b = np.empty(self.n)
-        _rnea(self.J, dphi, *self.rnea_args, b, self.small)
+        _rnea(self.J, dphi, *self.rnea_args, b)
         return b
 
     def output_jacobian(self, phi: np.ndarray) -> np.ndarray:
         """Return ``J_N^b`` (eq. 27), shape (6, n)."""
-        _kinematics(phi, self.args[0], self.P, self.J, self.small)
+        _kinematics(phi, self.args[0], self.P, self.J)
         out = np.zeros((6, self.n))
         l = self.out[0]
         out[:, :l] = _output(self.P, *self.out)[1] @ self.J[:l].T

@@ -136,13 +136,17 @@ def test_faults_equal_the_python_step_and_keep_the_state(bad):
 
 
 @pytest.mark.parametrize("safety", ["off", "on"])
-def test_the_period_allocates_nothing_of_its_own(safety, monkeypatch):
+def test_the_period_allocates_only_the_recursions_small_vectors(safety, monkeypatch):
     """
-    One compiled period at a damped state allocates only the boxing of its arguments.
+    One compiled period at a damped state allocates its arguments' boxing and 10 or 12 arrays.
 
-    The state evaluates S4's Jacobian; the control terms, the Jacobian, the law, the observer
-    and the integral write into caller-owned arrays. Counted as test_safety.py counts the safe
-    kernel's.
+    Those are the 3- and 6-vector temporaries of the recursions (CRBA 4 with its kinematics,
+    RNEA 6; S4's Jacobian, evaluated at this state, 2 more for its kinematics): the control
+    terms, the Jacobian's product, the law, the observer and the integral write into
+    caller-owned arrays (before, the terms alone returned ~50 fresh arrays). Passing the
+    temporaries in too costs more than allocating them (7 % of a campaign run, measured: each
+    array argument is reference-counted at every call). Counted as test_safety.py counts the
+    safe kernel's.
     """
     from numba.core.runtime import _nrt_python as nrt  # noqa: PLC0415 - numba optional
 
@@ -158,4 +162,4 @@ def test_the_period_allocates_nothing_of_its_own(safety, monkeypatch):
         if not was_on:
             nrt.memsys_disable_stats()
     assert boxed > 50  # every array argument, tuples' members included, is boxed once
-    assert allocations == boxed
+    assert allocations - boxed == (10 if safety == "off" else 12)
