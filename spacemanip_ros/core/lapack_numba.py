@@ -91,14 +91,20 @@ def _copy_finite(src, a):  # pragma: no cover - compiled
 
 
 @_jit
-def det(src, a, i):  # pragma: no cover - compiled
-    """Return ``np.linalg.det(src)`` as numba computes it: sign and log-sum of ``dgetrf``'s U."""
-    n = src.shape[0]
+def _lu(src, a, i):  # pragma: no cover - compiled
+    """Copy ``src`` into ``a`` and factor it by ``dgetrf`` (``i[INFO] > 0``: singular)."""
     _copy_finite(src, a)
     _dgetrf(i[N:].ctypes, i[N:].ctypes, a.ctypes, i[N:].ctypes, i[PIVOTS:].ctypes,
             i[INFO:].ctypes)
     if i[INFO] < 0:
         raise ValueError("dgetrf: invalid argument")
+
+
+@_jit
+def det(src, a, i):  # pragma: no cover - compiled
+    """Return ``np.linalg.det(src)`` as numba computes it: sign and log-sum of ``dgetrf``'s U."""
+    n = src.shape[0]
+    _lu(src, a, i)
     if i[INFO] > 0:  # singular: numba's slogdet gives (0, -inf)
         return 0.0 * np.exp(-np.inf)
     sgn = 1
@@ -144,11 +150,7 @@ def inv(src, a, f, i):  # pragma: no cover - compiled
     result does not depend on the work's length).
     """
     n = src.shape[0]
-    _copy_finite(src, a)
-    _dgetrf(i[N:].ctypes, i[N:].ctypes, a.ctypes, i[N:].ctypes, i[PIVOTS:].ctypes,
-            i[INFO:].ctypes)
-    if i[INFO] < 0:
-        raise ValueError("dgetrf: invalid argument")
+    _lu(src, a, i)
     if i[INFO] > 0:
         raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
     _dgetri(i[N:].ctypes, a.ctypes, i[N:].ctypes, i[PIVOTS:].ctypes, f[2 * n:].ctypes,
