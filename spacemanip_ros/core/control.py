@@ -412,7 +412,8 @@ class WorkspaceController:
         self._q_error = np.zeros(robot.n_arm)
         self.observer = (TorqueObserver(robot.n_arm, self.dt, g.observer_time_constant)
                          if g is not None and g.observer_time_constant > 0.0 else None)
-        self.predictor = (StatePredictor(robot, self.dt, int(g.latency_steps), dynamics)
+        self.predictor = (StatePredictor(robot, self.dt, int(g.latency_steps),
+                                         model=self.model)
                           if g is not None and g.latency_steps > 0.0 else None)
         #: The compiled period (:mod:`~.control_step_numba`) on the numba route, else None.
         self.compiled = None
@@ -640,12 +641,13 @@ class WorkspaceController:
         info = dict(zip(L.SCALAR_FIELDS, out[:L.V_E].tolist(), strict=True))
         info.update(zip(_VE_FIELDS, out[L.V_E:L.V_E + 6].tolist(), strict=True))
         info.update(zip(EXTRAS, extras, strict=True))
-        over = np.abs(tau_demand) > self.tau_max
         names = self.robot.arm_joint_names
+        saturated = ([n for n, o in zip(names, np.abs(tau_demand) > self.tau_max, strict=True)
+                      if o] if info["saturated_count"] else [])
         disturbance = (np.zeros(self.robot.n_arm) if self.observer is None
                        else self.observer.estimate.copy())
         info.update(disturbance=disturbance,
-                    saturated=[n for n, o in zip(names, over, strict=True) if o],
+                    saturated=saturated,
                     U=out[L.U:L.U + 6].copy(), V_e=out[L.V_E:L.V_E + 6].copy(), g_out=g_out,
                     V_out=V_out, mu=mu, tau_demand=tau_demand, fault=None)
         return info

@@ -75,12 +75,16 @@ class Plant:
         ``"paper"`` (``dM/dphi`` tensors, eqs. 43–51, 65, 69–70); the model is the attribute
         ``model`` and its resolved route ``dynamics``.
     :param friction_velocity: Velocity scale ``v_f`` of the smoothed Coulomb friction.
+    :param model: A model of ``robot`` to step with instead of a new one of ``dynamics`` (e.g.
+        the controller's own, for its prediction R4; its work arrays are then shared: one
+        caller at a time).
     """
 
     def __init__(self, robot: RobotModel, phi0: np.ndarray, dphi0: np.ndarray,
                  substep: float = 1e-3, project: bool = True,
                  forward: ForwardDynamics | None = None, dynamics: str = "fast",
-                 friction_velocity: float = FRICTION_VELOCITY) -> None:
+                 friction_velocity: float = FRICTION_VELOCITY,
+                 model: DynamicsModel | None = None) -> None:
         if not substep > 0.0:
             raise ValueError(f"substep must be positive, got {substep}")
         if not friction_velocity > 0.0:
@@ -88,7 +92,7 @@ class Plant:
         self.robot = robot
         self.substep = float(substep)
         self.project = project
-        self.model: DynamicsModel = dynamics_model(robot, dynamics)
+        self.model: DynamicsModel = dynamics_model(robot, dynamics) if model is None else model
         self.dynamics = self.model.dynamics
         self.friction_velocity = float(friction_velocity)
         dissipative = bool(np.any(robot.joint_damping > 0.0) or np.any(robot.joint_friction > 0.0))

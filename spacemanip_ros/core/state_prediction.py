@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import PlantDivergedError, SingularBaseError
+from .model import DynamicsModel
 from .plant import Plant
 from .robot import RobotModel
 
@@ -44,16 +45,19 @@ class StatePredictor:
     :param dt: Control period [s]: each remembered torque is held over one.
     :param steps: Latency ``m`` [control periods], >= 1.
     :param dynamics: The model's route (:func:`~spacemanip_ros.core.model.dynamics_model`).
+    :param model: The controller's model of ``robot`` to predict with (None: a new one of
+        ``dynamics``); the controller passes its own, which it uses between predictions only.
     """
 
-    def __init__(self, robot: RobotModel, dt: float, steps: int, dynamics: str = "fast") -> None:
+    def __init__(self, robot: RobotModel, dt: float, steps: int, dynamics: str = "fast",
+                 model: DynamicsModel | None = None) -> None:
         if int(steps) != steps or steps < 1:
             raise ValueError(f"latency steps must be an integer >= 1, got {steps}")
         self.dt, self.steps = float(dt), int(steps)
         self._sent = np.zeros((self.steps, robot.n_arm))  # ring of the last `steps` torques
         self._count = 0
         self._model = Plant(robot, np.zeros(robot.n_dof), np.zeros(robot.n_dof),
-                            PREDICTION_SUBSTEP, dynamics=dynamics)
+                            PREDICTION_SUBSTEP, dynamics=dynamics, model=model)
 
     def forget(self) -> None:
         """Drop the remembered torques (nothing is predicted across a gap)."""
